@@ -1,0 +1,5 @@
+import sys
+
+from hilrig.cli import main
+
+sys.exit(main())

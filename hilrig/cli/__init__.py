@@ -1,0 +1,42 @@
+"""The `hilrig` command. Each subcommand is a module of its own under hilrig.cli."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from hilrig.errors import ConfigError, HilrigError
+
+#: Subcommand name -> module; each module has `register(subparsers)` and `run(args) -> int`.
+SUBCOMMANDS: dict[str, str] = {
+    "sim": "hilrig.cli.sim",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hilrig", description="Hardware-in-the-loop yaw-control rig over CAN.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, module in SUBCOMMANDS.items():
+        importlib.import_module(module).register(sub)
+        _ = name
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+        return code
+    except (ConfigError, HilrigError) as exc:
+        print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"hilrig {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""The run directory: resolved config, trace, metrics and figure, written the same way by every command."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from firmware_model import Controller
+from hilrig.scenario import Scenario
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def prepare(out: str | Path) -> Path:
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def resolved_config(scenario: Scenario, controller: Controller, **extra: Any) -> dict[str, Any]:
+    return {
+        "scenario": scenario.model_dump(mode="json"),
+        "controller": controller.config.model_dump(mode="json"),
+        **extra,
+    }
+
+
+def write_config(d: Path, config: dict[str, Any]) -> None:
+    (d / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+
+
+def write_metrics(d: Path, metrics: dict[str, Any]) -> None:
+    (d / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=2) + "\n")
+
+
+def read_metrics(d: str | Path) -> dict[str, Any]:
+    data: dict[str, Any] = json.loads((Path(d) / "metrics.json").read_text())
+    return data

@@ -1,0 +1,61 @@
+"""The tail-rotor servo: command saturation, slew-rate limit, first-order lag, delay.
+
+Each integration substep: the commanded position (saturated) is tracked by a first-
+order lag, exact for a held input; the move per substep is then cut to the rate limit.
+`delay_samples` holds the command back by whole control samples (transport delay).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from pydantic import Field, model_validator
+
+from firmware_model.config import StrictModel
+
+
+class ServoConfig(StrictModel):
+    limits: tuple[float, float] = Field(default=(-30.0, 30.0), description="mechanical range, deg")
+    rate_limit: float | None = Field(default=None, gt=0.0, description="max slew, deg/s; none = unlimited")
+    time_constant: float = Field(default=0.0, ge=0.0, description="first-order lag, s; 0 = none")
+    delay_samples: int = Field(default=0, ge=0, le=100, description="extra command delay, samples")
+    failsafe: float | None = Field(default=None, description="position held on watchdog; default: trim")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ServoConfig:
+        if not self.limits[0] < self.limits[1]:
+            raise ValueError(f"limits must be [low, high] with low < high, got {list(self.limits)}")
+        return self
+
+
+class Servo:
+    def __init__(self, cfg: ServoConfig, initial: float) -> None:
+        self.cfg = cfg
+        self._initial = initial
+        self.reset()
+
+    def reset(self) -> None:
+        lo, hi = self.cfg.limits
+        self.position = min(max(self._initial, lo), hi)
+        self._queue: deque[float] = deque([self.position] * self.cfg.delay_samples)
+
+    def command(self, u: float) -> float:
+        """Accept the command of this sample; return the one that acts now (after delay)."""
+        if not self.cfg.delay_samples:
+            return u
+        self._queue.append(u)
+        return self._queue.popleft()
+
+    def move(self, target: float, dt: float) -> float:
+        """Move toward *target* over *dt*; return the new position."""
+        lo, hi = self.cfg.limits
+        target = min(max(target, lo), hi)
+        tc = self.cfg.time_constant
+        new = target if tc == 0.0 else self.position + (1.0 - math.exp(-dt / tc)) * (target - self.position)
+        rl = self.cfg.rate_limit
+        if rl is not None:
+            step = rl * dt
+            new = min(max(new, self.position - step), self.position + step)
+        self.position = new
+        return new

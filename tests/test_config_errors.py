@@ -1,0 +1,75 @@
+"""Bad configuration gets one clear message naming the file, the key and what is allowed."""
+
+import pytest
+
+from firmware_model import ConfigError, load_controller
+from hilrig.scenario import load_scenario
+
+
+def write(tmp_path, text, name="c.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_unknown_key_is_named_with_the_file(tmp_path):
+    p = write(tmp_path, "type: enhanced_mfac\nzetta: 0.5\n")
+    with pytest.raises(ConfigError) as e:
+        load_controller(p)
+    msg = str(e.value)
+    assert str(p) in msg and "unknown key 'zetta'" in msg and "zeta" in msg
+
+
+def test_negative_mu(tmp_path):
+    p = write(tmp_path, "type: baseline_mfac\nmu: -0.1\n")
+    with pytest.raises(ConfigError, match=r"key 'mu': Input should be greater than 0 \(got -0.1\)"):
+        load_controller(p)
+
+
+@pytest.mark.parametrize("zeta", [1.0, -0.1, 1.5])
+def test_zeta_outside_unit_interval(tmp_path, zeta):
+    p = write(tmp_path, f"type: enhanced_mfac\nzeta: {zeta}\n")
+    with pytest.raises(ConfigError, match=r"key 'zeta': Input should be (less than 1|greater than or equal to 0)"):
+        load_controller(p)
+
+
+def test_wrong_type(tmp_path):
+    p = write(tmp_path, "type: pid\nkp: fast\n")
+    with pytest.raises(ConfigError, match=r"key 'kp': Input should be a valid number.*'fast'"):
+        load_controller(p)
+
+
+def test_unknown_controller_type_lists_the_known_ones(tmp_path):
+    p = write(tmp_path, "type: lqr\n")
+    with pytest.raises(ConfigError, match=r"key 'type': unknown controller type 'lqr'; known types: baseline_mfac"):
+        load_controller(p)
+
+
+def test_missing_type_key():
+    with pytest.raises(ConfigError, match="missing required key 'type'"):
+        load_controller({"mu": 1.0})
+
+
+def test_invalid_yaml_gives_the_line(tmp_path):
+    p = write(tmp_path, "type: pid\nkp: [1, 2\n")
+    with pytest.raises(ConfigError, match=r"invalid YAML at line \d+"):
+        load_controller(p)
+
+
+def test_missing_file():
+    with pytest.raises(ConfigError, match=r"nope\.yaml: file not found"):
+        load_controller("nope.yaml")
+
+
+def test_limits_and_trim_are_checked_together():
+    with pytest.raises(ConfigError, match=r"trim 40.0 must lie inside output_limits"):
+        load_controller({"type": "pid", "trim": 40.0})
+
+
+def test_scenario_nested_key_is_named_in_full(tmp_path):
+    p = write(tmp_path, "plant: {k1: -1.0, kk2: 3}\n", "s.yaml")
+    with pytest.raises(ConfigError, match=r"unknown key 'plant.kk2'"):
+        load_scenario(p)
+    p = write(tmp_path, "disturbance: [{type: wind}]\n", "s2.yaml")
+    with pytest.raises(ConfigError, match=r"disturbance.0.*'wind'.*paper_eq25"):
+        load_scenario(p)
