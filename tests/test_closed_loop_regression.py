@@ -27,8 +27,8 @@ def test_working_default_meets_the_issue_figures():
     baseline = after("baseline_mfac")
     assert enhanced <= 0.05
     assert baseline >= 5 * enhanced
-    assert enhanced == pytest.approx(0.0324, rel=0.15)
-    assert baseline == pytest.approx(0.176, rel=0.15)
+    assert enhanced == pytest.approx(0.0319, rel=0.15)
+    assert baseline == pytest.approx(0.332, rel=0.15)
 
 
 def test_paper_literal_parameters_do_not_track_at_10_ms():

@@ -1,8 +1,9 @@
 # PID on the yaw angle, derivative on the gyro rate, around the upper-branch trim.
+# Gains from tools/tune_pid.py (Nelder-Mead on the paper scenario's RMS error after 10 s).
 type: pid
 sample_time: 0.01
 trim: 9.16
 output_limits: [0.0, 20.0]
-kp: 0.5
-ki: 0.5
-kd: 0.1
+kp: 9.349
+ki: 4.097
+kd: 0.4826
