@@ -29,12 +29,12 @@ class SensorSample:
 
 
 class PlantEmulator:
-    def __init__(self, scenario: Scenario, trim: float) -> None:
+    def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.dt = scenario.sample_time
         self._disturbance = build_disturbance(scenario.disturbance)
         self.plant = YawPlant(scenario.plant, self._disturbance)
-        self.servo = Servo(scenario.servo, trim)
+        self.servo = Servo(scenario.servo, scenario.servo.initial)
         self.encoder = Sensor(scenario.sensors.encoder)
         self.gyro = Sensor(scenario.sensors.gyro)
         self._substeps = scenario.plant.substeps

@@ -15,6 +15,13 @@ from hilrig.plant import PlantConfig
 from hilrig.reference import ReferenceConfig
 from hilrig.sensors import SensorsConfig
 from hilrig.servo import ServoConfig
+from hilrig.timing import TimingConfig
+
+
+class Acceptance(StrictModel):
+    """Tracking figures a rig run must meet to pass."""
+
+    max_rmse_after_10s_deg: float | None = Field(default=None, gt=0.0)
 
 
 class Scenario(StrictModel):
@@ -28,6 +35,8 @@ class Scenario(StrictModel):
     reference: ReferenceConfig = ReferenceConfig()
     sensors: SensorsConfig = SensorsConfig()
     servo: ServoConfig = ServoConfig()
+    timing: TimingConfig = TimingConfig()
+    acceptance: Acceptance = Acceptance()
     # Set by load_scenario: where relative controller paths are resolved from.
     base_dir: str = "."
 

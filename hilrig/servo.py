@@ -20,7 +20,8 @@ class ServoConfig(StrictModel):
     rate_limit: float | None = Field(default=None, gt=0.0, description="max slew, deg/s; none = unlimited")
     time_constant: float = Field(default=0.0, ge=0.0, description="first-order lag, s; 0 = none")
     delay_samples: int = Field(default=0, ge=0, le=100, description="extra command delay, samples")
-    failsafe: float | None = Field(default=None, description="position held on watchdog; default: trim")
+    initial: float = Field(default=9.16, description="position at power-up, deg (the upper-branch trim)")
+    failsafe: float | None = Field(default=None, description="position held on watchdog; default: initial")
 
     @model_validator(mode="after")
     def _ordered(self) -> ServoConfig:

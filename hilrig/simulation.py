@@ -13,7 +13,7 @@ def simulate(scenario: Scenario, controller: Controller) -> Trace:
     """Run *scenario* for its duration; sample k's command acts over [k Ts, (k+1) Ts)."""
     n = scenario.steps
     ref = sample_reference(scenario.reference, scenario.sample_time, n + 1)
-    emu = PlantEmulator(scenario, controller.command)
+    emu = PlantEmulator(scenario)
     controller.reset()
     ang, rate, cmd = ref.angle.tolist(), ref.rate.tolist(), ref.command.tolist()
     terms = controller.internals

@@ -13,3 +13,13 @@ reference:
   start: 5.0
 disturbance:
   - {type: paper_eq25, t_on: 10.0}
+timing:
+  deadline_s: 0.002        # the controller must answer each sensor frame within 2 ms
+  watchdog_s: 0.03         # three periods without a valid command: servo holds trim
+  peer_timeout_periods: 3
+  policy: warn
+  max_deadline_misses: 0
+  max_lost_frames: 0
+  max_crc_errors: 0
+acceptance:
+  max_rmse_after_10s_deg: 0.05

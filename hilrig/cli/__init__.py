@@ -7,11 +7,15 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from hilrig.errors import ConfigError, HilrigError
+from hilrig.errors import ConfigError, HilrigError, PeerLostError
 
 #: Subcommand name -> module; each module has `register(subparsers)` and `run(args) -> int`.
 SUBCOMMANDS: dict[str, str] = {
     "sim": "hilrig.cli.sim",
+    "run": "hilrig.cli.run",
+    "plant": "hilrig.cli.plant",
+    "controller": "hilrig.cli.controller",
+    "log": "hilrig.cli.log",
 }
 
 
@@ -30,6 +34,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.func(args)
         return code
+    except PeerLostError as exc:
+        print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
+        return 3
     except (ConfigError, HilrigError) as exc:
         print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,91 @@
+"""Opening a python-can bus from a YAML bus config, and picking the best bus a machine has."""
+
+from __future__ import annotations
+
+import os
+import socket
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import can
+from pydantic import Field
+
+from firmware_model.config import StrictModel, load_yaml, validate
+from hilrig.errors import BusError
+
+UDP_DEFAULT_GROUP = "239.74.163.2"
+UDP_DEFAULT_PORT = 43113
+
+
+class BusConfig(StrictModel):
+    """Any python-can interface: socketcan, udp_multicast, virtual, pcan, kvaser, slcan, ..."""
+
+    interface: str
+    channel: str | None = None
+    bitrate: int = Field(default=500_000, gt=0, le=8_000_000, description="for bus-load figures and real buses")
+    options: dict[str, Any] = Field(default_factory=dict, description="extra keyword arguments for can.Bus")
+
+
+@dataclass(frozen=True)
+class BusChoice:
+    config: BusConfig
+    reason: str
+
+
+def load_bus_config(path: str | Path) -> BusConfig:
+    return validate(BusConfig, load_yaml(path), path)
+
+
+def has_socketcan() -> bool:
+    if not hasattr(socket, "AF_CAN"):
+        return False
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError:
+        return False
+    s.close()
+    return True
+
+
+def interface_up(name: str) -> bool:
+    try:
+        return Path(f"/sys/class/net/{name}/operstate").read_text().strip() in ("up", "unknown")
+    except OSError:
+        return False
+
+
+def pick_bus(port: int | None = None) -> BusChoice:
+    """SocketCAN vcan0 when this machine has it up, else udp_multicast on localhost."""
+    if has_socketcan() and interface_up("vcan0"):
+        return BusChoice(BusConfig(interface="socketcan", channel="vcan0"), "SocketCAN is available and vcan0 is up")
+    why = "this kernel has no SocketCAN" if not has_socketcan() else "SocketCAN is available but vcan0 is not up"
+    port = port or int(os.environ.get("HILRIG_UDP_PORT", UDP_DEFAULT_PORT))
+    cfg = BusConfig(interface="udp_multicast", channel=UDP_DEFAULT_GROUP, options={"port": port})
+    return BusChoice(cfg, f"{why}; using udp_multicast on {UDP_DEFAULT_GROUP}:{port} (run `hilrig doctor` for vcan)")
+
+
+def open_bus(cfg: BusConfig, receive_own_messages: bool = False) -> can.BusABC:
+    """A python-can bus for *cfg*, or a BusError that says how to fix the problem."""
+    kwargs = dict(cfg.options)
+    if cfg.interface == "udp_multicast":
+        kwargs.setdefault("ttl", 0)  # never leave this host
+    elif cfg.interface not in ("virtual", "socketcan"):
+        kwargs.setdefault("bitrate", cfg.bitrate)
+    try:
+        return can.Bus(
+            interface=cfg.interface, channel=cfg.channel, receive_own_messages=receive_own_messages, **kwargs
+        )
+    except can.exceptions.CanInterfaceNotImplementedError as exc:
+        hint = ""
+        if cfg.interface == "socketcan":
+            hint = " This kernel has no SocketCAN: use a udp_multicast bus config, or run inside tools/vm-run."
+        raise BusError(f"interface {cfg.interface!r} is not available here: {exc}.{hint}") from None
+    except (OSError, can.CanError, ValueError, ImportError) as exc:
+        hint = ""
+        if cfg.interface == "socketcan":
+            hint = (
+                f" Bring it up with `hilrig vcan --channel {cfg.channel}` (root), or: sudo modprobe vcan &&"
+                f" sudo ip link add dev {cfg.channel} type vcan && sudo ip link set {cfg.channel} up"
+            )
+        raise BusError(f"cannot open {cfg.interface} channel {cfg.channel!r}: {exc}.{hint}") from None

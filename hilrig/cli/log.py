@@ -1,0 +1,24 @@
+"""`hilrig log FILE`: a listen-only frame logger (.log candump format, .asc, .blf, ...)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("log", help="log every frame on the bus to a file")
+    p.add_argument("file", help="frame log; the suffix picks the format (.log, .asc, .blf)")
+    add_bus_args(p)
+    p.add_argument("--forever", action="store_true", help="do not stop at the plant's end-of-run frame")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.logger_node import run_logger
+
+    install_signal_handlers()
+    return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever)

@@ -1,0 +1,31 @@
+"""`hilrig plant SCENARIO.yaml`: the plant-emulator node."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plant", help="run the plant-emulator node on a CAN bus")
+    p.add_argument("scenario")
+    add_bus_args(p)
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
+    p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
+    p.add_argument("--out", default=".", help="directory for trace.csv and plant.json")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.plant_node import run_plant
+    from hilrig.scenario import load_scenario
+
+    install_signal_handlers()
+    sc = load_scenario(args.scenario)
+    steps = None if args.duration is None else round(args.duration / sc.sample_time)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return run_plant(sc, resolve_bus(args).config, args.mode, out, steps)

@@ -1,0 +1,43 @@
+"""`hilrig run SCENARIO.yaml`: the whole rig, plant + controller + logger, as separate processes."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run the rig: plant, controller and logger over CAN")
+    p.add_argument("scenario")
+    add_bus_args(p)
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
+    p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
+    p.add_argument("--controller", help="controller name or YAML path (default: the scenario's)")
+    p.add_argument("--out", help="run directory (default: runs/<scenario>-<mode>)")
+    p.add_argument("--junit", help="also write the checks as JUnit XML")
+    p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: slow the controller by this much")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.orchestrator import Orchestrator, RunOptions
+    from hilrig.scenario import load_scenario
+
+    install_signal_handlers()
+    name = load_scenario(args.scenario).name
+    opts = RunOptions(
+        scenario=Path(args.scenario).resolve(),
+        bus=resolve_bus(args),
+        mode=args.mode,
+        duration=args.duration,
+        controller=args.controller,
+        out=Path(args.out or f"runs/{name}-{args.mode}"),
+        junit=Path(args.junit) if args.junit else None,
+        slow_ms=args.slow_ms,
+        quiet=args.quiet,
+    )
+    return Orchestrator(opts).run()

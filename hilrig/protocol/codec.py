@@ -1,0 +1,129 @@
+"""Encode and decode the rig's frames through the DBC, with E2E protection on the control path.
+
+As cantools does, everything is compiled once at load: the message objects, their
+signal ranges and which messages carry an E2E header. Encoding and decoding then do
+little more than call cantools.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import can
+import cantools
+from cantools.database.can import Database, Message
+
+from hilrig.errors import ProtocolError
+from hilrig.protocol.e2e import COUNTER_MODULO, CounterCheck, CounterResult, E2EStatus, crc_ok, protect
+
+DBC_PATH = Path(__file__).with_name("hilrig.dbc")
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """A decoded frame."""
+
+    name: str
+    signals: Mapping[str, Any]
+    status: E2EStatus
+    lost: int = 0
+    timestamp: float = 0.0
+    frame_id: int = 0
+
+    def __getitem__(self, key: str) -> Any:
+        return self.signals[key]
+
+
+@dataclass
+class _Spec:
+    message: Message
+    protected: bool
+    counter_modulo: int | None
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+class Codec:
+    """One node's view of the protocol: its transmit counters and its receive checks."""
+
+    def __init__(self, dbc_path: str | Path = DBC_PATH, max_delta: int = 3) -> None:
+        self.db: Database = cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
+        self._by_name: dict[str, _Spec] = {}
+        self._by_id: dict[int, _Spec] = {}
+        for m in self.db.messages:
+            names = {s.name for s in m.signals}
+            counter = next((s for s in m.signals if s.name == "Counter"), None)
+            modulo = None
+            if counter is not None:
+                modulo = COUNTER_MODULO if counter.length == 4 else 1 << counter.length
+            ranges = {
+                s.name: (float(s.minimum), float(s.maximum))
+                for s in m.signals
+                if s.minimum is not None and s.maximum is not None
+            }
+            spec = _Spec(m, protected="CRC" in names, counter_modulo=modulo, ranges=ranges)
+            self._by_name[m.name] = spec
+            self._by_id[m.frame_id] = spec
+        self._tx_counter: dict[str, int] = {}
+        self._rx_check: dict[int, CounterCheck] = {}
+        self._max_delta = max_delta
+
+    def frame_id(self, name: str) -> int:
+        return self._spec(name).message.frame_id
+
+    def _spec(self, name: str) -> _Spec:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise ProtocolError(f"no message {name!r} in {DBC_PATH.name}; known: {', '.join(self._by_name)}") from None
+
+    def encode(self, name: str, signals: Mapping[str, float], *, strict: bool = True) -> can.Message:
+        """A can.Message for *name*; Counter and CRC are filled in here.
+
+        Values outside a signal's range are saturated to it unless *strict* is False and
+        the value is kept as is (cantools then raises if it does not fit the bits).
+        """
+        spec = self._spec(name)
+        values = dict(signals)
+        if strict:
+            for key, (lo, hi) in spec.ranges.items():
+                v = values.get(key)
+                if v is not None and not lo <= v <= hi:
+                    values[key] = lo if v < lo else hi
+        if spec.counter_modulo is not None:
+            c = self._tx_counter.get(name, -1) + 1
+            c %= spec.counter_modulo
+            self._tx_counter[name] = c
+            values["Counter"] = c
+        if spec.protected:
+            values["CRC"] = 0
+        data = bytearray(spec.message.encode(values, strict=strict))
+        if spec.protected:
+            protect(data, spec.message.frame_id)
+        return can.Message(arbitration_id=spec.message.frame_id, data=data, is_extended_id=False)
+
+    def decode(self, msg: can.Message, *, check_sequence: bool = True) -> Frame:
+        """Decode *msg*; its E2E status says whether its data may be used.
+
+        Raises ProtocolError for an unknown ID or a payload that does not fit the DBC.
+        """
+        spec = self._by_id.get(msg.arbitration_id)
+        if spec is None or msg.is_extended_id:
+            raise ProtocolError(f"unexpected frame ID 0x{msg.arbitration_id:X} (not in {DBC_PATH.name})")
+        m = spec.message
+        if len(msg.data) != m.length:
+            raise ProtocolError(f"{m.name}: {len(msg.data)} data bytes, the DBC says {m.length}")
+        signals: dict[str, Any] = m.decode(bytes(msg.data), decode_choices=False, scaling=True)  # type: ignore[assignment]
+        status = E2EStatus.UNPROTECTED
+        lost = 0
+        if spec.protected and not crc_ok(msg.data, m.frame_id):
+            return Frame(m.name, signals, E2EStatus.WRONGCRC, 0, msg.timestamp, m.frame_id)
+        if check_sequence and spec.counter_modulo is not None:
+            chk = self._rx_check.get(m.frame_id)
+            if chk is None:
+                chk = self._rx_check[m.frame_id] = CounterCheck(self._max_delta, spec.counter_modulo)
+            res: CounterResult = chk.check(int(signals["Counter"]))
+            status, lost = res.status, res.lost
+        return Frame(m.name, signals, status, lost, msg.timestamp, m.frame_id)
