@@ -89,3 +89,24 @@ def open_bus(cfg: BusConfig, receive_own_messages: bool = False) -> can.BusABC:
                 f" sudo ip link add dev {cfg.channel} type vcan && sudo ip link set {cfg.channel} up"
             )
         raise BusError(f"cannot open {cfg.interface} channel {cfg.channel!r}: {exc}.{hint}") from None
+
+
+def enlarge_receive_buffer(bus: can.BusABC, size: int = 8 << 20) -> int:
+    """Best effort: a larger kernel receive buffer, so a listener that falls behind drops nothing.
+
+    python-can has no API for this, so it reaches for the socket of the two interfaces
+    that have one (socketcan, udp_multicast). SO_RCVBUFFORCE passes net.core.rmem_max
+    when privileged. Returns the buffer size obtained (0 if unknown).
+    """
+    sock = getattr(bus, "socket", None) or getattr(getattr(bus, "_multicast", None), "_socket", None)
+    if not isinstance(sock, socket.socket):
+        return 0
+    for opt in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        if opt is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, opt, size)
+            break
+        except OSError:
+            continue
+    return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))

@@ -50,6 +50,12 @@ def run_checks(sc: Scenario, metrics: dict[str, Any]) -> list[Check]:
             frames["repeated"] == 0 and frames["wrong_sequence"] == 0,
             f"{frames['repeated']} repeated, {frames['wrong_sequence']} out of sequence",
         ),
+        Check(
+            "frame_log",
+            frames.get("logged", 0) > 0 and frames.get("log_gaps", 0) == 0 and frames.get("log_errors", 0) == 0,
+            f"{frames.get('logged', 0)} frames logged, {frames.get('log_gaps', 0)} counter gaps, "
+            f"{frames.get('log_errors', 0)} undecodable",
+        ),
     ]
     if tm.max_latency_p99_us is not None:
         p99 = timing["latency_us"]["p99"]

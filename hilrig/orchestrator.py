@@ -25,8 +25,9 @@ import can
 from hilrig import rundir
 from hilrig.bus import BusChoice
 from hilrig.checks import Check, run_checks
-from hilrig.errors import HilrigError
+from hilrig.errors import HilrigError, ProtocolError
 from hilrig.metrics import tracking_metrics
+from hilrig.protocol import Codec, E2EStatus
 from hilrig.protocol.busload import bus_load
 from hilrig.scenario import Scenario, build_controller, load_scenario
 from hilrig.trace import Trace
@@ -221,7 +222,7 @@ class Orchestrator:
             "wall_time_s": elapsed,
             "interrupted": interrupted,
         }
-        metrics["frames"]["logged"] = _count_frames(self.out / FRAME_LOG)
+        metrics["frames"].update(audit_frame_log(self.out / FRAME_LOG))
         checks = run_checks(sc, {**metrics, "controller": ctl})
         metrics["checks"] = [c.as_dict() for c in checks]
         metrics["passed"] = all(c.passed for c in checks) and not interrupted
@@ -242,13 +243,25 @@ def _read_json(path: Path, default: dict[str, Any]) -> dict[str, Any]:
         return default
 
 
-def _count_frames(path: Path) -> int:
+def audit_frame_log(path: Path) -> dict[str, int]:
+    """Decode a frame log with the DBC and check every counter, as a third party would."""
+    out = {"logged": 0, "log_gaps": 0, "log_errors": 0}
     if not path.exists():
-        return 0
+        return out
+    codec = Codec()
     try:
-        return sum(1 for _ in can.LogReader(str(path)))
+        for msg in can.LogReader(str(path)):
+            out["logged"] += 1
+            try:
+                f = codec.decode(msg)
+            except ProtocolError:
+                out["log_errors"] += 1
+                continue
+            if f.status not in (E2EStatus.OK, E2EStatus.INITIAL, E2EStatus.UNPROTECTED):
+                out["log_gaps"] += 1
     except (OSError, ValueError):
-        return 0
+        out["log_errors"] += 1
+    return out
 
 
 def print_summary(m: dict[str, Any], checks: list[Check], out: Path) -> None:

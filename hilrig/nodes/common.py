@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import json
 import os
@@ -107,7 +106,7 @@ def realtime_setup(cpu: int | None = None) -> str:
     SCHED_FIFO was tried and made things worse here: on loopback UDP, frames are
     delivered in softirq context, which spinning real-time processes starve (a 23 ms
     stall was seen). So the loop stays SCHED_OTHER; pinning the plant and the controller
-    to different CPUs, and the logger's lower priority, keep them from preempting each other.
+    to different CPUs keeps them from preempting each other.
     Returns a description of what was obtained, which the run reports.
     """
     gc.collect()
@@ -120,9 +119,3 @@ def realtime_setup(cpu: int | None = None) -> str:
             os.sched_setaffinity(0, {cpus[cpu % len(cpus)]})
             got += f", pinned to CPU {cpus[cpu % len(cpus)]}"
     return got
-
-
-def background_setup() -> None:
-    """For nodes off the control path (the logger): yield the CPU to the loop."""
-    with contextlib.suppress(OSError):
-        os.nice(10)

@@ -101,7 +101,7 @@ class ControllerNode:
         while True:
             t = now()
             self.hb.poll(t)
-            timeout = min(tm.heartbeat_s, peer_timeout / 4)
+            timeout = min(tm.heartbeat_s, peer_timeout / 12)
             if self.mode == REALTIME and last_sensor is not None:
                 # Sleep until shortly before the next sensor frame is due, then poll for it.
                 to_spin = last_sensor + dt - tm.spin_s - t
@@ -199,5 +199,8 @@ def run_controller(
     announce_ready("controller")
     try:
         return node.run()
+    except KeyboardInterrupt:
+        node.outcome = "interrupted"
+        raise
     finally:
         node.close()

@@ -6,16 +6,16 @@ from pathlib import Path
 
 import can
 
-from hilrig.bus import BusConfig, open_bus
-from hilrig.nodes.common import STOP, announce_ready, background_setup
+from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
+from hilrig.nodes.common import STOP, announce_ready
 
 RIG_CONTROL_ID = 0x080
 
 
 def run_logger(bus_cfg: BusConfig, path: Path, stop_on_rig_stop: bool = True) -> int:
     """Log until a RigControl STOP frame (the plant's end of run) or a signal; always flush."""
-    background_setup()
     bus = open_bus(bus_cfg)
+    enlarge_receive_buffer(bus)
     writer = can.Logger(str(path))
     count = 0
     announce_ready("logger")

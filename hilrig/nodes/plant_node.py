@@ -273,5 +273,8 @@ def run_plant(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, step
     announce_ready("plant")
     try:
         return node.run()
+    except KeyboardInterrupt:
+        node.outcome = "interrupted"
+        raise
     finally:
         node.close()

@@ -1,0 +1,49 @@
+"""Helpers for tests that run hilrig as real processes on real buses."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from hilrig.paths import CONFIG_DIR
+
+PAPER = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
+# A multicast group is shared by every process on the host: each test gets its own port.
+_ports = itertools.count(46000 + (os.getpid() % 500) * 20)
+
+
+def udp_bus_config(tmp_path: Path) -> Path:
+    """A udp_multicast bus YAML on a port no other test uses."""
+    port = next(_ports)
+    path = tmp_path / "bus.yaml"
+    path.write_text(
+        yaml.safe_dump({"interface": "udp_multicast", "channel": "239.74.163.9", "options": {"port": port}})
+    )
+    return path
+
+
+def hilrig_argv(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hilrig", *args]
+
+
+def run_hilrig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(hilrig_argv(*args), capture_output=True, text=True, timeout=timeout)
+
+
+def short_scenario(tmp_path: Path, **overrides: object) -> Path:
+    """The paper scenario with overrides, written next to the test's files."""
+    data = yaml.safe_load(PAPER.read_text())
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    data["controller"] = str(CONFIG_DIR / "controllers" / f"{data['controller']}.yaml")
+    p = tmp_path / "scenario.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p

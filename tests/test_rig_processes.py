@@ -1,0 +1,124 @@
+"""Node processes: a dead peer is detected, Ctrl-C and SIGTERM stop everything, nothing is lost."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+from pathlib import Path
+
+import can
+import pytest
+import yaml
+from helpers import PAPER, hilrig_argv
+
+from hilrig.bus import BusConfig, open_bus
+from hilrig.protocol import Codec
+
+PERIOD_MS = 10.0
+
+
+def wait_for_frame(bus_yaml: Path, name: str, min_step: int = 5, timeout: float = 30.0) -> None:
+    """Listen on the test's bus until a *name* frame of step >= min_step passes: the rig is live."""
+    codec = Codec()
+    frame_id = codec.frame_id(name)
+    with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
+        while True:
+            msg = bus.recv(timeout)
+            assert msg is not None, f"no {name} frame within {timeout} s"
+            if msg.arbitration_id == frame_id and codec.decode(msg, check_sequence=False)["Step"] >= min_step:
+                return
+
+
+def start(args: list[str], **kw) -> subprocess.Popen[str]:
+    return subprocess.Popen(hilrig_argv(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def processes_in_group(pgid: int) -> list[int]:
+    found = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                found.append(int(d.name))
+    return found
+
+
+@pytest.fixture
+def nodes(tmp_path, udp_bus):
+    procs: list[subprocess.Popen[str]] = []
+
+    def launch(role: str, *extra: str) -> subprocess.Popen[str]:
+        p = start([role, str(PAPER), "--bus", str(udp_bus), "--out", str(tmp_path / role), *extra])
+        procs.append(p)
+        assert p.stdout is not None and p.stdout.readline().strip() == f"READY {role}"
+        return p
+
+    yield launch
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+
+
+def test_killing_the_controller_is_detected_by_the_plant_within_three_periods(tmp_path, udp_bus, nodes):
+    controller = nodes("controller")
+    plant = nodes("plant", "--mode", "realtime")
+    wait_for_frame(udp_bus, "ServoCommand")
+    controller.send_signal(signal.SIGKILL)
+    _, err = plant.communicate(timeout=30)
+    assert plant.returncode == 3, err
+    m = re.search(r"controller lost: (\d+) sensor frames unanswered, no valid servo command for (\d+) ms", err)
+    assert m, err
+    assert int(m.group(1)) == 3
+    report = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert report["outcome"] == "controller_lost"
+    assert (tmp_path / "plant" / "trace.csv").exists(), "the trace up to the loss is kept"
+    print(f"plant detected the loss after {m.group(2)} ms")
+
+
+def test_killing_the_plant_is_detected_by_the_controller_within_three_periods(tmp_path, udp_bus, nodes):
+    controller = nodes("controller")
+    plant = nodes("plant", "--mode", "realtime")
+    wait_for_frame(udp_bus, "ServoCommand")
+    plant.send_signal(signal.SIGKILL)
+    _, err = controller.communicate(timeout=30)
+    assert controller.returncode == 3, err
+    m = re.search(r"plant lost: no sensor frame for (\d+) ms", err)
+    assert m, err
+    gap = int(m.group(1))
+    # Declared at 3 missed periods; the remainder is the poll step (a quarter period) and wake-up.
+    assert 3 * PERIOD_MS <= gap <= 4 * PERIOD_MS, err
+
+
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bus, how):
+    out = tmp_path / "run"
+    run = start(
+        ["run", str(PAPER), "--mode", "realtime", "--bus", str(udp_bus), "--out", str(out), "--quiet"],
+        start_new_session=True,
+    )
+    try:
+        wait_for_frame(udp_bus, "ServoCommand")
+        if how == "ctrl-c":
+            os.killpg(run.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole group
+        else:
+            run.send_signal(signal.SIGTERM)  # only the parent: it must stop its children
+        _, err = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+    assert run.returncode == 130, err
+    assert processes_in_group(run.pid) == [], "a node outlived hilrig run"
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["interrupted"] is True and m["passed"] is False
+    assert m["timing"]["cycles"] > 0
+    frames = list(can.LogReader(str(out / "frames.log")))
+    assert len(frames) > 0, "the frame log was flushed"
+    assert (out / "trace.csv").exists()

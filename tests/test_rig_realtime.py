@@ -1,0 +1,52 @@
+"""Real-time runs: the timing checks pass, and fail when the controller is too slow for the deadline.
+
+The scenario here uses a 4 ms deadline so that the test measures the mechanism, not how
+noisy the shared CI machine is; the paper scenario's 2 ms figure is measured by
+tools/bench/rig_timing.py and reported in its output.
+"""
+
+import json
+
+from helpers import run_hilrig, short_scenario
+
+
+def realtime_run(tmp_path, udp_bus, slow_ms: float):
+    sc = short_scenario(
+        tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": 0}, acceptance={"max_rmse_after_10s_deg": None}
+    )
+    out = tmp_path / "run"
+    r = run_hilrig(
+        "run",
+        str(sc),
+        "--mode",
+        "realtime",
+        "--duration",
+        "3",
+        "--bus",
+        str(udp_bus),
+        "--out",
+        str(out),
+        "--slow-ms",
+        str(slow_ms),
+        "--quiet",
+        timeout=120,
+    )
+    return r, json.loads((out / "metrics.json").read_text())
+
+
+def test_realtime_checks_pass(tmp_path, udp_bus):
+    r, m = realtime_run(tmp_path, udp_bus, 0.0)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert m["timing"]["deadline_misses"] == 0
+    assert m["timing"]["cycles"] == 300
+    period = m["timing"]["period_us"]
+    assert 9000 < period["p50"] < 11000
+
+
+def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
+    r, m = realtime_run(tmp_path, udp_bus, 6.0)
+    assert r.returncode == 1
+    assert m["timing"]["deadline_misses"] > 0
+    check = {c["name"]: c for c in m["checks"]}["deadline_misses"]
+    assert check["passed"] is False
+    assert "FAIL] deadline_misses" in r.stdout
