@@ -97,6 +97,19 @@ def test_killing_the_plant_is_detected_by_the_controller_within_three_periods(tm
     assert 3 * PERIOD_MS <= gap <= 4 * PERIOD_MS, err
 
 
+def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_both_nodes(tmp_path, udp_bus, nodes):
+    controller = nodes("controller")
+    plant = nodes("plant", "--mode", "realtime")
+    wait_for_frame(udp_bus, "ServoCommand")
+    r = subprocess.run(hilrig_argv("estop", "--bus", str(udp_bus)), capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "emergency stop sent" in r.stdout
+    assert plant.wait(timeout=30) == 4
+    assert controller.wait(timeout=30) == 4
+    report = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert report["outcome"] == "emergency_stop"
+    assert any(e.startswith("emergency stop at step") for e in report["events"])
+
+
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bus, how):
     out = tmp_path / "run"

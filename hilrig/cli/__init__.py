@@ -16,6 +16,8 @@ SUBCOMMANDS: dict[str, str] = {
     "plant": "hilrig.cli.plant",
     "controller": "hilrig.cli.controller",
     "log": "hilrig.cli.log",
+    "arm": "hilrig.cli.arm",
+    "estop": "hilrig.cli.estop",
 }
 
 

@@ -145,6 +145,7 @@ class PlantNode:
         failsafe_pos = sc.servo.failsafe if sc.servo.failsafe is not None else sc.servo.initial
         wait = tm.deadline_s if realtime else tm.lockstep_timeout_s
         unanswered = 0
+        sent_at: dict[int, float] = {}
         applied = sc.servo.initial
         self.scheduling = realtime_setup(cpu=0 if realtime else None)
         self.wait_for_controller()
@@ -171,6 +172,7 @@ class PlantNode:
             )
             bus.send(codec.encode("Sensor", {"Status": 0, "Step": step, "YawAngle": s.angle, "YawRate": s.rate}))
             t_sent = now()
+            sent_at[step] = t_sent
             cmd = None
             estop = False
             spin_until = t_sent + tm.spin_s if realtime else 0.0
@@ -190,8 +192,14 @@ class PlantNode:
                     if f["Step"] == step:
                         cmd = float(f["Command"])
                         self.latency.add(now() - t_sent)
+                        del sent_at[step]
                     else:
+                        # A late answer to an earlier step: it counts in the latency figures too,
+                        # or they would describe only the commands that made their deadline.
                         self.frames.stale += 1
+                        earlier = sent_at.pop(int(f["Step"]), None)
+                        if earlier is not None:
+                            self.latency.add(now() - earlier)
                 elif f.name == "RigControl" and f["Command"] == ESTOP:
                     estop = True
                     break

@@ -1,0 +1,29 @@
+"""`hilrig arm` / the explicit arm step on a real rig: the controller commands nothing before it."""
+
+from __future__ import annotations
+
+import argparse
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("arm", help="arm the controller on a real rig (the plant emulator arms by itself)")
+    add_bus_args(p)
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime")
+    p.add_argument("--disarm", action="store_true", help="disarm instead: the controller stops commanding")
+    p.add_argument("--yes", action="store_true", help="confirm: the servo may move once armed")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.errors import HilrigError
+    from hilrig.nodes.common import ARM, DISARM
+    from hilrig.rigcontrol import send_rig_command
+
+    choice = resolve_bus(args)
+    if not args.disarm and not args.yes:
+        raise HilrigError("arming lets the controller move the servo: repeat with --yes to confirm")
+    send_rig_command(choice.config, DISARM if args.disarm else ARM, args.mode)
+    print(f"hilrig arm: {'disarm' if args.disarm else 'arm'} sent on {choice.config.interface}")
+    return 0

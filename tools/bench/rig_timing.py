@@ -1,0 +1,138 @@
+"""Benchmark: the rig's timing against the bare bus it runs on, measured in the same run.
+
+Figures (medians, p99, max):
+  baseline  a raw python-can round trip between two processes on the same bus (echo);
+  realtime  the paper scenario in real time at 100 Hz: sensor-to-command latency, jitter,
+            deadline misses against the scenario's 2 ms deadline;
+  lockstep  the paper scenario in lockstep: cycles per second;
+  offline   `hilrig sim` of the same scenario: wall time.
+Ratios are against the baseline of this run, because the machine is shared and noisy.
+
+    .venv/bin/python tools/bench/rig_timing.py [--duration 60] [--bus configs/buses/...yaml]
+Writes docs/generated/bench_rig_timing.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import can
+import yaml
+
+from hilrig.bus import BusConfig, load_bus_config, open_bus, pick_bus
+from hilrig.paths import CONFIG_DIR, PROJECT_DIR
+
+SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
+
+
+def echo(bus_json: str, n: int) -> None:
+    with open_bus(BusConfig.model_validate_json(bus_json)) as bus:
+        print("READY", flush=True)
+        for _ in range(n):
+            msg = bus.recv(10.0)
+            if msg is None:
+                return
+            if msg.arbitration_id == 0x1:
+                bus.send(can.Message(arbitration_id=0x2, data=msg.data, is_extended_id=False))
+
+
+def baseline_round_trip(cfg: BusConfig, n: int = 2000) -> dict[str, float]:
+    child = subprocess.Popen([sys.executable, __file__, "--echo", cfg.model_dump_json(), str(2 * n + 100)],
+                             stdout=subprocess.PIPE, text=True)
+    assert child.stdout is not None and child.stdout.readline().strip() == "READY"
+    rtts = []
+    with open_bus(cfg) as bus:
+        for i in range(n):
+            t0 = time.perf_counter()
+            bus.send(can.Message(arbitration_id=0x1, data=i.to_bytes(4, "little"), is_extended_id=False))
+            while True:
+                msg = bus.recv(1.0)
+                if msg is None or msg.arbitration_id == 0x2:
+                    break
+            rtts.append(time.perf_counter() - t0)
+            time.sleep(0.001)  # paced like a control loop, not a flood
+    child.kill()
+    child.wait()
+    rtts.sort()
+    return {"p50_us": statistics.median(rtts) * 1e6, "p99_us": rtts[int(0.99 * len(rtts))] * 1e6,
+            "max_us": rtts[-1] * 1e6, "count": len(rtts)}
+
+
+def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "hilrig", "run", str(SCENARIO), "--mode", mode, "--bus", str(bus_yaml),
+                    "--duration", str(duration), "--out", str(out), "--quiet"], check=False, capture_output=True)
+    wall = time.perf_counter() - t0
+    m = json.loads((out / "metrics.json").read_text())
+    return {"wall_s": wall, "cycles": m["timing"]["cycles"], "latency_us": m["timing"]["latency_us"],
+            "jitter_us": m["timing"]["jitter_us"], "deadline_misses": m["timing"]["deadline_misses"],
+            "frames_lost": m["frames"]["lost"], "passed": m["passed"]}
+
+
+def offline() -> dict:
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "hilrig", "sim", str(SCENARIO), "--no-figure", "--out",
+                        tempfile.mkdtemp()], check=True, capture_output=True)
+        times.append(time.perf_counter() - t0)
+    from hilrig.scenario import build_controller, load_scenario
+    from hilrig.simulation import simulate
+
+    sc = load_scenario(SCENARIO)
+    inner = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        simulate(sc, build_controller(sc))
+        inner.append(time.perf_counter() - t0)
+    return {"process_wall_s_median": statistics.median(times), "loop_s_median": statistics.median(inner)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--bus", help="bus YAML (default: the best bus here)")
+    ap.add_argument("--echo", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--out", default=str(PROJECT_DIR / "docs" / "generated" / "bench_rig_timing.json"))
+    args = ap.parse_args()
+    if args.echo:
+        echo(args.echo[0], int(args.echo[1]))
+        return
+    cfg = load_bus_config(args.bus) if args.bus else pick_bus().config
+    with tempfile.TemporaryDirectory() as tmp:
+        bus_yaml = Path(tmp) / "bus.yaml"
+        bus_yaml.write_text(yaml.safe_dump(cfg.model_dump(mode="json")))
+        base = baseline_round_trip(cfg)
+        rt = rig("realtime", bus_yaml, args.duration, Path(tmp) / "rt")
+        ls = rig("lockstep", bus_yaml, 60.0, Path(tmp) / "ls")
+    off = offline()
+    res = {"bus": cfg.model_dump(mode="json"), "baseline_round_trip": base, "realtime": rt, "lockstep": ls,
+           "offline": off, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+    res["ratios"] = {
+        "realtime_latency_p50_over_raw_rtt_p50": rt["latency_us"]["p50"] / base["p50_us"],
+        "lockstep_speedup_over_real_time": 60.0 / ls["wall_s"],
+    }
+    print(f"bus: {cfg.interface} {cfg.channel}")
+    print(f"baseline raw round trip      p50 {base['p50_us']:7.0f} us  p99 {base['p99_us']:7.0f} us  "
+          f"max {base['max_us']:7.0f} us")
+    lat = rt["latency_us"]
+    print(f"real time {args.duration:g} s at 100 Hz    p50 {lat['p50']:7.0f} us  p99 {lat['p99']:7.0f} us  "
+          f"max {lat['max']:7.0f} us  deadline misses {rt['deadline_misses']}  jitter p99 {rt['jitter_us']['p99']:.0f} us")
+    print(f"  rig latency / raw round trip (p50): {res['ratios']['realtime_latency_p50_over_raw_rtt_p50']:.2f}")
+    print(f"lockstep 60 s                {ls['wall_s']:.1f} s wall, {res['ratios']['lockstep_speedup_over_real_time']:.1f}x"
+          " faster than real time")
+    print(f"offline 60 s                 {off['loop_s_median'] * 1000:.0f} ms loop, "
+          f"{off['process_wall_s_median']:.2f} s whole process (median of 5)")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
