@@ -48,7 +48,8 @@ def run_checks(sc: Scenario, metrics: dict[str, Any]) -> list[Check]:
         Check(
             "sequence",
             frames["repeated"] == 0 and frames["wrong_sequence"] == 0,
-            f"{frames['repeated']} repeated, {frames['wrong_sequence']} out of sequence",
+            f"{frames['repeated']} repeated, {frames['wrong_sequence']} out of sequence"
+            + "".join(f"; {k} x{v}" for k, v in frames.get("anomalies", {}).items()),
         ),
         Check(
             "frame_log",

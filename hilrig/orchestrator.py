@@ -25,10 +25,12 @@ import can
 from hilrig import rundir
 from hilrig.bus import BusChoice
 from hilrig.checks import Check, run_checks
+from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError, ProtocolError
 from hilrig.metrics import tracking_metrics
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.protocol.busload import bus_load
+from hilrig.recorder import ViewerSpec
 from hilrig.scenario import Scenario, build_controller, load_scenario
 from hilrig.trace import Trace
 
@@ -49,6 +51,8 @@ class RunOptions:
     junit: Path | None = None
     slow_ms: float = 0.0
     quiet: bool = False
+    viewer: ViewerSpec = field(default_factory=ViewerSpec)
+    monitor: bool = True
 
 
 @dataclass
@@ -135,13 +139,22 @@ class Orchestrator:
         t0 = time.monotonic()
         codes: dict[str, int | None] = {}
         try:
-            self._spawn("logger", ["log", str(self.out / FRAME_LOG)]).wait_ready(sc.timing.startup_timeout_s)
             ctl_args = ["controller", scen, "--out", str(self.out)]
             if o.controller:
                 ctl_args += ["--controller", o.controller]
             if o.slow_ms:
                 ctl_args += ["--slow-ms", str(o.slow_ms)]
-            self._spawn("controller", ctl_args).wait_ready(sc.timing.startup_timeout_s)
+            # Logger and controller start together; the plant only once both listen.
+            background = ["--background"] if o.mode == "realtime" else []
+            starting = [
+                self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background]),
+                self._spawn("controller", ctl_args),
+            ]
+            if o.monitor:
+                mon_args = ["monitor", "--out", str(self.out), "--scenario", scen, *viewer_argv(o.viewer), *background]
+                starting.append(self._spawn("monitor", mon_args))
+            for node in starting:
+                node.wait_ready(sc.timing.startup_timeout_s)
             plant_args = ["plant", scen, "--mode", o.mode, "--out", str(self.out)]
             if o.duration is not None:
                 plant_args += ["--duration", str(o.duration)]
@@ -223,6 +236,11 @@ class Orchestrator:
             "interrupted": interrupted,
         }
         metrics["frames"].update(audit_frame_log(self.out / FRAME_LOG))
+        anomalies: dict[str, int] = {}
+        for node, counts in (("plant", pf), ("controller", cf)):
+            for key, n in counts.get("anomalies", {}).items():
+                anomalies[f"{node} saw {key}"] = n
+        metrics["frames"]["anomalies"] = anomalies
         checks = run_checks(sc, {**metrics, "controller": ctl})
         metrics["checks"] = [c.as_dict() for c in checks]
         metrics["passed"] = all(c.passed for c in checks) and not interrupted

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy import signal
 
 from firmware_model.config import StrictModel
 
@@ -52,6 +51,8 @@ def command_at(cfg: ReferenceConfig, t: np.ndarray) -> np.ndarray:
 
 def sample_reference(cfg: ReferenceConfig, sample_time: float, n: int) -> Reference:
     """phi_d and its rate at the n sample instants k Ts, k = 0 .. n-1."""
+    from scipy import signal  # imported here: the nodes start faster without scipy
+
     a = cfg.filter_pole
     ad, bd, _, _, _ = signal.cont2discrete(
         (np.array([[-a]]), np.array([[a]]), np.array([[1.0]]), np.array([[0.0]])), sample_time, method="zoh"

@@ -103,7 +103,14 @@ def departures() -> str:
     return "\n".join(rows)
 
 
+def robustness() -> str:
+    import robustness_sweep  # the sibling script in tools/
+
+    return robustness_sweep.table({c: robustness_sweep.sweep(c) for c in ("enhanced_mfac", "baseline_mfac", "pid")})
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "robustness": robustness,
     "comparison": comparison,
     "literal-vs-default": literal_vs_default,
     "departures": departures,

@@ -34,30 +34,37 @@ def sweep(controller: str) -> dict[str, float]:
     return {name: run_case(controller, scenario_overrides=ov)["rmse_after_10s_deg"] for name, ov in cases()}
 
 
+def worst_ratio(results: dict[str, float]) -> float:
+    return max(results.values()) / results["nominal"]
+
+
+def table(results: dict[str, dict[str, float]]) -> str:
+    controllers = list(results)
+    lines = ["| case | " + " | ".join(controllers) + " |", "|---|" + "---|" * len(controllers)]
+    for n, _ in cases():
+        cells = [f"{results[c][n]:.4f} ({results[c][n] / results[c]['nominal']:.2f}x)" for c in controllers]
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| **worst / nominal** | " + " | ".join(f"**{worst_ratio(results[c]):.2f}x**" for c in controllers) + " |"
+    )
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", nargs="+", default=["enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid"])
     ap.add_argument("--out", default=str(PROJECT_DIR / "docs" / "generated"))
     args = ap.parse_args()
     results = {c: sweep(c) for c in args.controllers}
-    names = [n for n, _ in cases()]
-    lines = ["| case | " + " | ".join(args.controllers) + " |", "|---|" + "---|" * len(args.controllers)]
-    for n in names:
-        cells = []
-        for c in args.controllers:
-            v, nom = results[c][n], results[c]["nominal"]
-            cells.append(f"{v:.4f} ({v / nom:.2f}x)")
-        lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    worst = {c: max(r.values()) / r["nominal"] for c, r in results.items()}
-    lines.append("| **worst / nominal** | " + " | ".join(f"**{worst[c]:.2f}x**" for c in args.controllers) + " |")
-    table = "\n".join(lines)
+    worst = {c: worst_ratio(r) for c, r in results.items()}
+    text = table(results)
     print("RMS yaw error after 10 s, deg (ratio to the controller's own nominal):\n")
-    print(table)
+    print(text)
     verdict = {c: worst[c] <= LIMIT_FACTOR for c in args.controllers}
     print(f"\nwithin {LIMIT_FACTOR:g}x of nominal in every case: {verdict}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "robustness.md").write_text(table + "\n")
+    (out / "robustness.md").write_text(text + "\n")
     (out / "robustness.json").write_text(json.dumps(results, indent=2) + "\n")
 
 

@@ -18,6 +18,12 @@ SUBCOMMANDS: dict[str, str] = {
     "log": "hilrig.cli.log",
     "arm": "hilrig.cli.arm",
     "estop": "hilrig.cli.estop",
+    "vcan": "hilrig.cli.vcan",
+    "decode": "hilrig.cli.decode",
+    "doctor": "hilrig.cli.doctor",
+    "monitor": "hilrig.cli.monitor",
+    "view": "hilrig.cli.view",
+    "report": "hilrig.cli.report",
 }
 
 

@@ -13,6 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="frame log; the suffix picks the format (.log, .asc, .blf)")
     add_bus_args(p)
     p.add_argument("--forever", action="store_true", help="do not stop at the plant's end-of-run frame")
+    p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
     p.set_defaults(func=run)
 
 
@@ -21,4 +22,8 @@ def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.logger_node import run_logger
 
     install_signal_handlers()
+    if args.background:
+        from hilrig.nodes.common import background_setup
+
+        background_setup()
     return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever)

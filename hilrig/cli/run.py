@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,6 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--junit", help="also write the checks as JUnit XML")
     p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: slow the controller by this much")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--no-monitor", action="store_true", help="do not start the Rerun monitor node")
+    add_viewer_args(p, default="auto")
     p.set_defaults(func=run)
 
 
@@ -39,5 +42,7 @@ def run(args: argparse.Namespace) -> int:
         junit=Path(args.junit) if args.junit else None,
         slow_ms=args.slow_ms,
         quiet=args.quiet,
+        viewer=viewer_spec(args),
+        monitor=not args.no_monitor,
     )
     return Orchestrator(opts).run()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import os
@@ -58,11 +59,16 @@ class FrameCounters:
     undecodable: int = 0
     stale: int = 0
     by_name: dict[str, int] = field(default_factory=dict)
+    #: "Message:STATUS" -> count, for every frame whose E2E status was not OK.
+    anomalies: dict[str, int] = field(default_factory=dict)
 
     def count(self, f: Frame) -> None:
         self.received += 1
         self.by_name[f.name] = self.by_name.get(f.name, 0) + 1
         self.lost += f.lost
+        if f.status not in (E2EStatus.OK, E2EStatus.INITIAL):
+            key = f"{f.name}:{f.status.value}"
+            self.anomalies[key] = self.anomalies.get(key, 0) + 1
         if f.status is E2EStatus.REPEATED:
             self.repeated += 1
         elif f.status is E2EStatus.WRONGSEQUENCE:
@@ -119,3 +125,13 @@ def realtime_setup(cpu: int | None = None) -> str:
             os.sched_setaffinity(0, {cpus[cpu % len(cpus)]})
             got += f", pinned to CPU {cpus[cpu % len(cpus)]}"
     return got
+
+
+def background_setup() -> None:
+    """For listen-only nodes in a real-time run: lower priority, so the loop's processes come first.
+
+    Threads created afterwards (Rerun's) inherit it. Their large receive buffers absorb
+    the bursts they then fall behind by.
+    """
+    with contextlib.suppress(OSError):
+        os.nice(10)

@@ -44,8 +44,9 @@ def echo(bus_json: str, n: int) -> None:
 
 
 def baseline_round_trip(cfg: BusConfig, n: int = 2000) -> dict[str, float]:
-    child = subprocess.Popen([sys.executable, __file__, "--echo", cfg.model_dump_json(), str(2 * n + 100)],
-                             stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen(
+        [sys.executable, __file__, "--echo", cfg.model_dump_json(), str(2 * n + 100)], stdout=subprocess.PIPE, text=True
+    )
     assert child.stdout is not None and child.stdout.readline().strip() == "READY"
     rtts = []
     with open_bus(cfg) as bus:
@@ -61,27 +62,58 @@ def baseline_round_trip(cfg: BusConfig, n: int = 2000) -> dict[str, float]:
     child.kill()
     child.wait()
     rtts.sort()
-    return {"p50_us": statistics.median(rtts) * 1e6, "p99_us": rtts[int(0.99 * len(rtts))] * 1e6,
-            "max_us": rtts[-1] * 1e6, "count": len(rtts)}
+    return {
+        "p50_us": statistics.median(rtts) * 1e6,
+        "p99_us": rtts[int(0.99 * len(rtts))] * 1e6,
+        "max_us": rtts[-1] * 1e6,
+        "count": len(rtts),
+    }
 
 
 def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "hilrig", "run", str(SCENARIO), "--mode", mode, "--bus", str(bus_yaml),
-                    "--duration", str(duration), "--out", str(out), "--quiet"], check=False, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hilrig",
+            "run",
+            str(SCENARIO),
+            "--mode",
+            mode,
+            "--bus",
+            str(bus_yaml),
+            "--duration",
+            str(duration),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        check=False,
+        capture_output=True,
+    )
     wall = time.perf_counter() - t0
     m = json.loads((out / "metrics.json").read_text())
-    return {"wall_s": wall, "cycles": m["timing"]["cycles"], "latency_us": m["timing"]["latency_us"],
-            "jitter_us": m["timing"]["jitter_us"], "deadline_misses": m["timing"]["deadline_misses"],
-            "frames_lost": m["frames"]["lost"], "passed": m["passed"]}
+    return {
+        "wall_s": wall,
+        "cycles": m["timing"]["cycles"],
+        "latency_us": m["timing"]["latency_us"],
+        "jitter_us": m["timing"]["jitter_us"],
+        "deadline_misses": m["timing"]["deadline_misses"],
+        "frames_lost": m["frames"]["lost"],
+        "passed": m["passed"],
+    }
 
 
 def offline() -> dict:
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "hilrig", "sim", str(SCENARIO), "--no-figure", "--out",
-                        tempfile.mkdtemp()], check=True, capture_output=True)
+        subprocess.run(
+            [sys.executable, "-m", "hilrig", "sim", str(SCENARIO), "--no-figure", "--out", tempfile.mkdtemp()],
+            check=True,
+            capture_output=True,
+        )
         times.append(time.perf_counter() - t0)
     from hilrig.scenario import build_controller, load_scenario
     from hilrig.simulation import simulate
@@ -113,23 +145,37 @@ def main() -> None:
         rt = rig("realtime", bus_yaml, args.duration, Path(tmp) / "rt")
         ls = rig("lockstep", bus_yaml, 60.0, Path(tmp) / "ls")
     off = offline()
-    res = {"bus": cfg.model_dump(mode="json"), "baseline_round_trip": base, "realtime": rt, "lockstep": ls,
-           "offline": off, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+    res = {
+        "bus": cfg.model_dump(mode="json"),
+        "baseline_round_trip": base,
+        "realtime": rt,
+        "lockstep": ls,
+        "offline": off,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
     res["ratios"] = {
         "realtime_latency_p50_over_raw_rtt_p50": rt["latency_us"]["p50"] / base["p50_us"],
         "lockstep_speedup_over_real_time": 60.0 / ls["wall_s"],
     }
     print(f"bus: {cfg.interface} {cfg.channel}")
-    print(f"baseline raw round trip      p50 {base['p50_us']:7.0f} us  p99 {base['p99_us']:7.0f} us  "
-          f"max {base['max_us']:7.0f} us")
+    print(
+        f"baseline raw round trip      p50 {base['p50_us']:7.0f} us  p99 {base['p99_us']:7.0f} us  "
+        f"max {base['max_us']:7.0f} us"
+    )
     lat = rt["latency_us"]
-    print(f"real time {args.duration:g} s at 100 Hz    p50 {lat['p50']:7.0f} us  p99 {lat['p99']:7.0f} us  "
-          f"max {lat['max']:7.0f} us  deadline misses {rt['deadline_misses']}  jitter p99 {rt['jitter_us']['p99']:.0f} us")
+    print(
+        f"real time {args.duration:g} s at 100 Hz    p50 {lat['p50']:7.0f} us  p99 {lat['p99']:7.0f} us  "
+        f"max {lat['max']:7.0f} us  deadline misses {rt['deadline_misses']}  jitter p99 {rt['jitter_us']['p99']:.0f} us"
+    )
     print(f"  rig latency / raw round trip (p50): {res['ratios']['realtime_latency_p50_over_raw_rtt_p50']:.2f}")
-    print(f"lockstep 60 s                {ls['wall_s']:.1f} s wall, {res['ratios']['lockstep_speedup_over_real_time']:.1f}x"
-          " faster than real time")
-    print(f"offline 60 s                 {off['loop_s_median'] * 1000:.0f} ms loop, "
-          f"{off['process_wall_s_median']:.2f} s whole process (median of 5)")
+    print(
+        f"lockstep 60 s                {ls['wall_s']:.1f} s wall,"
+        f" {res['ratios']['lockstep_speedup_over_real_time']:.1f}x faster than real time"
+    )
+    print(
+        f"offline 60 s                 {off['loop_s_median'] * 1000:.0f} ms loop, "
+        f"{off['process_wall_s_median']:.2f} s whole process (median of 5)"
+    )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
 

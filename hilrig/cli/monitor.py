@@ -1,0 +1,41 @@
+"""`hilrig monitor`: a listen-only node that streams every frame to Rerun."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("monitor", help="listen-only: decode every frame and stream it to Rerun")
+    add_bus_args(p)
+    p.add_argument("--out", default=".", help="directory for recording.rrd")
+    p.add_argument("--scenario", help="scenario YAML, for the sample time and deadline")
+    p.add_argument("--sample-time", type=float, default=0.01, help="without --scenario")
+    p.add_argument("--forever", action="store_true", help="do not stop at the end-of-run frame")
+    add_viewer_args(p, default="auto")
+    p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.monitor_node import run_monitor
+
+    install_signal_handlers()
+    if args.background:
+        from hilrig.nodes.common import background_setup
+
+        background_setup()
+    dt, deadline = args.sample_time, None
+    if args.scenario:
+        from hilrig.scenario import load_scenario
+
+        sc = load_scenario(args.scenario)
+        dt, deadline = sc.sample_time, sc.timing.deadline_s
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return run_monitor(resolve_bus(args).config, out / "recording.rrd", viewer_spec(args), dt, deadline, args.forever)

@@ -1,0 +1,22 @@
+"""`hilrig report DIR [DIR ...]`: a figure per run and a markdown table that compares them."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("report", help="figures and a comparison table for run directories")
+    p.add_argument("runs", nargs="+", help="run directories (from hilrig run or hilrig sim)")
+    p.add_argument("--out", default="runs/report", help="directory for report.md and the figures")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.report import write_report
+
+    path = write_report([Path(r) for r in args.runs], Path(args.out))
+    print(path.read_text().split("\n\n")[1])
+    print(f"hilrig report: written to {path}")
+    return 0

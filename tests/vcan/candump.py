@@ -1,0 +1,125 @@
+"""Reading a `candump -L` capture and checking it against the DBC through cantools."""
+
+from __future__ import annotations
+
+import itertools
+import re
+import statistics
+from dataclasses import dataclass
+
+import cantools
+import e2e.p01
+
+from hilrig.protocol import DBC_PATH
+
+LINE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3,8})#([0-9A-Fa-f]*)$")
+
+
+@dataclass(frozen=True)
+class CapturedFrame:
+    t: float
+    interface: str
+    frame_id: int
+    data: bytes
+
+
+def read_capture(path) -> list[CapturedFrame]:
+    frames = []
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    for line in lines:
+        m = LINE.match(line.strip())
+        assert m, f"not a candump -L line: {line!r}"
+        frames.append(CapturedFrame(float(m[1]), m[2], int(m[3], 16), bytes.fromhex(m[4])))
+    return frames
+
+
+@dataclass
+class CaptureReport:
+    counts: dict[str, int]
+    median_interval_s: dict[str, float]
+    crc_failures: int
+    counter_breaks: int
+    out_of_range: list[str]
+    unknown_ids: set[int]
+
+
+def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
+    """Decode every frame with cantools and check E2E and ranges, independently of hilrig's codec."""
+    db = cantools.database.load_file(str(DBC_PATH))
+    by_id = {m.frame_id: m for m in db.messages}
+    times: dict[str, list[float]] = {}
+    last_counter: dict[int, int] = {}
+    crc_failures = counter_breaks = 0
+    out_of_range: list[str] = []
+    unknown: set[int] = set()
+    for f in frames:
+        msg = by_id.get(f.frame_id)
+        if msg is None:
+            unknown.add(f.frame_id)
+            continue
+        sig = msg.decode(f.data, decode_choices=False)
+        times.setdefault(msg.name, []).append(f.t)
+        names = {s.name for s in msg.signals}
+        if "CRC" in names and not e2e.p01.e2e_p01_check(bytearray(f.data), f.frame_id):
+            crc_failures += 1
+        if "Counter" in names:
+            modulo = 15 if msg.get_signal_by_name("Counter").length == 4 else 256
+            prev = last_counter.get(f.frame_id)
+            if prev is not None and (sig["Counter"] - prev) % modulo != 1:
+                counter_breaks += 1
+            last_counter[f.frame_id] = sig["Counter"]
+        for s in msg.signals:
+            v = sig[s.name]
+            if s.minimum is not None and not s.minimum <= v <= s.maximum:
+                out_of_range.append(f"{msg.name}.{s.name}={v}")
+    intervals = {
+        n: statistics.median([b - a for a, b in itertools.pairwise(ts)]) for n, ts in times.items() if len(ts) > 2
+    }
+    return CaptureReport(
+        {n: len(ts) for n, ts in times.items()}, intervals, crc_failures, counter_breaks, out_of_range, unknown
+    )
+
+
+PROBE = "7FF#"  # not in the DBC: a frame to see that candump is listening before the run starts
+
+
+class Candump:
+    """`candump -L IFACE` into a file, started only once it is seen to receive."""
+
+    def __init__(self, path, interface: str = "vcan0") -> None:
+        self.path, self.interface = path, interface
+
+    def __enter__(self) -> Candump:
+        import select
+        import subprocess
+        import threading
+
+        self._proc = subprocess.Popen(["candump", "-L", self.interface], stdout=subprocess.PIPE, text=True)
+        out = self._proc.stdout
+        assert out is not None
+        for _ in range(100):
+            subprocess.run(["cansend", self.interface, PROBE], check=True)
+            ready, _, _ = select.select([out], [], [], 0.2)
+            if ready and "7FF#" in out.readline():
+                break
+        else:
+            raise AssertionError("candump did not see the probe frame")
+        self._fh = open(self.path, "w")
+
+        def copy() -> None:
+            for line in out:
+                if " 7FF#" not in line:
+                    self._fh.write(line)
+
+        self._thread = threading.Thread(target=copy, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        self._proc.send_signal(signal.SIGINT)
+        self._proc.wait(timeout=10)
+        self._thread.join(timeout=10)
+        self._fh.close()

@@ -1,0 +1,145 @@
+"""The whole rig on SocketCAN vcan0, with the wire captured by candump and replayed by canplayer.
+
+Under the VM's emulation the machine is several times slower than the host, so these
+tests check the SocketCAN path and what is on the wire, not latency: the real-time
+scenario here runs at 20 Hz with a 40 ms deadline and no deadline-miss limit.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+from candump import Candump, check_capture, read_capture
+from helpers import hilrig_argv, short_scenario
+
+from hilrig.paths import CONFIG_DIR
+
+# Under emulation a run takes minutes (Python starts ~50x slower over 9p and TCG).
+pytestmark = [pytest.mark.vcan, pytest.mark.timeout(1800)]
+
+VCAN_BUS = CONFIG_DIR / "buses" / "vcan0.yaml"
+CONTROL_PATH = (
+    "Sensor",
+    "Reference",
+    "ServoCommand",
+    "ServoFeedback",
+    "PlantTelemetry",
+    "ControllerTelemetry",
+    "ControllerTelemetry2",
+)
+
+
+#: Python starts many times slower under emulation: the nodes get minutes to open their buses.
+STARTUP = {"startup_timeout_s": 600.0}
+
+
+def captured_run(
+    tmp_path: Path, mode: str, duration: float, timing: dict | None = None, **scenario: object
+) -> tuple[dict, Path]:
+    sc = short_scenario(
+        tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={**STARTUP, **(timing or {})}, **scenario
+    )
+    capture = tmp_path / f"candump-{mode}.log"
+    with Candump(capture):
+        r = subprocess.run(
+            hilrig_argv(
+                "run",
+                str(sc),
+                "--mode",
+                mode,
+                "--bus",
+                str(VCAN_BUS),
+                "--duration",
+                str(duration),
+                "--out",
+                str(tmp_path / mode),
+                "--quiet",
+                "--no-monitor",
+            ),
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+    assert r.returncode == 0, r.stdout + r.stderr
+    return json.loads((tmp_path / mode / "metrics.json").read_text()), capture
+
+
+@pytest.fixture(scope="module")
+def lockstep(vcan0, tmp_path_factory):
+    return captured_run(tmp_path_factory.mktemp("vcan-lockstep"), "lockstep", 10.0)
+
+
+@pytest.fixture(scope="module")
+def realtime(vcan0, tmp_path_factory):
+    # 20 Hz and no busy-polling: under emulation, 100 Hz with spinning processes starves the VM's two CPUs.
+    timing = {
+        "deadline_s": 0.04,
+        "max_deadline_misses": 100000,
+        "peer_timeout_periods": 20,
+        "watchdog_s": 1.0,
+        "spin_s": 0.0,
+    }
+    return captured_run(tmp_path_factory.mktemp("vcan-realtime"), "realtime", 10.0, timing=timing, sample_time=0.05)
+
+
+def test_lockstep_rig_on_socketcan(lockstep):
+    m, _ = lockstep
+    assert m["bus"]["interface"] == "socketcan" and m["bus"]["channel"] == "vcan0"
+    assert m["passed"] is True
+    assert m["timing"]["cycles"] == 1000
+    assert m["frames"]["lost"] == 0 and m["frames"]["crc_errors"] == 0
+
+
+def test_candump_capture_of_lockstep_decodes_with_the_dbc(lockstep):
+    m, capture = lockstep
+    rep = check_capture(read_capture(capture))
+    assert rep.unknown_ids == set()
+    assert rep.crc_failures == 0
+    assert rep.counter_breaks == 0
+    assert rep.out_of_range == []
+    for name in CONTROL_PATH:
+        assert rep.counts[name] == m["timing"]["cycles"], name
+
+
+def test_realtime_rig_on_socketcan_at_its_rate(realtime):
+    m, capture = realtime
+    assert m["bus"]["interface"] == "socketcan"
+    assert m["timing"]["cycles"] == 200
+    rep = check_capture(read_capture(capture))
+    assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
+    for name in ("Sensor", "ServoCommand", "PlantTelemetry"):
+        assert rep.median_interval_s[name] == pytest.approx(0.05, rel=0.2), name
+    # Heartbeats at their own 10 Hz.
+    assert rep.median_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
+
+
+def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path):
+    _, capture = realtime
+    out = tmp_path / "replayed.jsonl"
+    listener = subprocess.Popen(
+        hilrig_argv("decode", "--bus", str(VCAN_BUS), "--out", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert listener.stdout is not None and listener.stdout.readline().strip() == "READY decode"
+        subprocess.run(["canplayer", "-I", str(capture)], check=True, timeout=120)
+        listener.wait(timeout=60)  # it stops at the run's end-of-run frame
+    finally:
+        if listener.poll() is None:
+            listener.kill()
+    offline = subprocess.run(hilrig_argv("decode", str(capture)), capture_output=True, text=True, timeout=120)
+    assert offline.returncode == 0, offline.stderr
+
+    def strip(lines):
+        recs = [json.loads(x) for x in lines if x.strip()]
+        return [(r["name"], r["e2e"], r["signals"]) for r in recs]
+
+    live = strip(out.read_text().splitlines())
+    recorded = strip(offline.stdout.splitlines())
+    assert len(live) == len(recorded) > 1000
+    assert live == recorded
