@@ -84,7 +84,7 @@ def test_frame_log_decodes_with_counters_in_sequence(lockstep_run):
             bad.append((f.name, f.status))
         if f.name == "Sensor":
             steps.append(int(f["Step"]))
-    assert bad == []
+    assert bad == [], bad[:5]
     assert counts["Sensor"] == counts["Reference"] == counts["ServoCommand"] == 6000
     assert counts["ControllerTelemetry"] == counts["PlantTelemetry"] == 6000
     assert steps == [k & 0xFF for k in range(6000)]

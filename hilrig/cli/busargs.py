@@ -13,6 +13,18 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bus-json", help=argparse.SUPPRESS)  # a resolved config, passed from `hilrig run` to its nodes
 
 
+def add_background_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
+
+
+def apply_background(args: argparse.Namespace) -> None:
+    """A listen-only node of a real-time run yields the CPU to the control loop."""
+    if args.background:
+        from hilrig.nodes.common import background_setup
+
+        background_setup()
+
+
 def resolve_bus(args: argparse.Namespace) -> BusChoice:
     if getattr(args, "bus_json", None):
         return BusChoice(BusConfig.model_validate(json.loads(args.bus_json)), "given by hilrig run")

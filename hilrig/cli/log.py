@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_background_arg, add_bus_args, apply_background, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="frame log; the suffix picks the format (.log, .asc, .blf)")
     add_bus_args(p)
     p.add_argument("--forever", action="store_true", help="do not stop at the plant's end-of-run frame")
-    p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
+    add_background_arg(p)
     p.set_defaults(func=run)
 
 
@@ -22,8 +22,5 @@ def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.logger_node import run_logger
 
     install_signal_handlers()
-    if args.background:
-        from hilrig.nodes.common import background_setup
-
-        background_setup()
+    apply_background(args)
     return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_background_arg, add_bus_args, apply_background, resolve_bus
 from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sample-time", type=float, default=0.01, help="without --scenario")
     p.add_argument("--forever", action="store_true", help="do not stop at the end-of-run frame")
     add_viewer_args(p, default="auto")
-    p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
+    add_background_arg(p)
     p.set_defaults(func=run)
 
 
@@ -26,10 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.monitor_node import run_monitor
 
     install_signal_handlers()
-    if args.background:
-        from hilrig.nodes.common import background_setup
-
-        background_setup()
+    apply_background(args)
     dt, deadline = args.sample_time, None
     if args.scenario:
         from hilrig.scenario import load_scenario

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, Protocol
 
 import can
 
@@ -80,6 +80,26 @@ class FrameCounters:
         return dict(self.__dict__)
 
 
+class Node(Protocol):
+    outcome: str
+
+    def run(self) -> int: ...
+
+    def close(self) -> None: ...
+
+
+def run_node(node: Node, name: str) -> int:
+    """Announce *name* ready, run the node, and close it (flushing its reports) whatever happens."""
+    announce_ready(name)
+    try:
+        return node.run()
+    except KeyboardInterrupt:
+        node.outcome = "interrupted"
+        raise
+    finally:
+        node.close()
+
+
 class Heartbeat:
     """Sends this node's heartbeat every period, from inside the node's own loop."""
 
@@ -92,6 +112,12 @@ class Heartbeat:
         if now >= self._next:
             self.bus.send(self.codec.encode(self.name, {"State": self.state}))
             self._next = now + self.period
+
+    def stop(self) -> None:
+        """Send the last heartbeat, state STOPPED; a bus that has already failed is not an error here."""
+        self.state = HB_STOPPED
+        with contextlib.suppress(can.CanError):
+            self.poll(float("inf"))
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:

@@ -7,7 +7,6 @@ arms the rig, and stops on STOP or an emergency stop.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 from pathlib import Path
@@ -26,14 +25,13 @@ from hilrig.nodes.common import (
     EXIT_OK,
     HB_OPERATIONAL,
     HB_PREOPERATIONAL,
-    HB_STOPPED,
     REALTIME,
     STOP,
     FrameCounters,
     Heartbeat,
-    announce_ready,
     now,
     realtime_setup,
+    run_node,
     write_json,
 )
 from hilrig.protocol import Codec, Frame
@@ -69,9 +67,7 @@ class ControllerNode:
         self.scheduling = "SCHED_OTHER"
 
     def close(self) -> None:
-        self.hb.state = HB_STOPPED
-        with contextlib.suppress(can.CanError):
-            self.hb.poll(float("inf"))
+        self.hb.stop()
         self.bus.shutdown()
         if self.out is not None:
             write_json(self.out / "controller.json", self.report())
@@ -195,12 +191,4 @@ class ControllerNode:
 def run_controller(
     scenario: Scenario, controller: Controller, bus_cfg: BusConfig, out: Path | None, slow_s: float = 0.0
 ) -> int:
-    node = ControllerNode(scenario, controller, bus_cfg, out, slow_s)
-    announce_ready("controller")
-    try:
-        return node.run()
-    except KeyboardInterrupt:
-        node.outcome = "interrupted"
-        raise
-    finally:
-        node.close()
+    return run_node(ControllerNode(scenario, controller, bus_cfg, out, slow_s), "controller")

@@ -10,6 +10,7 @@ its failsafe when no valid command arrives for `timing.watchdog_s`; an emergency
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 from typing import Any
@@ -25,14 +26,13 @@ from hilrig.nodes.common import (
     EXIT_ESTOP,
     EXIT_OK,
     HB_OPERATIONAL,
-    HB_STOPPED,
     MODES,
     STOP,
     FrameCounters,
     Heartbeat,
-    announce_ready,
     now,
     realtime_setup,
+    run_node,
     write_json,
 )
 from hilrig.protocol import Codec
@@ -77,12 +77,9 @@ class PlantNode:
         self.scheduling = "SCHED_OTHER"
 
     def close(self) -> None:
-        self.hb.state = HB_STOPPED
-        try:
+        with contextlib.suppress(can.CanError):
             self.bus.send(self.codec.encode("RigControl", {"Command": STOP, "Mode": MODES[self.mode], "Arg": 0}))
-            self.hb.poll(float("inf"))
-        except can.CanError:
-            pass
+        self.hb.stop()
         self.bus.shutdown()
         self._write()
 
@@ -277,12 +274,4 @@ class PlantNode:
 
 
 def run_plant(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, steps: int | None = None) -> int:
-    node = PlantNode(scenario, bus_cfg, mode, out, steps)
-    announce_ready("plant")
-    try:
-        return node.run()
-    except KeyboardInterrupt:
-        node.outcome = "interrupted"
-        raise
-    finally:
-        node.close()
+    return run_node(PlantNode(scenario, bus_cfg, mode, out, steps), "plant")
