@@ -58,6 +58,8 @@ class FrameCounters:
     crc_errors: int = 0
     undecodable: int = 0
     stale: int = 0
+    #: Frames queued before the node started listening, dropped unread.
+    discarded_backlog: int = 0
     by_name: dict[str, int] = field(default_factory=dict)
     #: "Message:STATUS" -> count, for every frame whose E2E status was not OK.
     anomalies: dict[str, int] = field(default_factory=dict)
@@ -111,7 +113,11 @@ class Heartbeat:
     def poll(self, now: float) -> None:
         if now >= self._next:
             self.bus.send(self.codec.encode(self.name, {"State": self.state}))
-            self._next = now + self.period
+            # On a fixed grid, so a loop that polls at a coarser period does not stretch it
+            # (from `now`, a 50 ms loop made a 100 ms heartbeat every 150 ms half the time).
+            self._next += self.period
+            if self._next <= now:  # fell behind by more than a period: restart the grid
+                self._next = now + self.period
 
     def stop(self) -> None:
         """Send the last heartbeat, state STOPPED; a bus that has already failed is not an error here."""

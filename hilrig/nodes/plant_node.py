@@ -60,9 +60,12 @@ class PlantNode:
         self.mode = mode
         self.out = out
         self.n = steps if steps is not None else scenario.steps
+        # Everything slow is prepared before the bus opens: frames that queue up meanwhile
+        # are stale by the time they are read (see wait_for_controller).
+        self.ref = sample_reference(scenario.reference, scenario.sample_time, self.n + 1)
+        self.emu = PlantEmulator(scenario)
         self.codec = Codec()
         self.bus: can.BusABC = open_bus(bus_cfg)
-        self.emu = PlantEmulator(scenario)
         self.hb = Heartbeat(self.bus, self.codec, "PlantHeartbeat", scenario.timing.heartbeat_s)
         self.frames = FrameCounters()
         self.latency = Stats()
@@ -116,7 +119,18 @@ class PlantNode:
         self.frames.count(f)
         return f
 
+    def discard_backlog(self) -> None:
+        """Drop the frames queued before this node listened: they describe the past.
+
+        A heartbeat queued for seconds does not show that the controller is alive now, and
+        a receive queue that overflowed meanwhile (socketcan's holds a few hundred frames)
+        would show up as a counter jump in the first fresh frame.
+        """
+        while self.bus.recv(0.0) is not None:
+            self.frames.discarded_backlog += 1
+
     def wait_for_controller(self) -> None:
+        self.discard_backlog()
         deadline = now() + self.sc.timing.startup_timeout_s
         while True:
             t = now()
@@ -137,7 +151,7 @@ class PlantNode:
         sc, tm, emu, codec, bus = self.sc, self.sc.timing, self.emu, self.codec, self.bus
         dt = sc.sample_time
         realtime = self.mode == "realtime"
-        ref = sample_reference(sc.reference, dt, self.n + 1)
+        ref = self.ref
         ref_a, ref_r, ref_c = ref.angle.tolist(), ref.rate.tolist(), ref.command.tolist()
         failsafe_pos = sc.servo.failsafe if sc.servo.failsafe is not None else sc.servo.initial
         wait = tm.deadline_s if realtime else tm.lockstep_timeout_s
