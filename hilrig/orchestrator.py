@@ -30,9 +30,9 @@ from hilrig.errors import HilrigError, ProtocolError
 from hilrig.metrics import tracking_metrics
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.protocol.busload import bus_load
-from hilrig.recorder import ViewerSpec
 from hilrig.scenario import Scenario, build_controller, load_scenario
 from hilrig.trace import Trace
+from hilrig.viewer import ViewerSpec
 
 #: Frames on the bus per control sample (all 8 bytes): Sensor, Reference, ServoCommand,
 #: ServoFeedback, PlantTelemetry, ControllerTelemetry, ControllerTelemetry2.

@@ -15,7 +15,6 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,19 +23,10 @@ import rerun.blueprint as rrb
 
 from hilrig.channels import CHANNELS, PANELS, Sample
 from hilrig.errors import HilrigError
+from hilrig.viewer import ViewerSpec, web_url
 
 APP_ID = "hilrig"
 SIM_TIME, WALL_TIME = "sim_time", "wall_time"
-
-
-@dataclass(frozen=True)
-class ViewerSpec:
-    """Where to stream besides the file: nothing, a native viewer, a URL, or a local web viewer."""
-
-    kind: str = "none"  # none | spawn | connect | web
-    url: str | None = None
-    grpc_port: int = 9876
-    web_port: int = 9090
 
 
 def blueprint() -> rrb.Blueprint:
@@ -83,23 +73,19 @@ def stop_web_viewer(proc: subprocess.Popen[bytes]) -> None:
         proc.wait()
 
 
-def web_url(spec: ViewerSpec) -> str:
-    return f"http://127.0.0.1:{spec.web_port}/?url=rerun%2Bhttp://127.0.0.1:{spec.grpc_port}/proxy"
-
-
 class Recorder:
     """Buffers samples per channel and sends them as columns."""
 
     def __init__(
         self,
         rrd_path: str | Path,
-        viewer: ViewerSpec = ViewerSpec(),
+        viewer: ViewerSpec | None = None,
         batch: int = 2000,
         max_delay_s: float = 0.25,
         recording_id: str | None = None,
     ) -> None:
         self.path = Path(rrd_path)
-        self.viewer = viewer
+        self.viewer = viewer or ViewerSpec()
         self.batch = batch
         self.max_delay_s = max_delay_s
         self._buf: dict[str, list[tuple[float, float, float]]] = defaultdict(list)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
+import sysconfig
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from hilrig.bus import has_socketcan
@@ -15,6 +19,95 @@ from hilrig.bus import has_socketcan
 PROJECT = Path(__file__).resolve().parent.parent
 MARK = "HILRIG_VM_EXIT="
 KERNEL_LINE = re.compile(r"^\[\s*\d+\.\d+\]")
+
+
+@dataclass(frozen=True)
+class Image:
+    """Host files and directories in a read-only ext4 image, each mounted over its own path in the guest.
+
+    Python reads hundreds of small files at each start, and maps its shared library; over
+    the guest's 9p root, under emulation, that took 10-50 s per process. From a virtio
+    disk the guest's page cache keeps them.
+    """
+
+    serial: str  # the virtio disk's serial, which names it in the guest's /sys/block/*/serial
+    entries: tuple[Path, ...]
+    key: str  # the image is rebuilt when this changes
+    skip: tuple[Path, ...] = ()  # directories left out of it (the guest sees them over 9p)
+
+    def build(self, cache: Path) -> Path:
+        img, stamp, stage = (cache / f"{self.serial}{ext}" for ext in (".ext4", ".key", ".stage"))
+        if img.exists() and stamp.exists() and stamp.read_text() == self.key:
+            return img
+        shutil.rmtree(stage, ignore_errors=True)
+        stage.mkdir(parents=True)
+        size = 0
+        for i, src in enumerate(self.entries):
+            size += _stage(src, stage / str(i), self.skip)
+        img.unlink(missing_ok=True)
+        with img.open("wb") as f:
+            f.truncate(int(size * 1.3) + (64 << 20))  # sparse; room for ext4's own blocks
+        mke2fs = ["mke2fs", "-q", "-t", "ext4", "-O", "^has_journal", "-E", "root_owner=0:0", "-d", str(stage)]
+        subprocess.run([*mke2fs, str(img)], check=True)
+        shutil.rmtree(stage)
+        stamp.write_text(self.key)
+        return img
+
+    def mount_script(self) -> str:
+        """Shell for the guest: find the disk by its serial, mount it, bind each entry over its path."""
+        mnt = f"/run/hilrig/{self.serial}"
+        binds = " && ".join(f"mount --bind {mnt}/{i} {shlex.quote(str(src))}" for i, src in enumerate(self.entries))
+        return (
+            f"dev=; for b in /sys/block/vd*; do"
+            f' [ "$(cat $b/serial 2>/dev/null)" = {self.serial} ] && dev=/dev/${{b##*/}}; done;'
+            f' if [ -n "$dev" ] && mkdir -p {mnt} && mount -o ro -t ext4 $dev {mnt} && {binds};'
+            f" then :; else echo 'vm-run: warning: the {self.serial} image is not mounted;"
+            f" Python reads its files over 9p (slow)' >&2; fi"
+        )
+
+
+def _stage(src: Path, dst: Path, skip: tuple[Path, ...]) -> int:
+    """Hard-link (or copy, across file systems) *src* to *dst*, leaving out *skip*; returns the bytes."""
+
+    def place(a: str, b: str) -> None:
+        try:
+            os.link(a, b)
+        except OSError:
+            shutil.copy2(a, b)
+
+    if src.is_file():
+        place(str(src), str(dst))
+        return src.stat().st_size
+    skipped = {p.resolve() for p in skip}
+    shutil.copytree(
+        src,
+        dst,
+        symlinks=True,
+        copy_function=place,
+        ignore=lambda d, names: [n for n in names if (Path(d) / n).resolve() in skipped],
+    )
+    return sum(f.stat().st_size for f in dst.rglob("*") if f.is_file() and not f.is_symlink())
+
+
+def python_images() -> list[Image]:
+    """The virtualenv, and the interpreter with its standard library, each keyed by what is installed."""
+    venv = PROJECT / ".venv"
+    site = Path(sysconfig.get_paths()["purelib"])
+    installed = sorted(p.name for p in site.glob("*.dist-info"))
+    stamp = venv / ".hilrig-installed"  # tools/setup-env touches it after each install
+    when = str(stamp.stat().st_mtime_ns) if stamp.exists() else ""
+    venv_key = hashlib.sha256("\n".join([sys.version, when, *installed, (venv / "pyvenv.cfg").read_text()]).encode())
+    stdlib = Path(sysconfig.get_paths()["stdlib"])
+    interpreter = [Path(getattr(sys, "_base_executable", sys.executable)).resolve(), stdlib]
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    if sysconfig.get_config_var("Py_ENABLE_SHARED") and libdir and soname and (Path(libdir) / soname).is_file():
+        interpreter.append(Path(libdir) / soname)
+    # Not the interpreter's own site-packages (the venv does not use it) nor its test suite.
+    skip = (stdlib / "site-packages", stdlib / "dist-packages", stdlib / "test")
+    return [
+        Image("hilrig_venv", (venv,), venv_key.hexdigest()),
+        Image("hilrig_python", tuple(interpreter), hashlib.sha256(sys.version.encode()).hexdigest(), skip),
+    ]
 
 
 def run_here(cmd: list[str]) -> int:
@@ -49,14 +142,29 @@ def run_in_vm(cmd: list[str]) -> int:
         stdout=subprocess.DEVNULL,
         env={**os.environ, "PYTHONDONTWRITEBYTECODE": ""},
     )
+    cache = PROJECT / ".cache/vm"
+    images = python_images()
+    # Read-only virtio-blk disks, through qemu's own options: vng's --disk is virtio-scsi and read/write.
+    drives = " ".join(
+        f"-drive if=none,id=d{i},file={shlex.quote(str(im.build(cache)))},format=raw,readonly=on"
+        f" -device virtio-blk-pci,drive=d{i},serial={im.serial}"
+        for i, im in enumerate(images)
+    )
     t_setup = time.monotonic() - t0
     env_pass = " ".join(f"{k}={shlex.quote(v)}" for k, v in os.environ.items() if k in ("CI", "HILRIG_REQUIRE_VCAN"))
-    inner = (
-        f"cd {shlex.quote(str(PROJECT))} && export PATH={shlex.quote(str(PROJECT / '.venv/bin'))}:$PATH"
-        f" HILRIG_IN_VM=1 {env_pass} && unset PYTHONDONTWRITEBYTECODE"
-        " && .venv/bin/hilrig vcan && ip link show vcan0 >/dev/null"
-        f" && {{ {shlex.join(cmd)}; }}; echo {MARK}$?"
-    )
+    # In a file the guest reads, not on the kernel command line: past x86's 2048 bytes the
+    # guest kernel panicked at boot ("early exception 0x06").
+    script = cache / f"guest-{os.getpid()}.sh"
+    lines = [
+        "modprobe -a virtio_blk ext4",
+        *(im.mount_script() for im in images),
+        f"cd {shlex.quote(str(PROJECT))}",
+        f"export PATH={shlex.quote(str(PROJECT / '.venv/bin'))}:$PATH HILRIG_IN_VM=1 {env_pass}",
+        "unset PYTHONDONTWRITEBYTECODE",
+        f".venv/bin/hilrig vcan && ip link show vcan0 >/dev/null && {{ {shlex.join(cmd)}; }}",
+        f"echo {MARK}$?",
+    ]
+    script.write_text("\n".join(lines) + "\n")
     vng = [
         str(PROJECT / ".venv/bin/vng"),
         "--run",
@@ -68,19 +176,23 @@ def run_in_vm(cmd: list[str]) -> int:
         "2",
         "--verbose",
         "--exec",
-        inner,
+        f"sh {shlex.quote(str(script))}",
+        f"--qemu-opts={drives}",  # vng wants it last
     ]
     env = {**os.environ, "PATH": f"{PROJECT / '.venv/bin'}:{os.environ.get('PATH', '')}"}
     code: int | None = None
     t_boot = time.monotonic()
-    with subprocess.Popen(vng, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env) as p:
-        assert p.stdout is not None
-        for line in p.stdout:
-            if line.startswith(MARK):
-                code = int(line[len(MARK) :].strip() or 125)
-            elif not KERNEL_LINE.match(line):
-                sys.stdout.write(line)
-                sys.stdout.flush()
+    try:
+        with subprocess.Popen(vng, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env) as p:
+            assert p.stdout is not None
+            for line in p.stdout:
+                if line.startswith(MARK):
+                    code = int(line[len(MARK) :].strip() or 125)
+                elif not KERNEL_LINE.match(line):
+                    sys.stdout.write(line)
+                    sys.stdout.flush()
+    finally:
+        script.unlink(missing_ok=True)
     t_end = time.monotonic()
     print(f"vm-run: set-up {t_setup:.1f} s, VM boot and command {t_end - t_boot:.1f} s", file=sys.stderr)
     if code is None:

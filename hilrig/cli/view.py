@@ -23,8 +23,9 @@ def run(args: argparse.Namespace) -> int:
     from hilrig.channels import ChannelMapper
     from hilrig.errors import HilrigError
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.recorder import Recorder, ViewerSpec, start_web_viewer, stop_web_viewer, web_url
+    from hilrig.recorder import Recorder, start_web_viewer, stop_web_viewer
     from hilrig.replay import pump, run_settings
+    from hilrig.viewer import ViewerSpec, web_url
 
     src = Path(args.source)
     if src.is_dir():

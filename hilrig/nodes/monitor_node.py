@@ -8,8 +8,9 @@ from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
 from hilrig.channels import ChannelMapper
 from hilrig.decoding import live_messages
 from hilrig.nodes.common import announce_ready
-from hilrig.recorder import Recorder, ViewerSpec
+from hilrig.recorder import Recorder
 from hilrig.replay import pump
+from hilrig.viewer import ViewerSpec
 
 
 def run_monitor(
