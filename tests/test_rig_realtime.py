@@ -3,16 +3,26 @@
 The scenario here uses a 4 ms deadline so that the test measures the mechanism, not how
 noisy the shared CI machine is; the paper scenario's 2 ms figure is measured by
 tools/bench/rig_timing.py and reported in its output.
+
+These machines themselves stall a process for 1-10 ms a few times a minute (seen in an idle
+100 Hz sleep loop, and as a single 10 ms miss in one CI run of 300 cycles), so the check's
+limit here is 1 % of the cycles, as rigs count late iterations rather than abort on one.
+A controller that is too slow misses nearly every cycle, far beyond it.
 """
 
 import json
 
 from helpers import run_hilrig, short_scenario
 
+CYCLES = 300  # 3 s at 100 Hz
+MISS_LIMIT = CYCLES // 100
 
-def realtime_run(tmp_path, udp_bus, slow_ms: float):
+
+def realtime_run(tmp_path, udp_bus, slow_ms: float, **timing: float):
     sc = short_scenario(
-        tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": 0}, acceptance={"max_rmse_after_10s_deg": None}
+        tmp_path,
+        timing={"deadline_s": 0.004, "max_deadline_misses": MISS_LIMIT, **timing},
+        acceptance={"max_rmse_after_10s_deg": None},
     )
     out = tmp_path / "run"
     r = run_hilrig(
@@ -37,16 +47,18 @@ def realtime_run(tmp_path, udp_bus, slow_ms: float):
 def test_realtime_checks_pass(tmp_path, udp_bus):
     r, m = realtime_run(tmp_path, udp_bus, 0.0)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert m["timing"]["deadline_misses"] == 0
-    assert m["timing"]["cycles"] == 300
+    assert m["timing"]["deadline_misses"] <= MISS_LIMIT
+    assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]
     assert 9000 < period["p50"] < 11000
 
 
 def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
-    r, m = realtime_run(tmp_path, udp_bus, 6.0)
+    # Late on every cycle; the plant would call it lost after 3 (peer_timeout_periods), so
+    # that is raised here to let the run go on and count.
+    r, m = realtime_run(tmp_path, udp_bus, 6.0, peer_timeout_periods=1000)
     assert r.returncode == 1
-    assert m["timing"]["deadline_misses"] > 0
+    assert m["timing"]["deadline_misses"] > CYCLES * 0.9  # a slow controller, not a stall
     check = {c["name"]: c for c in m["checks"]}["deadline_misses"]
     assert check["passed"] is False
     assert "FAIL] deadline_misses" in r.stdout

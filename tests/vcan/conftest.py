@@ -27,3 +27,20 @@ def vcan0():
             pytest.fail(why)
         pytest.skip(why)
     return "vcan0"
+
+
+#: What the group measured, printed at the end of the run so that the CI log shows it.
+FINDINGS = pytest.StashKey[list[str]]()
+
+
+@pytest.fixture(scope="session")
+def findings(request):
+    return request.config.stash.setdefault(FINDINGS, [])
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    lines = config.stash.get(FINDINGS, [])
+    if lines:
+        terminalreporter.section("vcan group: what was on the wire")
+        for line in lines:
+            terminalreporter.write_line(line)

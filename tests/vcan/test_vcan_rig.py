@@ -37,7 +37,7 @@ STARTUP = {"startup_timeout_s": 600.0}
 
 
 def captured_run(
-    tmp_path: Path, mode: str, duration: float, timing: dict | None = None, **scenario: object
+    tmp_path: Path, findings: list[str], mode: str, duration: float, timing: dict | None = None, **scenario: object
 ) -> tuple[dict, Path]:
     sc = short_scenario(
         tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={**STARTUP, **(timing or {})}, **scenario
@@ -64,16 +64,29 @@ def captured_run(
             timeout=900,
         )
     assert r.returncode == 0, r.stdout + r.stderr
-    return json.loads((tmp_path / mode / "metrics.json").read_text()), capture
+    m = json.loads((tmp_path / mode / "metrics.json").read_text())
+    rep = check_capture(read_capture(capture))
+    fr = m["frames"]
+    findings.append(
+        f"{mode}: interface {m['bus']['interface']}, channel {m['bus']['channel']}: {m['timing']['cycles']} cycles,"
+        f" checks {'passed' if m['passed'] else 'FAILED'}, {fr['lost']} lost, {fr['crc_errors']} CRC errors,"
+        f" {fr['wrong_sequence']} out of sequence, {m['wall_time_s']:.0f} s wall"
+    )
+    findings.append(
+        f"{mode}: candump -L captured {sum(rep.counts.values())} frames of {len(rep.counts)} messages;"
+        f" {len(rep.unknown_ids)} unknown IDs, {rep.crc_failures} CRC failures,"
+        f" {rep.counter_breaks} counter breaks, {len(rep.out_of_range)} values out of range"
+    )
+    return m, capture
 
 
 @pytest.fixture(scope="module")
-def lockstep(vcan0, tmp_path_factory):
-    return captured_run(tmp_path_factory.mktemp("vcan-lockstep"), "lockstep", 10.0)
+def lockstep(vcan0, tmp_path_factory, findings):
+    return captured_run(tmp_path_factory.mktemp("vcan-lockstep"), findings, "lockstep", 10.0)
 
 
 @pytest.fixture(scope="module")
-def realtime(vcan0, tmp_path_factory):
+def realtime(vcan0, tmp_path_factory, findings):
     # 20 Hz and no busy-polling: under emulation, 100 Hz with spinning processes starves the VM's two CPUs.
     timing = {
         "deadline_s": 0.04,
@@ -82,7 +95,9 @@ def realtime(vcan0, tmp_path_factory):
         "watchdog_s": 1.0,
         "spin_s": 0.0,
     }
-    return captured_run(tmp_path_factory.mktemp("vcan-realtime"), "realtime", 10.0, timing=timing, sample_time=0.05)
+    return captured_run(
+        tmp_path_factory.mktemp("vcan-realtime"), findings, "realtime", 10.0, timing=timing, sample_time=0.05
+    )
 
 
 def test_lockstep_rig_on_socketcan(lockstep):
@@ -116,7 +131,7 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     assert rep.median_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
 
 
-def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path):
+def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
     _, capture = realtime
     out = tmp_path / "replayed.jsonl"
     listener = subprocess.Popen(
@@ -145,3 +160,4 @@ def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime,
     end = next(i for i, (name, _, sig) in enumerate(recorded) if name == "RigControl" and sig["Command"] == 5)
     assert len(recorded) > 1000
     assert live == recorded[: end + 1], (live[-3:], recorded[end - 2 : end + 4])
+    findings.append(f"canplayer replay: {len(live)} frames decoded live by `hilrig decode`, identical to the capture")
