@@ -170,6 +170,7 @@ def run_in_vm(cmd: list[str]) -> int:
         "--run",
         kernel,
         "--disable-kvm",
+        "--force-9p",  # bookworm's /usr/lib/qemu/virtiofsd is not the one vng drives: skip 5 s of retries
         "--memory",
         "2G",
         "--cpus",
