@@ -143,7 +143,8 @@ def run_in_vm(cmd: list[str]) -> int:
         env={**os.environ, "PYTHONDONTWRITEBYTECODE": ""},
     )
     cache = PROJECT / ".cache/vm"
-    images = python_images()
+    # HILRIG_VM_IMAGES=0: read everything over 9p, as before the images (for comparison).
+    images = python_images() if os.environ.get("HILRIG_VM_IMAGES", "1") != "0" else []
     # Read-only virtio-blk disks, through qemu's own options: vng's --disk is virtio-scsi and read/write.
     drives = " ".join(
         f"-drive if=none,id=d{i},file={shlex.quote(str(im.build(cache)))},format=raw,readonly=on"
@@ -178,7 +179,7 @@ def run_in_vm(cmd: list[str]) -> int:
         "--verbose",
         "--exec",
         f"sh {shlex.quote(str(script))}",
-        f"--qemu-opts={drives}",  # vng wants it last
+        *([f"--qemu-opts={drives}"] if drives else []),  # vng wants it last
     ]
     env = {**os.environ, "PATH": f"{PROJECT / '.venv/bin'}:{os.environ.get('PATH', '')}"}
     code: int | None = None
