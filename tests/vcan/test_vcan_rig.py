@@ -17,7 +17,7 @@ from helpers import hilrig_argv, short_scenario
 
 from hilrig.paths import CONFIG_DIR
 
-# Under emulation a run takes minutes (Python starts ~50x slower over 9p and TCG).
+# Under emulation a run takes about a minute (tools/bench/vm_python_start.py: each Python start 1-15 s).
 pytestmark = [pytest.mark.vcan, pytest.mark.timeout(1800)]
 
 VCAN_BUS = CONFIG_DIR / "buses" / "vcan0.yaml"
