@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import itertools
-import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -13,13 +12,17 @@ import yaml
 from hilrig.paths import CONFIG_DIR
 
 PAPER = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
-# A multicast group is shared by every process on the host: each test gets its own port.
-_ports = itertools.count(46000 + (os.getpid() % 500) * 20)
 
 
 def udp_bus_config(tmp_path: Path) -> Path:
-    """A udp_multicast bus YAML on a port no other test uses."""
-    port = next(_ports)
+    """A udp_multicast bus YAML on a port no other test uses.
+
+    A multicast group is shared by every process on the host, so the port is what keeps
+    tests (and two test runs at once) apart: the kernel picks one that is free now.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("", 0))
+        port = s.getsockname()[1]
     path = tmp_path / "bus.yaml"
     path.write_text(
         yaml.safe_dump({"interface": "udp_multicast", "channel": "239.74.163.9", "options": {"port": port}})
