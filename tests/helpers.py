@@ -38,6 +38,14 @@ def run_hilrig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[
     return subprocess.run(hilrig_argv(*args), capture_output=True, text=True, timeout=timeout)
 
 
+def run_rig(
+    scenario: Path, mode: str, bus: Path, out: Path, *extra: str, timeout: float = 300
+) -> subprocess.CompletedProcess[str]:
+    """`hilrig run` of *scenario* on *bus* into *out*, quietly; *extra* are further options."""
+    argv = ["run", str(scenario), "--mode", mode, "--bus", str(bus), "--out", str(out), "--quiet", *extra]
+    return run_hilrig(*argv, timeout=timeout)
+
+
 def short_scenario(tmp_path: Path, **overrides: object) -> Path:
     """The paper scenario with overrides, written next to the test's files."""
     data = yaml.safe_load(PAPER.read_text())

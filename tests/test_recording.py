@@ -4,7 +4,7 @@ import json
 
 import can
 import pytest
-from helpers import PAPER, run_hilrig, udp_bus_config
+from helpers import PAPER, run_hilrig, run_rig, udp_bus_config
 from rrd import scalars, verify
 
 from hilrig.channels import CHANNELS
@@ -19,21 +19,7 @@ TIMESTAMP_DERIVED = ("/timing/latency_us", "/timing/period_jitter_us", "/timing/
 def recorded_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("recorded")
     bus = udp_bus_config(d)
-    r = run_hilrig(
-        "run",
-        str(PAPER),
-        "--mode",
-        "lockstep",
-        "--duration",
-        "12",
-        "--bus",
-        str(bus),
-        "--out",
-        str(d / "run"),
-        "--viewer",
-        "none",
-        "--quiet",
-    )
+    r = run_rig(PAPER, "lockstep", bus, d / "run", "--duration", "12", "--viewer", "none")
     assert r.returncode == 0, r.stdout + r.stderr
     return d / "run"
 

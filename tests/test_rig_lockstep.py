@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import can
 import numpy as np
 import pytest
-from helpers import PAPER, run_hilrig, udp_bus_config
+from helpers import PAPER, run_rig, udp_bus_config
 
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.scenario import build_controller, load_scenario
@@ -21,19 +21,7 @@ COMMAND_LSB = 0.0001  # Command resolution
 def lockstep_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("lockstep")
     bus = udp_bus_config(d)
-    r = run_hilrig(
-        "run",
-        str(PAPER),
-        "--mode",
-        "lockstep",
-        "--bus",
-        str(bus),
-        "--out",
-        str(d / "run"),
-        "--junit",
-        str(d / "junit.xml"),
-        "--quiet",
-    )
+    r = run_rig(PAPER, "lockstep", bus, d / "run", "--junit", str(d / "junit.xml"))
     return d, r
 
 

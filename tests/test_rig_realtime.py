@@ -12,7 +12,7 @@ A controller that is too slow misses nearly every cycle, far beyond it.
 
 import json
 
-from helpers import run_hilrig, short_scenario
+from helpers import run_rig, short_scenario
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100
@@ -25,22 +25,7 @@ def realtime_run(tmp_path, udp_bus, slow_ms: float, **timing: float):
         acceptance={"max_rmse_after_10s_deg": None},
     )
     out = tmp_path / "run"
-    r = run_hilrig(
-        "run",
-        str(sc),
-        "--mode",
-        "realtime",
-        "--duration",
-        "3",
-        "--bus",
-        str(udp_bus),
-        "--out",
-        str(out),
-        "--slow-ms",
-        str(slow_ms),
-        "--quiet",
-        timeout=120,
-    )
+    r = run_rig(sc, "realtime", udp_bus, out, "--duration", "3", "--slow-ms", str(slow_ms), timeout=120)
     return r, json.loads((out / "metrics.json").read_text())
 
 

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from candump import Candump, check_capture, read_capture
-from helpers import hilrig_argv, short_scenario
+from candump import Candump, CaptureReport, check_capture, read_capture
+from helpers import hilrig_argv, run_rig, short_scenario
 
 from hilrig.paths import CONFIG_DIR
 
@@ -36,33 +37,22 @@ CONTROL_PATH = (
 STARTUP = {"startup_timeout_s": 600.0}
 
 
+@dataclass(frozen=True)
+class CapturedRun:
+    metrics: dict  # the run's metrics.json
+    capture: Path  # what candump -L saw on vcan0
+    wire: CaptureReport  # the capture, decoded and checked independently of hilrig
+
+
 def captured_run(
     tmp_path: Path, findings: list[str], mode: str, duration: float, timing: dict | None = None, **scenario: object
-) -> tuple[dict, Path]:
+) -> CapturedRun:
     sc = short_scenario(
         tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={**STARTUP, **(timing or {})}, **scenario
     )
     capture = tmp_path / f"candump-{mode}.log"
     with Candump(capture):
-        r = subprocess.run(
-            hilrig_argv(
-                "run",
-                str(sc),
-                "--mode",
-                mode,
-                "--bus",
-                str(VCAN_BUS),
-                "--duration",
-                str(duration),
-                "--out",
-                str(tmp_path / mode),
-                "--quiet",
-                "--no-monitor",
-            ),
-            capture_output=True,
-            text=True,
-            timeout=900,
-        )
+        r = run_rig(sc, mode, VCAN_BUS, tmp_path / mode, "--duration", str(duration), "--no-monitor", timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / mode / "metrics.json").read_text())
     rep = check_capture(read_capture(capture))
@@ -77,7 +67,7 @@ def captured_run(
         f" {len(rep.unknown_ids)} unknown IDs, {rep.crc_failures} CRC failures,"
         f" {rep.counter_breaks} counter breaks, {len(rep.out_of_range)} values out of range"
     )
-    return m, capture
+    return CapturedRun(m, capture, rep)
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +91,7 @@ def realtime(vcan0, tmp_path_factory, findings):
 
 
 def test_lockstep_rig_on_socketcan(lockstep):
-    m, _ = lockstep
+    m = lockstep.metrics
     assert m["bus"]["interface"] == "socketcan" and m["bus"]["channel"] == "vcan0"
     assert m["passed"] is True
     assert m["timing"]["cycles"] == 1000
@@ -109,8 +99,7 @@ def test_lockstep_rig_on_socketcan(lockstep):
 
 
 def test_candump_capture_of_lockstep_decodes_with_the_dbc(lockstep):
-    m, capture = lockstep
-    rep = check_capture(read_capture(capture))
+    m, rep = lockstep.metrics, lockstep.wire
     assert rep.unknown_ids == set()
     assert rep.crc_failures == 0
     assert rep.counter_breaks == 0
@@ -120,10 +109,9 @@ def test_candump_capture_of_lockstep_decodes_with_the_dbc(lockstep):
 
 
 def test_realtime_rig_on_socketcan_at_its_rate(realtime):
-    m, capture = realtime
+    m, rep = realtime.metrics, realtime.wire
     assert m["bus"]["interface"] == "socketcan"
     assert m["timing"]["cycles"] == 200
-    rep = check_capture(read_capture(capture))
     assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
     for name in ("Sensor", "ServoCommand", "PlantTelemetry"):
         assert rep.median_interval_s[name] == pytest.approx(0.05, rel=0.2), name
@@ -132,7 +120,7 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
 
 
 def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
-    _, capture = realtime
+    capture = realtime.capture
     out = tmp_path / "replayed.jsonl"
     listener = subprocess.Popen(
         hilrig_argv("decode", "--bus", str(VCAN_BUS), "--out", str(out)),
