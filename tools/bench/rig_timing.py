@@ -15,6 +15,7 @@ Writes docs/generated/bench_rig_timing.json.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import statistics
 import subprocess
@@ -28,6 +29,7 @@ import yaml
 
 from hilrig.bus import BusConfig, load_bus_config, open_bus, pick_bus
 from hilrig.paths import CONFIG_DIR, PROJECT_DIR
+from hilrig.protocol import Codec
 
 SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
 
@@ -96,6 +98,7 @@ def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
     m = json.loads((out / "metrics.json").read_text())
     return {
         "wall_s": wall,
+        "step_time_us": step_time_us(out / "frames.log"),
         "cycles": m["timing"]["cycles"],
         "latency_us": m["timing"]["latency_us"],
         "jitter_us": m["timing"]["jitter_us"],
@@ -103,6 +106,19 @@ def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
         "frames_lost": m["frames"]["lost"],
         "passed": m["passed"],
     }
+
+
+def step_time_us(frames_log: Path) -> dict[str, float] | None:
+    """Median and p99 time between consecutive Sensor frames in the logger's log: one lockstep step.
+
+    This excludes process start-up, which the run's wall time includes.
+    """
+    sensor_id = Codec().frame_id("Sensor")
+    times = [m.timestamp for m in can.LogReader(str(frames_log)) if m.arbitration_id == sensor_id]
+    if len(times) < 3:
+        return None
+    gaps = sorted(b - a for a, b in itertools.pairwise(times))
+    return {"p50": statistics.median(gaps) * 1e6, "p99": gaps[int(0.99 * len(gaps))] * 1e6}
 
 
 def offline() -> dict:
@@ -115,8 +131,8 @@ def offline() -> dict:
             capture_output=True,
         )
         times.append(time.perf_counter() - t0)
+    from hilrig.offline.simulation import simulate
     from hilrig.scenario import build_controller, load_scenario
-    from hilrig.simulation import simulate
 
     sc = load_scenario(SCENARIO)
     inner = []
