@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import socket
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ from hilrig.errors import BusError
 
 UDP_DEFAULT_GROUP = "239.74.163.2"
 UDP_DEFAULT_PORT = 43113
+LOOPBACK_ADDRESS = "127.0.0.1"
 
 
 class BusConfig(StrictModel):
@@ -55,22 +57,63 @@ def interface_up(name: str) -> bool:
         return False
 
 
-def pick_bus(port: int | None = None) -> BusChoice:
-    """SocketCAN vcan0 when this machine has it up, else udp_multicast on localhost."""
+def free_udp_port() -> int:
+    """A UDP port no socket on this host is bound to now: the kernel picks it."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((LOOPBACK_ADDRESS, 0))
+        return int(s.getsockname()[1])
+
+
+def loopback_bus(port: int) -> BusConfig:
+    return BusConfig(interface="udp_loopback", channel=UDP_DEFAULT_GROUP, options={"port": port})
+
+
+def pick_bus(isolated: bool = False) -> BusChoice:
+    """SocketCAN vcan0 when this machine has it up, else udp_loopback on this host.
+
+    *isolated*: a bus of its own (`hilrig run` without --bus): a free port, so that two
+    runs at once never share frames. Otherwise the well-known port (43113, or
+    $HILRIG_UDP_PORT), where nodes started by hand find each other.
+    """
     if has_socketcan() and interface_up("vcan0"):
         return BusChoice(BusConfig(interface="socketcan", channel="vcan0"), "SocketCAN is available and vcan0 is up")
     why = "this kernel has no SocketCAN" if not has_socketcan() else "SocketCAN is available but vcan0 is not up"
-    port = port or int(os.environ.get("HILRIG_UDP_PORT", UDP_DEFAULT_PORT))
-    cfg = BusConfig(interface="udp_multicast", channel=UDP_DEFAULT_GROUP, options={"port": port})
-    return BusChoice(cfg, f"{why}; using udp_multicast on {UDP_DEFAULT_GROUP}:{port} (run `hilrig doctor` for vcan)")
+    if isolated:
+        port, which = free_udp_port(), "a free port of its own"
+    else:
+        port, which = int(os.environ.get("HILRIG_UDP_PORT", UDP_DEFAULT_PORT)), "the default port"
+    cfg = loopback_bus(port)
+    return BusChoice(
+        cfg,
+        f"{why}; using udp_loopback (this host only) on {UDP_DEFAULT_GROUP}:{port}, {which}"
+        " (run `hilrig doctor` for vcan)",
+    )
 
 
-def open_bus(cfg: BusConfig, receive_own_messages: bool = False) -> can.BusABC:
-    """A python-can bus for *cfg*, or a BusError that says how to fix the problem."""
+def lan_warning(cfg: BusConfig) -> str | None:
+    """A warning for a bus that reaches beyond this host, or None."""
+    if cfg.interface != "udp_multicast":
+        return None
+    return (
+        "warning: udp_multicast joins its group on the default network interface and sends with TTL "
+        f"{cfg.options.get('hop_limit', 1)}: the rig's frames reach the local network, and any host there can"
+        " inject frames (a CRC is not authentication). Use interface udp_loopback to stay on this host."
+    )
+
+
+def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[int] | None = None) -> can.BusABC:
+    """A python-can bus for *cfg*, or a BusError that says how to fix the problem.
+
+    *filters*: the only 11-bit IDs this node reads. On SocketCAN they become python-can's
+    `can_filters`, which act in the kernel, so the frames a node does not need cost it
+    nothing there. Elsewhere python-can filters in user space, and there a `recv(0)` that
+    meets a filtered-out frame returns None although more frames are queued; so on those
+    buses the node filters by itself (receive_valid's *accept*), and the bus gets none.
+    """
     kwargs = dict(cfg.options)
-    if cfg.interface == "udp_multicast":
-        kwargs.setdefault("ttl", 0)  # never leave this host
-    elif cfg.interface not in ("virtual", "socketcan"):
+    if filters is not None and cfg.interface == "socketcan":
+        kwargs["can_filters"] = [{"can_id": int(i), "can_mask": 0x7FF, "extended": False} for i in filters]
+    if cfg.interface not in ("virtual", "socketcan", "udp_multicast", "udp_loopback"):
         kwargs.setdefault("bitrate", cfg.bitrate)
     try:
         return can.Bus(

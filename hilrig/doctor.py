@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import random
 import shutil
 import subprocess
 import sys
@@ -12,7 +11,7 @@ from pathlib import Path
 
 import can
 
-from hilrig.bus import BusConfig, has_socketcan, interface_up, open_bus
+from hilrig.bus import free_udp_port, has_socketcan, interface_up, loopback_bus, open_bus
 
 
 @dataclass(frozen=True)
@@ -23,8 +22,8 @@ class Finding:
     fix: str = ""
 
 
-def udp_multicast_works() -> tuple[bool, str]:
-    cfg = BusConfig(interface="udp_multicast", channel="239.74.163.3", options={"port": random.randint(47000, 48000)})
+def udp_loopback_works() -> tuple[bool, str]:
+    cfg = loopback_bus(free_udp_port())
     try:
         with open_bus(cfg) as a, open_bus(cfg) as b:
             a.send(can.Message(arbitration_id=0x123, data=b"hilrig", is_extended_id=False))
@@ -49,7 +48,7 @@ def findings() -> list[Finding]:
             "SocketCAN",
             sc,
             "socket(AF_CAN) works" if sc else "socket(AF_CAN) fails: no SocketCAN in this kernel",
-            "" if sc else "use udp_multicast (automatic), or tools/vm-run for a real vcan0 in a VM",
+            "" if sc else "use udp_loopback (automatic), or tools/vm-run for a real vcan0 in a VM",
         )
     )
     up = interface_up("vcan0")
@@ -61,8 +60,8 @@ def findings() -> list[Finding]:
             "" if up else ("run `sudo hilrig vcan`" if sc else "not possible on this kernel: tools/vm-run"),
         )
     )
-    ok, detail = udp_multicast_works()
-    out.append(Finding("udp_multicast", ok, detail, "" if ok else "check that loopback multicast is allowed"))
+    ok, detail = udp_loopback_works()
+    out.append(Finding("udp_loopback", ok, detail, "" if ok else "check that loopback multicast is allowed"))
     candump = shutil.which("candump")
     out.append(
         Finding(

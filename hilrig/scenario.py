@@ -5,16 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from firmware_model import ConfigError, Controller, load_controller
 from firmware_model.config import StrictModel, load_yaml, validate
-from hilrig.disturbance import DisturbanceComponent
+from hilrig.model.disturbance import DisturbanceComponent
+from hilrig.model.dynamics import PlantConfig
+from hilrig.model.reference import ReferenceConfig
+from hilrig.model.sensors import SensorsConfig
+from hilrig.model.servo import ServoConfig
 from hilrig.paths import CONFIG_DIR
-from hilrig.plant import PlantConfig
-from hilrig.reference import ReferenceConfig
-from hilrig.sensors import SensorsConfig
-from hilrig.servo import ServoConfig
 from hilrig.timing import TimingConfig
 
 
@@ -44,8 +44,35 @@ class Scenario(StrictModel):
     def steps(self) -> int:
         return round(self.duration / self.sample_time)
 
+    @property
+    def failsafe_position(self) -> float:
+        """Where the platform's servo goes when its watchdog fires."""
+        return self.servo.failsafe if self.servo.failsafe is not None else self.servo.initial
+
+    @model_validator(mode="after")
+    def _delay_within_period(self) -> Scenario:
+        if self.timing.transport_delay_s >= self.sample_time:
+            raise ValueError(
+                f"timing.transport_delay_s ({self.timing.transport_delay_s:g} s) must be shorter than"
+                f" sample_time ({self.sample_time:g} s): a longer delay is servo.delay_samples"
+            )
+        return self
+
+
+def resolve_scenario_path(spec: str | Path) -> Path:
+    """A scenario given as a YAML path, or by name: one of the bundled configs/scenarios/."""
+    p = Path(spec)
+    if p.is_file() or str(spec).endswith((".yaml", ".yml")):
+        return p
+    bundled = CONFIG_DIR / "scenarios" / f"{spec}.yaml"
+    if bundled.is_file():
+        return bundled
+    known = sorted(q.stem for q in (CONFIG_DIR / "scenarios").glob("*.yaml"))
+    raise ConfigError(f"scenario {str(spec)!r} not found: give a YAML path or one of: {', '.join(known)}")
+
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    path = resolve_scenario_path(path)
     data = load_yaml(path)
     data.setdefault("base_dir", str(Path(path).resolve().parent))
     if overrides:

@@ -1,10 +1,9 @@
-"""Timing configuration and statistics: latency, period jitter, deadline misses."""
+"""Timing configuration: deadlines, watchdogs, peer timeouts and the limits a run is judged by."""
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-import numpy as np
 from pydantic import Field
 
 from firmware_model.config import StrictModel
@@ -23,29 +22,13 @@ class TimingConfig(StrictModel):
         le=0.01,
         description="real time: poll without sleeping this long around an expected frame (CPU for jitter)",
     )
+    transport_delay_s: float = Field(
+        default=0.0,
+        ge=0.0,
+        description="lockstep and offline: the command lands this long after its sensor sample (real time: measured)",
+    )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
     max_deadline_misses: int = Field(default=0, ge=0)
     max_latency_p99_us: float | None = Field(default=None, gt=0.0)
     max_lost_frames: int = Field(default=0, ge=0)
     max_crc_errors: int = Field(default=0, ge=0)
-
-
-class Stats:
-    """Samples of one quantity, summarised as p50/p99/max."""
-
-    def __init__(self) -> None:
-        self.values: list[float] = []
-
-    def add(self, v: float) -> None:
-        self.values.append(v)
-
-    def summary(self, scale: float = 1.0) -> dict[str, Any]:
-        if not self.values:
-            return {"p50": None, "p99": None, "max": None, "count": 0}
-        a = np.asarray(self.values) * scale
-        return {
-            "p50": float(np.percentile(a, 50)),
-            "p99": float(np.percentile(a, 99)),
-            "max": float(a.max()),
-            "count": int(a.size),
-        }

@@ -15,7 +15,7 @@ PAPER = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
 
 
 def udp_bus_config(tmp_path: Path) -> Path:
-    """A udp_multicast bus YAML on a port no other test uses.
+    """A udp_loopback bus YAML (the default bus, on this host only) on a port no other test uses.
 
     A multicast group is shared by every process on the host, so the port is what keeps
     tests (and two test runs at once) apart: the kernel picks one that is free now.
@@ -24,9 +24,7 @@ def udp_bus_config(tmp_path: Path) -> Path:
         s.bind(("", 0))
         port = s.getsockname()[1]
     path = tmp_path / "bus.yaml"
-    path.write_text(
-        yaml.safe_dump({"interface": "udp_multicast", "channel": "239.74.163.9", "options": {"port": port}})
-    )
+    path.write_text(yaml.safe_dump({"interface": "udp_loopback", "channel": "239.74.163.9", "options": {"port": port}}))
     return path
 
 

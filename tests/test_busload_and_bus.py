@@ -5,8 +5,8 @@ from helpers import PAPER
 
 from hilrig.bus import BusConfig, has_socketcan, open_bus, pick_bus
 from hilrig.errors import BusError
-from hilrig.orchestrator import bus_load_figures
 from hilrig.protocol.busload import bus_load, frame_bits
+from hilrig.run.supervisor import bus_load_figures
 from hilrig.scenario import load_scenario
 
 
@@ -24,11 +24,11 @@ def test_paper_scenario_load_at_500_kbit():
 
 
 def test_pick_bus_names_its_reason():
-    choice = pick_bus(port=45999)
+    choice = pick_bus()
     if has_socketcan():
         pytest.skip("this host has SocketCAN; the vcan group covers it")
-    assert choice.config.interface == "udp_multicast"
-    assert "no SocketCAN" in choice.reason
+    assert choice.config.interface == "udp_loopback"
+    assert "no SocketCAN" in choice.reason and "this host only" in choice.reason
 
 
 def test_missing_interface_gets_a_fix():

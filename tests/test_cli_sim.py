@@ -4,8 +4,8 @@ import json
 import subprocess
 import sys
 
+from hilrig.observe.trace import Trace
 from hilrig.paths import CONFIG_DIR
-from hilrig.trace import Trace
 
 
 def hilrig(*args, cwd=None):

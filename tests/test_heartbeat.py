@@ -5,18 +5,18 @@ import itertools
 import can
 import pytest
 
-from hilrig.nodes.common import HB_STOPPED, Heartbeat
+from hilrig.bus import BusConfig
+from hilrig.nodes.common import Heartbeat, HeartbeatState
+from hilrig.nodes.port import Port
 from hilrig.protocol import Codec
 
 
 def heartbeat_times(loop_period: float, hb_period: float, duration: float, channel: str) -> list[float]:
     """Poll a heartbeat from a loop of *loop_period* (explicit times, as the nodes pass them)."""
     codec = Codec()
-    with (
-        can.Bus(interface="virtual", channel=channel) as tx,
-        can.Bus(interface="virtual", channel=channel) as rx,
-    ):
-        hb = Heartbeat(tx, codec, "PlantHeartbeat", hb_period)
+    tx = Port(BusConfig(interface="virtual", channel=channel), codec, listens=())
+    with can.Bus(interface="virtual", channel=channel) as rx:
+        hb = Heartbeat(tx, "PlantHeartbeat", hb_period)
         sent = []
         for k in range(round(duration / loop_period)):
             t = 1000.0 + k * loop_period + 0.0003  # each poll a little after its tick
@@ -26,7 +26,7 @@ def heartbeat_times(loop_period: float, hb_period: float, duration: float, chann
                 sent.append(t)
         hb.stop()
         last = rx.recv(1.0)
-        assert last is not None and codec.decode(last)["State"] == HB_STOPPED
+        assert last is not None and codec.decode(last)["State"] == HeartbeatState.STOPPED
     return sent
 
 
@@ -42,11 +42,9 @@ def test_heartbeat_period_does_not_stretch_with_a_coarse_loop(loop_period):
 
 def test_heartbeat_after_a_stall_resumes_its_period_without_a_burst():
     codec = Codec()
-    with (
-        can.Bus(interface="virtual", channel="hb-stall") as tx,
-        can.Bus(interface="virtual", channel="hb-stall") as rx,
-    ):
-        hb = Heartbeat(tx, codec, "PlantHeartbeat", 0.1)
+    tx = Port(BusConfig(interface="virtual", channel="hb-stall"), codec, listens=())
+    with can.Bus(interface="virtual", channel="hb-stall") as rx:
+        hb = Heartbeat(tx, "PlantHeartbeat", 0.1)
         for t in (0.0, 0.1, 2.0, 2.01, 2.05, 2.1):  # a 1.9 s stall after t = 0.1
             hb.poll(t)
         count = 0

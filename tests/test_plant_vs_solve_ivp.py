@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hilrig.disturbance import Paper25, build_disturbance
-from hilrig.plant import PlantConfig, YawPlant
+from hilrig.model.disturbance import Paper25, build_disturbance
+from hilrig.model.dynamics import PlantConfig, YawPlant
 
 
 def reference_solution(cfg, d, inputs, dt):

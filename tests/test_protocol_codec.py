@@ -36,11 +36,13 @@ def test_dbc_defines_every_frame_of_the_protocol():
         "ServoCommand",
         "ServoFeedback",
         "ControllerTelemetry",
-        "RigControl",
+        "RunControl",
+        "OperatorControl",
+        "EmergencyStop",
         "PlantHeartbeat",
         "ControllerHeartbeat",
     } <= names
-    for name in ("Sensor", "Reference", "ServoCommand", "ServoFeedback", "RigControl"):
+    for name in ("Sensor", "Reference", "ServoCommand", "ServoFeedback", "RunControl"):
         sig = {s.name: s for s in db.get_message_by_name(name).signals}
         assert (sig["CRC"].start, sig["CRC"].length) == (0, 8)
         assert (sig["Counter"].start, sig["Counter"].length) == (8, 4)

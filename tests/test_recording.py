@@ -7,7 +7,7 @@ import pytest
 from helpers import PAPER, run_hilrig, run_rig, udp_bus_config
 from rrd import scalars, verify
 
-from hilrig.channels import CHANNELS
+from hilrig.observe.channels import CHANNELS
 from hilrig.protocol import Codec
 
 #: Channels computed from receive timestamps: a replay reads the logger's timestamps, the

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hilrig.disturbance import Chirp, Noise, Paper25, SineSum, SineTerm, Step, build_disturbance
-from hilrig.reference import ReferenceConfig, sample_reference
+from hilrig.model.disturbance import Chirp, Noise, Paper25, SineSum, SineTerm, Step, build_disturbance
+from hilrig.model.reference import ReferenceConfig, sample_reference
 
 
 def test_reference_is_the_exact_first_order_response():

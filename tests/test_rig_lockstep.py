@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from helpers import PAPER, run_rig, udp_bus_config
 
+from hilrig.observe.trace import Trace
+from hilrig.offline.simulation import simulate
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.scenario import build_controller, load_scenario
-from hilrig.simulation import simulate
-from hilrig.trace import Trace
 
 ANGLE_LSB = 0.001  # YawAngle resolution in the DBC
 COMMAND_LSB = 0.0001  # Command resolution

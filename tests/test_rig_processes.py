@@ -16,20 +16,25 @@ from helpers import PAPER, hilrig_argv
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.protocol import Codec
+from hilrig.protocol.vocabulary import ServoFeedbackStatus
 
 PERIOD_MS = 10.0
 
 
-def wait_for_frame(bus_yaml: Path, name: str, min_step: int = 5, timeout: float = 30.0) -> None:
-    """Listen on the test's bus until a *name* frame of step >= min_step passes: the rig is live."""
+def wait_for_frame(bus_yaml: Path, name: str, count: int = 30, timeout: float = 30.0) -> None:
+    """Listen on the test's bus until *count* frames *name* have passed: the rig is live.
+
+    30 ServoCommands are more than the controller answers between its ARM and the run's
+    first step (the conductor lets it settle for 0.1 s), so the run itself has begun.
+    """
     codec = Codec()
     frame_id = codec.frame_id(name)
+    seen = 0
     with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
-        while True:
+        while seen < count:
             msg = bus.recv(timeout)
             assert msg is not None, f"no {name} frame within {timeout} s"
-            if msg.arbitration_id == frame_id and codec.decode(msg, check_sequence=False)["Step"] >= min_step:
-                return
+            seen += msg.arbitration_id == frame_id
 
 
 def start(args: list[str], **kw) -> subprocess.Popen[str]:
@@ -67,29 +72,55 @@ def nodes(tmp_path, udp_bus):
         p.wait()
 
 
-def test_killing_the_controller_is_detected_by_the_plant_within_three_periods(tmp_path, udp_bus, nodes):
-    controller = nodes("controller")
-    plant = nodes("plant", "--mode", "realtime")
+def start_rig(nodes) -> dict[str, subprocess.Popen[str]]:
+    """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them."""
+    procs = {"controller": nodes("controller"), "plant": nodes("plant", "--mode", "realtime")}
+    procs["conductor"] = nodes("conductor", "--mode", "realtime")
+    return procs
+
+
+def test_killing_the_controller_is_detected_by_the_conductor_within_three_periods(tmp_path, udp_bus, nodes):
+    rig = start_rig(nodes)
     wait_for_frame(udp_bus, "ServoCommand")
-    controller.send_signal(signal.SIGKILL)
-    _, err = plant.communicate(timeout=30)
-    assert plant.returncode == 3, err
-    m = re.search(r"controller lost: (\d+) sensor frames unanswered, no valid servo command for (\d+) ms", err)
+    rig["controller"].send_signal(signal.SIGKILL)
+    _, err = rig["conductor"].communicate(timeout=30)
+    assert rig["conductor"].returncode == 3, err
+    m = re.search(r"controller lost: (\d+) sensor frames unanswered", err)
     assert m, err
     assert int(m.group(1)) == 3
-    report = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    report = json.loads((tmp_path / "conductor" / "conductor.json").read_text())
     assert report["outcome"] == "controller_lost"
-    assert (tmp_path / "plant" / "trace.csv").exists(), "the trace up to the loss is kept"
-    print(f"plant detected the loss after {m.group(2)} ms")
+    assert report["max_unanswered"] == 3
+    # The conductor ends the run (its STOP); the emulator did not end it on the loss.
+    assert rig["plant"].wait(timeout=30) == 0
+    plant = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert plant["outcome"] == "completed"
+    assert (tmp_path / "plant" / "trace_plant.csv").exists(), "the trace up to the loss is kept"
+
+
+def test_the_emulator_streams_from_start_up_with_its_servo_in_failsafe_when_no_one_commands(tmp_path, udp_bus, nodes):
+    plant = nodes("plant", "--mode", "realtime")  # no controller, no conductor
+    codec = Codec()
+    statuses = []
+    with open_bus(BusConfig.model_validate(yaml.safe_load(udp_bus.read_text()))) as bus:
+        while len(statuses) < 20:
+            msg = bus.recv(10.0)
+            assert msg is not None, "the emulator does not stream without a controller"
+            if msg.arbitration_id == codec.frame_id("ServoFeedback"):
+                statuses.append(int(codec.decode(msg, check_sequence=False)["Status"]))
+    assert set(statuses) == {ServoFeedbackStatus.FAILSAFE}
+    plant.send_signal(signal.SIGTERM)
+    assert plant.wait(timeout=30) == 130
+    report = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert report["failsafe_steps"] >= 20 and report["deadline_misses"] == 0, "no run: nothing to miss"
 
 
 def test_killing_the_plant_is_detected_by_the_controller_within_three_periods(tmp_path, udp_bus, nodes):
-    controller = nodes("controller")
-    plant = nodes("plant", "--mode", "realtime")
+    rig = start_rig(nodes)
     wait_for_frame(udp_bus, "ServoCommand")
-    plant.send_signal(signal.SIGKILL)
-    _, err = controller.communicate(timeout=30)
-    assert controller.returncode == 3, err
+    rig["plant"].send_signal(signal.SIGKILL)
+    _, err = rig["controller"].communicate(timeout=30)
+    assert rig["controller"].returncode == 3, err
     m = re.search(r"plant lost: no sensor frame for (\d+) ms", err)
     assert m, err
     gap = int(m.group(1))
@@ -97,17 +128,18 @@ def test_killing_the_plant_is_detected_by_the_controller_within_three_periods(tm
     assert 3 * PERIOD_MS <= gap <= 4 * PERIOD_MS, err
 
 
-def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_both_nodes(tmp_path, udp_bus, nodes):
-    controller = nodes("controller")
-    plant = nodes("plant", "--mode", "realtime")
+def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_every_node(tmp_path, udp_bus, nodes):
+    rig = start_rig(nodes)
     wait_for_frame(udp_bus, "ServoCommand")
     r = subprocess.run(hilrig_argv("estop", "--bus", str(udp_bus)), capture_output=True, text=True, timeout=30)
     assert r.returncode == 0 and "emergency stop sent" in r.stdout
-    assert plant.wait(timeout=30) == 4
-    assert controller.wait(timeout=30) == 4
+    for name in ("plant", "controller", "conductor"):
+        assert rig[name].wait(timeout=30) == 4, name
     report = json.loads((tmp_path / "plant" / "plant.json").read_text())
     assert report["outcome"] == "emergency_stop"
     assert any(e.startswith("emergency stop at step") for e in report["events"])
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]
 
 
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])

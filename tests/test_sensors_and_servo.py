@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hilrig.sensors import Sensor, SensorConfig
-from hilrig.servo import Servo, ServoConfig
+from hilrig.model.sensors import Sensor, SensorConfig
+from hilrig.model.servo import Servo, ServoConfig
 
 
 def test_sensor_quantises_biases_and_holds_between_samples():

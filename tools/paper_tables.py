@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from hilrig.experiments import controller_dict, run_case
+from hilrig.offline.experiments import controller_dict, run_case
 from hilrig.paths import CONFIG_DIR, PROJECT_DIR
 
 DOC = PROJECT_DIR / "docs" / "paper-reproduction.md"

@@ -11,9 +11,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hilrig.experiments import run_case
+from hilrig.model.dynamics import PlantConfig
+from hilrig.offline.experiments import run_case
 from hilrig.paths import PROJECT_DIR
-from hilrig.plant import PlantConfig
 
 GYRO_NOISE_STD = 0.1  # deg/s, a typical MEMS gyro at 100 Hz
 LIMIT_FACTOR = 3.0

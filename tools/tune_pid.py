@@ -11,7 +11,7 @@ import math
 
 from scipy.optimize import minimize
 
-from hilrig.experiments import controller_dict, run_case
+from hilrig.offline.experiments import controller_dict, run_case
 
 
 def main() -> None:

@@ -15,6 +15,7 @@ SUBCOMMANDS: dict[str, str] = {
     "run": "hilrig.cli.run",
     "plant": "hilrig.cli.plant",
     "controller": "hilrig.cli.controller",
+    "conductor": "hilrig.cli.conductor",
     "log": "hilrig.cli.log",
     "arm": "hilrig.cli.arm",
     "estop": "hilrig.cli.estop",

@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.controller_node import run_controller
+    from hilrig.nodes.controller import run_controller
     from hilrig.scenario import build_controller, load_scenario
 
     install_signal_handlers()

@@ -24,9 +24,9 @@ def run(args: argparse.Namespace) -> int:
     import can
 
     from hilrig.bus import enlarge_receive_buffer, open_bus
-    from hilrig.decoding import FrameDecoder, live_messages
     from hilrig.errors import HilrigError
     from hilrig.nodes.common import announce_ready, install_signal_handlers
+    from hilrig.protocol.decoding import FrameDecoder, live_messages
 
     install_signal_handlers()
     dec = FrameDecoder()

@@ -14,10 +14,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.nodes.common import ESTOP
-    from hilrig.rigcontrol import send_rig_command
+    from hilrig.nodes.operator import send_emergency_stop
 
     choice = resolve_bus(args)
-    send_rig_command(choice.config, ESTOP)
+    send_emergency_stop(choice.config)
     print(f"hilrig estop: emergency stop sent on {choice.config.interface} {choice.config.channel or ''}")
     return 0

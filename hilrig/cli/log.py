@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.logger_node import run_logger
+    from hilrig.nodes.logger import run_logger
 
     install_signal_handlers()
-    apply_background(args)
-    return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever)
+    batch_s = apply_background(args)
+    return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever, batch_s=batch_s)

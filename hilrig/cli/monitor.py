@@ -23,10 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.monitor_node import run_monitor
+    from hilrig.nodes.monitor import run_monitor
 
     install_signal_handlers()
-    apply_background(args)
+    batch_s = apply_background(args)
     dt, deadline = args.sample_time, None
     if args.scenario:
         from hilrig.scenario import load_scenario
@@ -35,4 +35,6 @@ def run(args: argparse.Namespace) -> int:
         dt, deadline = sc.sample_time, sc.timing.deadline_s
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_monitor(resolve_bus(args).config, out / "recording.rrd", viewer_spec(args), dt, deadline, args.forever)
+    return run_monitor(
+        resolve_bus(args).config, out / "recording.rrd", viewer_spec(args), dt, deadline, args.forever, batch_s
+    )

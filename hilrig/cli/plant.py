@@ -13,19 +13,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario")
     add_bus_args(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
-    p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
-    p.add_argument("--out", default=".", help="directory for trace.csv and plant.json")
+    p.add_argument("--out", default=".", help="directory for its trace share and plant.json")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.plant_node import run_plant
+    from hilrig.nodes.plant_emulator import run_plant
     from hilrig.scenario import load_scenario
 
     install_signal_handlers()
     sc = load_scenario(args.scenario)
-    steps = None if args.duration is None else round(args.duration / sc.sample_time)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_plant(sc, resolve_bus(args).config, args.mode, out, steps)
+    return run_plant(sc, resolve_bus(args).config, args.mode, out)

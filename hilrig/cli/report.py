@@ -14,7 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.report import write_report
+    from hilrig.observe.report import write_report
 
     path = write_report([Path(r) for r in args.runs], Path(args.out))
     print(path.read_text().split("\n\n")[1])

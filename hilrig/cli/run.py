@@ -21,20 +21,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: slow the controller by this much")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--no-monitor", action="store_true", help="do not start the Rerun monitor node")
+    p.add_argument(
+        "--plant",
+        choices=["emulator", "external"],
+        default="emulator",
+        help="external: drive an outside platform already on the bus (a real rig, another emulator); real time only",
+    )
+    p.add_argument(
+        "--controller-node",
+        choices=["internal", "external"],
+        default="internal",
+        help="external: test a controller ECU already on the bus against the emulator (classic HIL)",
+    )
     add_viewer_args(p, default="auto")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from hilrig.cli.validate import steps_for
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.orchestrator import Orchestrator, RunOptions
-    from hilrig.scenario import load_scenario
+    from hilrig.run.supervisor import Orchestrator, RunOptions
+    from hilrig.scenario import load_scenario, resolve_scenario_path
 
     install_signal_handlers()
-    name = load_scenario(args.scenario).name
+    sc = load_scenario(args.scenario)
+    name = sc.name
+    steps_for(sc, args.duration)
     opts = RunOptions(
-        scenario=Path(args.scenario).resolve(),
-        bus=resolve_bus(args),
+        scenario=resolve_scenario_path(args.scenario).resolve(),
+        bus=resolve_bus(args, isolated=True),
         mode=args.mode,
         duration=args.duration,
         controller=args.controller,
@@ -44,5 +59,7 @@ def run(args: argparse.Namespace) -> int:
         quiet=args.quiet,
         viewer=viewer_spec(args),
         monitor=not args.no_monitor,
+        plant=args.plant,
+        controller_node=args.controller_node,
     )
     return Orchestrator(opts).run()

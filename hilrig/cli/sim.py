@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hilrig.summary import print_tracking
+from hilrig.run.summary import print_tracking
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,10 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig import rundir
-    from hilrig.metrics import tracking_metrics
+    from hilrig.offline.simulation import simulate
+    from hilrig.run import rundir
+    from hilrig.run.metrics import tracking_metrics
     from hilrig.scenario import build_controller, load_scenario
-    from hilrig.simulation import simulate
 
     scenario = load_scenario(args.scenario)
     controller = build_controller(scenario, args.controller)
@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     trace.write_csv(out / "trace.csv")
     rundir.write_metrics(out, metrics)
     if not args.no_figure:
-        from hilrig.figure import plot_run
+        from hilrig.observe.figure import plot_run
 
         plot_run(trace, out / "figure.png", f"{scenario.name}: {controller.type_name}")
     print(f"hilrig sim: {scenario.name} with {controller.type_name}, {len(trace)} steps in {elapsed * 1000:.0f} ms")

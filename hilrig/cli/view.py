@@ -20,12 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import can
 
-    from hilrig.channels import ChannelMapper
     from hilrig.errors import HilrigError
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.recorder import Recorder, start_web_viewer, stop_web_viewer
-    from hilrig.replay import pump, run_settings
-    from hilrig.viewer import ViewerSpec, web_url
+    from hilrig.observe.channels import ChannelMapper
+    from hilrig.observe.recorder import Recorder, start_web_viewer, stop_web_viewer
+    from hilrig.observe.replay import pump, run_settings
+    from hilrig.observe.viewer import ViewerSpec, web_url
 
     src = Path(args.source)
     if src.is_dir():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from hilrig.viewer import ViewerSpec
+from hilrig.observe.viewer import ViewerSpec
 
 
 def add_viewer_args(p: argparse.ArgumentParser, default: str = "none") -> None:

@@ -1,4 +1,4 @@
-"""What every node process shares: signal handling, readiness, heartbeats, frame counters."""
+"""What every node process shares: signal handling, readiness, heartbeats, exit codes."""
 
 from __future__ import annotations
 
@@ -9,22 +9,21 @@ import os
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from types import FrameType
-from typing import Any, Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
 import can
 
-from hilrig.protocol import Codec, E2EStatus, Frame
+from hilrig.nodes.reports import NodeReport, Outcome
+from hilrig.protocol.vocabulary import ControllerHeartbeatState, RunControlMode
 
-#: RigControl commands (see the DBC's VAL_ table).
-ARM, DISARM, ESTOP, START, STOP = 1, 2, 3, 4, 5
-LOCKSTEP, REALTIME = 1, 2
-MODES = {"lockstep": LOCKSTEP, "realtime": REALTIME}
+#: Both heartbeats use one value table (CANopen's NMT states), so one enum serves.
+HeartbeatState = ControllerHeartbeatState
 
-#: Heartbeat states, as CANopen's NMT states.
-HB_PREOPERATIONAL, HB_OPERATIONAL, HB_STOPPED = 127, 5, 4
+#: The DBC's Mode value for each `--mode`.
+MODES: dict[str, RunControlMode] = {"lockstep": RunControlMode.LOCKSTEP, "realtime": RunControlMode.REALTIME}
 
 #: Exit codes of node processes.
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_PEER_LOST, EXIT_ESTOP, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
@@ -47,43 +46,29 @@ def announce_ready(name: str) -> None:
     print(f"READY {name}", flush=True)
 
 
-@dataclass
-class FrameCounters:
-    """Receive-side frame health, as counted from the E2E checks."""
+R = TypeVar("R", bound=NodeReport)
 
-    received: int = 0
-    lost: int = 0
-    repeated: int = 0
-    wrong_sequence: int = 0
-    crc_errors: int = 0
-    undecodable: int = 0
-    stale: int = 0
-    #: Frames queued before the node started listening, dropped unread.
-    discarded_backlog: int = 0
-    by_name: dict[str, int] = field(default_factory=dict)
-    #: "Message:STATUS" -> count, for every frame whose E2E status was not OK.
-    anomalies: dict[str, int] = field(default_factory=dict)
 
-    def count(self, f: Frame) -> None:
-        self.received += 1
-        self.by_name[f.name] = self.by_name.get(f.name, 0) + 1
-        self.lost += f.lost
-        if f.status not in (E2EStatus.OK, E2EStatus.INITIAL):
-            key = f"{f.name}:{f.status.value}"
-            self.anomalies[key] = self.anomalies.get(key, 0) + 1
-        if f.status is E2EStatus.REPEATED:
-            self.repeated += 1
-        elif f.status is E2EStatus.WRONGSEQUENCE:
-            self.wrong_sequence += 1
-        elif f.status is E2EStatus.WRONGCRC:
-            self.crc_errors += 1
+class ReportingNode(Generic[R]):
+    """A node whose outcome is the one in its report: one place to read and set it."""
 
-    def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+    report: R
+
+    @property
+    def outcome(self) -> Outcome:
+        return self.report.outcome
+
+    @outcome.setter
+    def outcome(self, value: Outcome) -> None:
+        self.report.outcome = value
+
+
+class Sender(Protocol):
+    def send(self, name: str, signals: Mapping[str, float]) -> None: ...
 
 
 class Node(Protocol):
-    outcome: str
+    outcome: Outcome
 
     def run(self) -> int: ...
 
@@ -96,7 +81,7 @@ def run_node(node: Node, name: str) -> int:
     try:
         return node.run()
     except KeyboardInterrupt:
-        node.outcome = "interrupted"
+        node.outcome = Outcome.INTERRUPTED
         raise
     finally:
         node.close()
@@ -105,14 +90,14 @@ def run_node(node: Node, name: str) -> int:
 class Heartbeat:
     """Sends this node's heartbeat every period, from inside the node's own loop."""
 
-    def __init__(self, bus: can.BusABC, codec: Codec, name: str, period: float) -> None:
-        self.bus, self.codec, self.name, self.period = bus, codec, name, period
-        self.state = HB_PREOPERATIONAL
+    def __init__(self, port: Sender, name: str, period: float) -> None:
+        self.port, self.name, self.period = port, name, period
+        self.state = HeartbeatState.PREOPERATIONAL
         self._next = 0.0
 
     def poll(self, now: float) -> None:
         if now >= self._next:
-            self.bus.send(self.codec.encode(self.name, {"State": self.state}))
+            self.port.send(self.name, {"State": self.state})
             # On a fixed grid, so a loop that polls at a coarser period does not stretch it
             # (from `now`, a 50 ms loop made a 100 ms heartbeat every 150 ms half the time).
             self._next += self.period
@@ -121,13 +106,16 @@ class Heartbeat:
 
     def stop(self) -> None:
         """Send the last heartbeat, state STOPPED; a bus that has already failed is not an error here."""
-        self.state = HB_STOPPED
+        self.state = HeartbeatState.STOPPED
         with contextlib.suppress(can.CanError):
             self.poll(float("inf"))
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    """Written to a temporary file and renamed, so a reader never sees half a report."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)
 
 
 def fail(node: str, message: str) -> None:

@@ -26,6 +26,14 @@ class E2EStatus(enum.Enum):
     UNPROTECTED = "UNPROTECTED"  # the message carries no E2E header
 
     @property
+    def healthy(self) -> bool:
+        """Nothing wrong: the frame is the next one, the first one, or carries no protection.
+
+        OKSOMELOST frames are valid (their data may be used) but not healthy (frames were lost).
+        """
+        return self in (E2EStatus.OK, E2EStatus.INITIAL, E2EStatus.UNPROTECTED)
+
+    @property
     def valid(self) -> bool:
         """Whether the frame's data may be used."""
         return self in (E2EStatus.OK, E2EStatus.INITIAL, E2EStatus.OKSOMELOST, E2EStatus.UNPROTECTED)

@@ -145,7 +145,7 @@ def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime,
     live = strip(out.read_text().splitlines())
     recorded = strip(offline.stdout.splitlines())
     # The listener stops at the end-of-run frame; the capture goes on with the nodes' last heartbeats.
-    end = next(i for i, (name, _, sig) in enumerate(recorded) if name == "RigControl" and sig["Command"] == 5)
+    end = next(i for i, (name, _, sig) in enumerate(recorded) if name == "RunControl" and sig["Command"] == 5)
     assert len(recorded) > 1000
     assert live == recorded[: end + 1], (live[-3:], recorded[end - 2 : end + 4])
     findings.append(f"canplayer replay: {len(live)} frames decoded live by `hilrig decode`, identical to the capture")

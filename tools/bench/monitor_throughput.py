@@ -28,11 +28,11 @@ from pathlib import Path
 import can
 import rerun as rr
 
-from hilrig.channels import ChannelMapper
-from hilrig.decoding import FrameDecoder
 from hilrig.errors import ProtocolError
+from hilrig.observe.channels import ChannelMapper
+from hilrig.observe.recorder import Recorder
 from hilrig.paths import CONFIG_DIR, PROJECT_DIR
-from hilrig.recorder import Recorder
+from hilrig.protocol.decoding import FrameDecoder
 
 SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
 

@@ -1,0 +1,31 @@
+"""`hilrig conductor SCENARIO.yaml`: the test sequencer node (reference, arming, start and end of a run)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hilrig.cli.busargs import add_bus_args, resolve_bus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("conductor", help="run a scenario's timeline on a CAN bus: reference, arm, start, stop")
+    p.add_argument("scenario")
+    add_bus_args(p)
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
+    p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
+    p.add_argument("--out", default=".", help="directory for its trace share and conductor.json")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hilrig.cli.validate import steps_for
+    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.conductor import run_conductor
+    from hilrig.scenario import load_scenario
+
+    install_signal_handlers()
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return run_conductor(sc, resolve_bus(args).config, args.mode, out, steps_for(sc, args.duration))

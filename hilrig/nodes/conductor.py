@@ -1,0 +1,294 @@
+"""The conductor: the test sequencer, the one rig-side node besides the controller.
+
+It owns the scenario's timeline: it waits for the controller (and, in lockstep, the
+emulator), sends the reference, arms the controller, starts and ends the run, and
+declares a lost controller. On a real rig it is all the rig needs besides the
+controller: the platform only streams its sensors and takes commands.
+
+**The reference never adds a hop to the lockstep critical path.** It is known ahead of
+time, so the conductor sends it ahead: the Reference for platform step q carries
+ref[q - s0], where s0 is the platform step at which the run's time zero is. In lockstep
+s0 = 0 and the conductor keeps up to LOCKSTEP_LEAD steps ahead (the 8-bit Step tells at
+most 255 apart; 64 leaves room). In real time it sends REALTIME_LEAD steps ahead of the
+sensor frame it just heard, and the controller falls back to the freshest reference if
+one is missing.
+
+**Lost controller.** Counted in the platform's sensor frames: when `peer_timeout_periods`
+of them in a row are not answered by a ServoCommand, the controller is lost, and the
+conductor ends the run. The emulator's own watchdog has already put the servo in failsafe.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import can
+
+from hilrig.bus import BusConfig
+from hilrig.errors import PeerLostError
+from hilrig.model.reference import Reference, sample_reference
+from hilrig.nodes.common import (
+    EXIT_ESTOP,
+    EXIT_OK,
+    MODES,
+    HeartbeatState,
+    ReportingNode,
+    now,
+    run_node,
+)
+from hilrig.nodes.port import Port
+from hilrig.nodes.reports import ConductorReport, Outcome
+from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
+from hilrig.protocol import Codec, Frame
+from hilrig.protocol.steps import StepClock
+from hilrig.protocol.vocabulary import MessageId, RunControlCommand
+from hilrig.safety import CycleWatch, SilenceWatch
+from hilrig.scenario import Scenario
+
+LOCKSTEP_LEAD = 64
+#: Real time: the conductor reads its frames in batches, once a period (see _recv), so a
+#: reference goes out up to a period after the sensor frame it follows; three steps ahead
+#: it still lands a period before the controller needs it.
+REALTIME_LEAD = 3
+#: What the conductor reads, by mode: the fewer frames it decodes, the less CPU it takes
+#: from the loop (on udp_multicast every process receives every frame).
+LISTENS = {
+    "lockstep": (
+        MessageId.Sensor,
+        MessageId.ServoFeedback,
+        MessageId.ControllerTelemetry2,
+        MessageId.PlantHeartbeat,
+        MessageId.ControllerHeartbeat,
+        MessageId.EmergencyStop,
+    ),
+    "realtime": (MessageId.Sensor, MessageId.ServoCommand, MessageId.ControllerHeartbeat, MessageId.EmergencyStop),
+}
+#: Real time: the run starts this long after ARM, so that the controller's real-time set-up
+#: (a full garbage collection, then CPU pinning) is done before its first deadline.
+ARM_SETTLE_S = 0.1
+#: Lockstep: after the last step's feedback, how long to wait for the controller's last telemetry.
+END_GRACE_S = 1.0
+
+
+class ConductorNode(ReportingNode[ConductorReport]):
+    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, steps: int | None = None) -> None:
+        self.sc = scenario
+        self.mode = mode
+        self.realtime = mode == "realtime"
+        self.out = out
+        self.n = steps if steps is not None else scenario.steps
+        # Prepared before the bus opens: frames queued meanwhile would be stale.
+        self.ref: Reference = sample_reference(scenario.reference, scenario.sample_time, self.n + 1)
+        self._angle, self._rate, self._command = (
+            self.ref.angle.tolist(),
+            self.ref.rate.tolist(),
+            self.ref.command.tolist(),
+        )
+        self.codec = Codec()
+        self.report = ConductorReport(mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING)
+        self.trace = ShareWriter(out / SHARE_FILES[ReferenceRow], ReferenceRow)
+        self.port = Port(bus_cfg, self.codec, LISTENS[mode], large_buffer=True)
+        self.report.frames, self.report.sent = self.port.health, self.port.sent
+        self.steps = StepClock()
+        self.s0 = 0  # platform step (unwrapped, in this node's count) of the run's time zero
+        self.sent_upto = 0  # highest platform step whose reference has been sent
+        self.last_answered = -1
+        self.controller = CycleWatch(scenario.timing.peer_timeout_periods)
+        self.platform = SilenceWatch(
+            scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
+        )
+
+    @property
+    def events(self) -> list[str]:
+        return self.report.events
+
+    def close(self) -> None:
+        r = self.report
+        try:
+            self._send_control(RunControlCommand.STOP, 0)
+        except can.CanError:
+            r.events.append("could not send STOP: the bus failed")
+        self.port.shutdown()
+        self.trace.close()
+        r.write(self.out / "conductor.json")
+
+    def _send_control(self, command: RunControlCommand, arg: int) -> None:
+        self.port.send("RunControl", {"Command": command, "Mode": MODES[self.mode], "Arg": arg})
+
+    def _send_reference(self, upto: int) -> None:
+        """References for platform steps (sent_upto, upto], each carrying ref[q - s0]."""
+        last = self.n
+        for q in range(self.sent_upto + 1, upto + 1):
+            j = min(max(q - self.s0, 0), last)
+            self.port.send(
+                "Reference", {"Status": 0, "Step": q & 0xFF, "RefAngle": self._angle[j], "RefRate": self._rate[j]}
+            )
+            self.report.references_sent += 1
+        self.sent_upto = max(self.sent_upto, upto)
+
+    def _recv(self, timeout: float) -> Frame | None:
+        if self.realtime:
+            # Off the critical path: woken once a period, not at every frame on the bus.
+            return self.port.recv_batched(timeout, self.sc.sample_time)
+        return self.port.recv(timeout)
+
+    def wait_for_peers(self) -> Frame | None:
+        """Until the controller's heartbeat is fresh and the platform is there; returns its first Sensor frame.
+
+        Frames queued before this node listened are dropped first: a heartbeat queued for
+        seconds does not show that the controller is alive now.
+        """
+        tm = self.sc.timing
+        self.port.discard_backlog()
+        deadline = now() + tm.startup_timeout_s
+        controller = platform = False
+        while True:
+            t = now()
+            if t > deadline:
+                missing = [
+                    what
+                    for what, seen in (
+                        ("a controller heartbeat (is `hilrig controller` on this bus?)", controller),
+                        ("the platform's sensor frames" if self.realtime else "the emulator's heartbeat", platform),
+                    )
+                    if not seen
+                ]
+                self.outcome = Outcome.PLANT_LOST if controller else Outcome.CONTROLLER_LOST
+                raise PeerLostError(f"nothing heard within {tm.startup_timeout_s:g} s from: {'; '.join(missing)}")
+            f = self._recv(deadline - t)
+            if f is None:
+                continue
+            if f.name == "ControllerHeartbeat":
+                controller = True
+            elif (f.name == "PlantHeartbeat" and not self.realtime) or (f.name == "Sensor" and self.realtime):
+                platform = True
+            elif f.name == "EmergencyStop":
+                return f
+            if controller and platform and (not self.realtime or f.name == "Sensor"):
+                return f
+
+    def run(self) -> int:
+        first = self.wait_for_peers()
+        if first is not None and first.name == "EmergencyStop":
+            return self._estop(first)
+        if self.realtime and first is not None:
+            return self._run_realtime(first)
+        return self._run_lockstep()
+
+    def _estop(self, f: Frame) -> int:
+        self.events.append(f"emergency stop (source {int(f['Source'])})")
+        self.outcome = Outcome.EMERGENCY_STOP
+        return EXIT_ESTOP
+
+    def _record(self, j: int) -> None:
+        """The reference in force at run step j, for the trace."""
+        if 0 <= j < self.n:
+            self.trace.write(ReferenceRow(j, self._command[j], self._angle[j], self._rate[j]))
+
+    def begin_lockstep(self) -> None:
+        """The first references, then ARM (the controller) and START (the emulator, for n steps)."""
+        self.s0, self.sent_upto = 0, 0
+        self._send_reference(min(LOCKSTEP_LEAD, self.n))
+        self._send_control(RunControlCommand.ARM, self.n)
+        self._send_control(RunControlCommand.START, self.n)
+        self.events.append("armed and started")
+
+    def _run_lockstep(self) -> int:
+        self.begin_lockstep()
+        end_by: float | None = None  # set once the last step's feedback is in
+        telemetry = 0
+        while True:
+            t = now()
+            if end_by is not None and t > end_by:
+                self.events.append(f"ended without the controller's last telemetry ({telemetry} of {self.n})")
+                break
+            f = self._recv(self.platform.timeout if end_by is None else end_by - t)
+            t = now()
+            if f is None:
+                if end_by is not None:
+                    continue
+                self.outcome = Outcome.PLANT_LOST
+                raise PeerLostError(
+                    f"lockstep stalled at step {self.report.steps}: no frame for {self.platform.timeout:g} s"
+                )
+            name = f.name
+            if name == "Sensor":
+                k = self.steps.advance(int(f["Step"]))
+                self.platform.heard(t)
+                self._record(k)
+                self.report.steps = k + 1
+                if self.sent_upto < self.n and k + LOCKSTEP_LEAD // 2 >= self.sent_upto:
+                    self._send_reference(min(k + LOCKSTEP_LEAD, self.n))
+            elif name == "ControllerTelemetry2":
+                telemetry += 1
+                self.report.commands_seen += 1
+            elif name == "ServoFeedback" and self.report.steps == self.n and end_by is None:
+                end_by = t + END_GRACE_S
+            elif name == "PlantHeartbeat" and int(f["State"]) == HeartbeatState.STOPPED:
+                self.outcome = Outcome.PLANT_LOST
+                raise PeerLostError(f"the emulator stopped at step {self.report.steps}")
+            elif name == "EmergencyStop":
+                return self._estop(f)
+            if end_by is not None and telemetry >= self.n:
+                break
+        self.outcome = Outcome.COMPLETED
+        return EXIT_OK
+
+    def _freshest_sensor(self, f: Frame) -> Frame:
+        """The newest Sensor frame queued: the run is scheduled from where the platform is now."""
+        while (g := self.port.recv(0.0)) is not None:
+            if g.name == "Sensor":
+                f = g
+        return f
+
+    def _run_realtime(self, first: Frame) -> int:
+        r = self.report
+        start_raw = int(self._freshest_sensor(first)["Step"])
+        k = self.steps.advance(start_raw)
+        self.s0 = k + max(REALTIME_LEAD, math.ceil(ARM_SETTLE_S / self.sc.sample_time))
+        self.sent_upto = k
+        r.first_step = self.s0 & 0xFF
+        self._send_reference(k + REALTIME_LEAD)  # ref[0] until the run starts
+        self._send_control(RunControlCommand.ARM, self.n)
+        self._send_control(RunControlCommand.START, self.s0 & 0xFF)
+        self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")
+        while True:
+            f = self._recv(self.platform.timeout)
+            t = now()
+            if f is None:
+                self.outcome = Outcome.PLANT_LOST
+                raise PeerLostError(
+                    f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"
+                )
+            if f.name == "ServoCommand":
+                r.commands_seen += 1
+                self.last_answered = self.steps.near(int(f["Step"]))
+            elif f.name == "Sensor":
+                k = self.steps.advance(int(f["Step"]))
+                self.platform.heard(t)
+                j = k - self.s0
+                if j >= self.n:
+                    break
+                self._send_reference(k + REALTIME_LEAD)
+                self._record(j)
+                r.steps = max(r.steps, j + 1) if j >= 0 else r.steps
+                if j > 0:
+                    # One cycle of ours: was the previous sensor frame answered?
+                    lost = self.controller.cycle(self.last_answered >= k - 1)
+                    r.max_unanswered = max(r.max_unanswered, self.controller.unanswered)
+                    if lost:
+                        self.outcome = Outcome.CONTROLLER_LOST
+                        self.events.append(f"controller lost at run step {j}")
+                        raise PeerLostError(
+                            f"controller lost: {self.controller.unanswered} sensor frames unanswered"
+                            f" at run step {j}; the platform's watchdog holds the servo in failsafe"
+                        )
+            elif f.name == "EmergencyStop":
+                return self._estop(f)
+        self.outcome = Outcome.COMPLETED
+        return EXIT_OK
+
+
+def run_conductor(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, steps: int | None = None) -> int:
+    return run_node(ConductorNode(scenario, bus_cfg, mode, out, steps), "conductor")

@@ -1,0 +1,268 @@
+"""The controller node: the firmware on its ECU, between the platform and the conductor.
+
+It reads the sensors and the reference and sends commands, nothing else. It answers each
+valid Sensor frame of step k with the ServoCommand of step k, using the reference for
+step k+1: the one the conductor sent ahead for that step when there is one, otherwise
+the freshest valid reference (real time, or a platform whose step numbers the conductor
+does not know). It runs its own arming state machine (hilrig.safety.Arming): it commands
+nothing until it is armed by the conductor's RunControl ARM or an operator's
+OperatorControl ARM, and an EmergencyStop latches it. It stops on the conductor's STOP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from firmware_model import Controller
+from hilrig.bus import BusConfig
+from hilrig.errors import PeerLostError
+from hilrig.nodes.common import (
+    EXIT_ESTOP,
+    EXIT_OK,
+    Heartbeat,
+    HeartbeatState,
+    ReportingNode,
+    now,
+    realtime_setup,
+    run_node,
+)
+from hilrig.nodes.port import Port
+from hilrig.nodes.reports import ControllerReport, Outcome, Stats
+from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
+from hilrig.protocol import Codec, Frame
+from hilrig.protocol.vocabulary import (
+    EmergencyStopSource,
+    MessageId,
+    OperatorControlCommand,
+    RunControlCommand,
+    RunControlMode,
+    ServoCommandMode,
+)
+from hilrig.safety import Arming, SilenceWatch
+from hilrig.scenario import Scenario
+
+FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
+LISTENS = (
+    MessageId.Sensor,
+    MessageId.Reference,
+    MessageId.RunControl,
+    MessageId.OperatorControl,
+    MessageId.EmergencyStop,
+)
+
+
+def _finite(x: Any, default: float = 0.0) -> float:
+    v = float(x)
+    return v if math.isfinite(v) else default
+
+
+class ReferenceBook:
+    """References by step, as the conductor sends them ahead; else the freshest one.
+
+    Keyed by the 8-bit step: the conductor sends at most 64 ahead, so no two pending
+    references share a key.
+    """
+
+    def __init__(self) -> None:
+        self._by_step: dict[int, tuple[float, float]] = {}
+        self.freshest: tuple[float, float] | None = None
+        self.missing = 0  # steps answered with the freshest reference, not their own
+
+    def add(self, step: int, angle: float, rate: float) -> None:
+        self._by_step[step & 0xFF] = self.freshest = (angle, rate)
+
+    def for_step(self, step: int) -> tuple[float, float] | None:
+        ref = self._by_step.pop(step & 0xFF, None)
+        if ref is None:
+            self.missing += 1
+            return self.freshest
+        return ref
+
+    def has(self, step: int) -> bool:
+        return (step & 0xFF) in self._by_step
+
+    def clear(self) -> None:
+        self._by_step.clear()
+        self.freshest = None
+
+
+class ControllerNode(ReportingNode[ControllerReport]):
+    def __init__(
+        self, scenario: Scenario, controller: Controller, bus_cfg: BusConfig, out: Path | None, slow_s: float = 0.0
+    ) -> None:
+        self.sc = scenario
+        self.ctl = controller
+        self.out = out
+        self.slow_s = slow_s
+        self.codec = Codec()
+        self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
+        self.arming = Arming()
+        self.refs = ReferenceBook()
+        self.mode = RunControlMode.NONE
+        self.compute, self.interval = Stats(), Stats()
+        self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
+        self.port = Port(bus_cfg, self.codec, LISTENS)
+        self.report.frames, self.report.sent = self.port.health, self.port.sent
+        self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)
+        self.plant = SilenceWatch(scenario.timing.lockstep_timeout_s)
+        #: Lockstep: the steps the conductor armed for, and a sensor frame waiting for its reference.
+        self.steps_armed: int | None = None
+        self.sensors = 0
+        self._pending: Frame | None = None
+        self._pending_at = 0.0
+
+    def close(self) -> None:
+        self.hb.stop()
+        self.port.shutdown()
+        if self.trace is not None:
+            self.trace.close()
+        r = self.report
+        r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
+        r.missing_reference = self.refs.missing
+        r.arming = [f"{e.t:.6f} {e.state.value} by {e.source}" for e in self.arming.events]
+        if self.out is not None:
+            r.write(self.out / "controller.json")
+
+    def run(self) -> int:
+        tm = self.sc.timing
+        start = now()
+        self.report.scheduling = realtime_setup()
+        while True:
+            t = now()
+            self.hb.poll(t)
+            timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
+            if self.mode == RunControlMode.REALTIME and self.plant.last is not None:
+                # Sleep until shortly before the next sensor frame is due, then poll for it.
+                to_spin = self.plant.last + self.sc.sample_time - tm.spin_s - t
+                timeout = min(timeout, to_spin) if to_spin > 0 else 0.0
+            f = self.port.recv(timeout)
+            if f is None:
+                # Checked only when nothing is queued: if this process stalled, the frames
+                # that arrived meanwhile are read first and the plant is not blamed.
+                t = now()
+                if self.arming.armed and self._expects_sensors() and self.plant.lost(t):
+                    self.outcome = Outcome.PLANT_LOST
+                    raise PeerLostError(f"plant lost: no sensor frame for {self.plant.silence(t) * 1000:.0f} ms")
+                if self.arming.armed and self.plant.last is None and t - start > tm.startup_timeout_s:
+                    self.outcome = Outcome.PLANT_LOST
+                    raise PeerLostError("armed, but no sensor frame arrived")
+                continue
+            code = self.handle(f)
+            if code is not None:
+                return code
+
+    def handle(self, f: Frame) -> int | None:
+        """Act on one valid frame; an exit code when it ends the node."""
+        name = f.name
+        if name == "Sensor":
+            if self.arming.armed:
+                self.sensors += 1
+                self.step(f)
+        elif name == "Reference":
+            self.refs.add(int(f["Step"]), f["RefAngle"], f["RefRate"])
+            pending = self._pending
+            if pending is not None and (int(pending["Step"]) + 1) & 0xFF == int(f["Step"]):
+                self._pending = None
+                self.step(pending, received=self._pending_at)
+        elif name == "RunControl":
+            cmd = int(f["Command"])
+            if cmd == RunControlCommand.ARM:
+                self.arm("conductor", RunControlMode(int(f["Mode"])))
+                self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
+            elif cmd == RunControlCommand.DISARM:
+                self.disarm("conductor")
+            elif cmd == RunControlCommand.STOP:
+                self.disarm("conductor (end of run)")
+                self.outcome = Outcome.COMPLETED
+                return EXIT_OK
+        elif name == "OperatorControl":
+            cmd = int(f["Command"])
+            if cmd == OperatorControlCommand.ARM:
+                self.arm("operator", RunControlMode(int(f["Mode"])))
+            elif cmd == OperatorControlCommand.DISARM:
+                self.disarm("operator")
+        elif name == "EmergencyStop":
+            source = EmergencyStopSource(int(f["Source"])).name.lower()
+            self.arming.estop(now(), source)
+            self.hb.state = HeartbeatState.STOPPED
+            self.outcome = Outcome.EMERGENCY_STOP
+            return EXIT_ESTOP
+        return None
+
+    def arm(self, source: str, mode: RunControlMode) -> None:
+        if self.arming.armed or not self.arming.arm(now(), source):
+            return
+        self.mode = mode
+        self.ctl.reset()
+        self.hb.state = HeartbeatState.OPERATIONAL
+        self.plant.last = None
+        if mode == RunControlMode.REALTIME:
+            self.plant.timeout = self.sc.timing.peer_timeout_periods * self.sc.sample_time
+            self.report.scheduling = realtime_setup(cpu=1)
+        else:
+            self.plant.timeout = self.sc.timing.lockstep_timeout_s
+
+    def disarm(self, source: str) -> None:
+        self.arming.disarm(now(), source)
+        self.hb.state = HeartbeatState.PREOPERATIONAL
+
+    def _expects_sensors(self) -> bool:
+        """In lockstep, after the steps it was armed for, the platform holds: silence is no loss."""
+        return self.steps_armed is None or self.sensors < self.steps_armed
+
+    def step(self, f: Frame, received: float | None = None) -> None:
+        """read → update → write for one sensor frame."""
+        t_rx = now() if received is None else received
+        if received is None:
+            if self.plant.last is not None:
+                self.interval.add(t_rx - self.plant.last)
+            self.plant.heard(t_rx)
+        step = int(f["Step"])
+        if self.mode == RunControlMode.LOCKSTEP and not self.refs.has(step + 1):
+            # Lockstep holds time until every input of the step is here: the conductor sends
+            # the reference ahead, and should it fall behind, the step waits for it.
+            self._pending, self._pending_at = f, t_rx
+            return
+        ref = self.refs.for_step(step + 1)
+        if ref is None:
+            return  # no reference at all yet: nothing to track
+        if self.slow_s:
+            time.sleep(self.slow_s)  # fault injection: an artificially slow controller
+        u = self.ctl.step(f["YawAngle"], f["YawRate"], ref[0], ref[1])
+        port = self.port
+        port.send("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
+        self.report.commands += 1
+        compute = now() - t_rx
+        self.compute.add(compute)
+        terms = self.ctl.internals
+        port.send(
+            "ControllerTelemetry",
+            {
+                "Mode": self.mode,
+                "PPD": _finite(terms["ppd"]),
+                "ObserverError": _finite(terms["observer_error"]),
+                "DeadlineMisses": 0,
+                "Step": step,
+            },
+        )
+        port.send(
+            "ControllerTelemetry2",
+            {
+                "Flags": sum(bit for key, bit in FLAG_BITS if terms.get(key)),
+                "DdHat": _finite(terms["dd_hat"]),
+                "FilteredError": _finite(terms["filtered_error"]),
+                "ComputeUs": min(compute * 1e6, 65535),
+                "Step": step,
+            },
+        )
+        if self.trace is not None:
+            self.trace.write(ControllerRow.from_terms(step, terms))
+
+
+def run_controller(
+    scenario: Scenario, controller: Controller, bus_cfg: BusConfig, out: Path | None, slow_s: float = 0.0
+) -> int:
+    return run_node(ControllerNode(scenario, controller, bus_cfg, out, slow_s), "controller")

@@ -1,0 +1,296 @@
+"""The plant-emulator node: plays the platform, and only what the platform has.
+
+It samples the sensors and sends them, applies the servo commands it receives, sends
+the servo's feedback, and, as an emulator only, the plant's truth. It has the platform's
+own watchdog: with no valid command for `timing.watchdog_s`, the servo goes to its
+failsafe and the emulator goes on streaming. It sends no reference and arms nothing:
+the conductor does that.
+
+- Real time: it streams from start-up on the wall clock, whether or not a controller
+  answers, as a real platform does, until the conductor's STOP.
+- Lockstep (as PX4 SITL): it waits for the conductor's START, then sends the sensor
+  frame of step k and advances only when the command for step k arrives; its clock is
+  the simulated one. After the START's number of steps it holds until STOP.
+
+The loop itself is hilrig.core.PlantLoop, the one `hilrig sim` runs; this module is its
+CAN link and the node around it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hilrig.bus import BusConfig
+from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
+from hilrig.errors import PeerLostError
+from hilrig.model.emulator import PlantEmulator, SensorSample
+from hilrig.nodes.common import (
+    EXIT_ESTOP,
+    EXIT_OK,
+    Heartbeat,
+    HeartbeatState,
+    ReportingNode,
+    realtime_setup,
+    run_node,
+)
+from hilrig.nodes.port import Port
+from hilrig.nodes.reports import Outcome, PlantReport, Stats
+from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
+from hilrig.protocol import Codec, Frame
+from hilrig.protocol.health import FrameHealth
+from hilrig.protocol.steps import nearest
+from hilrig.protocol.vocabulary import MessageId, RunControlCommand, ServoFeedbackStatus
+from hilrig.safety import CommandWatchdog, DeadlineAction, DeadlinePolicy
+from hilrig.scenario import Scenario
+
+#: What the emulator listens to; everything else is dropped in the kernel on SocketCAN.
+LISTENS = (MessageId.ServoCommand, MessageId.RunControl, MessageId.EmergencyStop)
+
+
+class CanLink:
+    """The PlantLoop's link over CAN: send the Sensor frame of step k, wait for the command of step k."""
+
+    def __init__(self, node: PlantEmulatorNode, clock: Clock, realtime: bool) -> None:
+        self.node = node
+        self.clock = clock
+        self.realtime = realtime
+        tm = node.sc.timing
+        self.wait = tm.deadline_s if realtime else tm.lockstep_timeout_s
+        self.spin = tm.spin_s if realtime else 0.0
+        self.judging = False
+        self.delay = 0.0 if realtime else tm.transport_delay_s
+        self.deadline = DeadlinePolicy(tm.deadline_s, tm.policy)
+        self.unanswered = 0
+        #: Real time: latency and deadlines are judged from the run's first step (named by the
+        #: conductor's START) on. Before it the platform streams to no one in particular, and
+        #: silence is no miss.
+        self.judge_from: int | None = None if realtime else 0
+        self._sent_at: dict[int, float] = {}
+
+    def exchange(self, step: int, sample: SensorSample) -> Reply:
+        node, now = self.node, self.node.now
+        raw = step & 0xFF
+        self.judging = self.judge_from is not None and step >= self.judge_from
+        node.send("Sensor", {"Status": 0, "Step": raw, "YawAngle": sample.angle, "YawRate": sample.rate})
+        t_sent = now()
+        self._sent_at[raw] = t_sent
+        command: float | None = None
+        latency: float | None = None
+        spin_until = t_sent + self.spin
+        wait = self.wait
+        if self.realtime and node.loop.watchdog.expired(t_sent):
+            # No controller commanding (none yet, or it went silent): waiting out the whole
+            # deadline every period would leave the platform no time of its own when the
+            # deadline is most of the period. Half a period is enough to catch the first answer.
+            wait = min(wait, 0.5 * node.sc.sample_time)
+        while command is None and not node.stopping:
+            # Poll while the answer is expected soon: a sleeping process wakes up late.
+            t = now()
+            remaining = t_sent + wait - t
+            spinning = t < spin_until and remaining > 0
+            f = node.recv(0.0 if spinning else remaining)
+            if f is None:
+                if spinning:
+                    continue
+                break
+            if f.name != "ServoCommand":
+                continue
+            answered = int(f["Step"])
+            sent = self._sent_at.pop(answered, None)
+            if answered == raw:
+                command = float(f["Command"])
+                latency = now() - t_sent
+                if self.judging:
+                    node.latency.add(latency)
+            elif self.judging:
+                # A late answer to an earlier step: it counts in the latency figures too,
+                # or they would describe only the commands that made their deadline.
+                node.report.frames.stale += 1
+                if sent is not None:
+                    node.latency.add(now() - sent)
+        self.unanswered = 0 if command is not None else self.unanswered + 1
+        if not self.realtime:
+            if command is None and not node.stopping:
+                node.report.outcome = Outcome.CONTROLLER_LOST
+                raise PeerLostError(
+                    f"controller lost: no servo command for step {step} within {self.wait:g} s (lockstep)"
+                )
+            return Reply(command, self.delay)
+        if not self.judging or (command is None and node.stopping):
+            # Outside the run: before its first step, or the step in flight when STOP came.
+            return Reply(command, latency or 0.0)
+        action = self.deadline.judge(latency)
+        if action is DeadlineAction.ABORT:
+            node.events.append(f"deadline missed at step {step}: abort (policy)")
+            node.report.outcome = Outcome.ABORTED
+            node.stopping = True
+        if action is DeadlineAction.FAILSAFE:
+            return Reply(None, failsafe=True)
+        # The servo holds the previous command until this one lands: the physics sees the latency.
+        return Reply(command, latency or 0.0)
+
+
+class PlantEmulatorNode(ReportingNode[PlantReport]):
+    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path) -> None:
+        self.sc = scenario
+        self.mode = mode
+        self.out = out
+        self.realtime = mode == "realtime"
+        # Everything slow is prepared before the bus opens: frames that queue up meanwhile
+        # are stale by the time they are read (see discard_backlog).
+        self.emu = PlantEmulator(scenario)
+        self.codec = Codec()
+        self.report = PlantReport(mode=mode, outcome=Outcome.RUNNING)
+        self.events = self.report.events
+        self.latency, self.period, self.jitter = Stats(), Stats(), Stats()
+        self.trace = ShareWriter(out / SHARE_FILES[PlantRow], PlantRow)
+        self.port = Port(bus_cfg, self.codec, LISTENS)
+        self.report.frames, self.report.sent = self.port.health, self.port.sent
+        self.hb = Heartbeat(self.port, "PlantHeartbeat", scenario.timing.heartbeat_s)
+        self.clock: Clock = WallClock() if self.realtime else SimulatedClock(scenario.sample_time)
+        self._wall = WallClock()
+        self.stopping = False
+        self.estopped = False
+        self.steps_to_run: int | None = None  # lockstep: from the conductor's START
+        self.link = CanLink(self, self.clock, self.realtime)
+        self.loop = PlantLoop(
+            self.emu,
+            self.link,
+            CommandWatchdog(scenario.timing.watchdog_s),
+            scenario.failsafe_position,
+            self.trace,
+        )
+
+    def now(self) -> float:
+        return self._wall.now()
+
+    def send(self, name: str, signals: dict[str, float]) -> None:
+        self.port.send(name, signals)
+
+    @property
+    def frames(self) -> FrameHealth:
+        return self.report.frames
+
+    def recv(self, timeout: float) -> Frame | None:
+        """The next valid frame, within *timeout*; control frames are acted on here."""
+        f = self.port.recv(timeout)
+        if f is None:
+            return None
+        if f.name == "EmergencyStop":
+            self.events.append(f"emergency stop at step {self.report.steps} (source {int(f['Source'])})")
+            self.estopped = self.stopping = True
+        elif f.name == "RunControl":
+            cmd = int(f["Command"])
+            if cmd == RunControlCommand.STOP:
+                self.stopping = True
+            elif cmd == RunControlCommand.START:
+                self._start(int(f["Arg"]))
+        return f
+
+    def _start(self, arg: int) -> None:
+        if self.realtime:
+            # The run's time zero is the platform step the conductor names (mod 256): the
+            # one nearest the step this platform is at.
+            k0 = nearest(arg, self.report.steps)
+            self.report.first_step = k0
+            self.link.judge_from = k0
+            self.emu.set_time_origin(k0 * self.sc.sample_time)
+            self.events.append(f"run started at platform step {k0}")
+        else:
+            self.steps_to_run = arg
+            self.events.append(f"started for {arg} steps")
+
+    def close(self) -> None:
+        self.hb.stop()
+        self.port.shutdown()
+        self.trace.close()
+        r = self.report
+        r.latency_us, r.period_us, r.jitter_us = (
+            self.latency.summary(1e6),
+            self.period.summary(1e6),
+            self.jitter.summary(1e6),
+        )
+        r.deadline_misses = self.link.deadline.misses
+        r.failsafe_steps = self.loop.failsafe_steps
+        r.write(self.out / "plant.json")
+
+    def _tick(self, k: int) -> None:
+        """One platform period: the loop's step, then the feedback and truth frames."""
+        row = self.loop.step(k, self.clock.now())
+        failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL
+        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": self.emu.servo.position})
+        p = self.emu.plant
+        self.send("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance})
+        self.report.steps = k + 1
+
+    def run(self) -> int:
+        self.report.scheduling = realtime_setup(cpu=0 if self.realtime else None)
+        self.port.discard_backlog()
+        self.hb.state = HeartbeatState.OPERATIONAL
+        if self.realtime:
+            self._run_realtime()
+        else:
+            self._run_lockstep()
+        if self.estopped:
+            self.emu.servo.position = self.sc.failsafe_position
+            self.outcome = Outcome.EMERGENCY_STOP
+            return EXIT_ESTOP
+        if self.outcome is Outcome.RUNNING:
+            self.outcome = Outcome.COMPLETED
+        return EXIT_OK
+
+    def _run_realtime(self) -> None:
+        dt = self.sc.sample_time
+        t0 = self.now()
+        last = None
+        progress = max(1, round(5.0 / dt))
+        k = 0
+        while not self.stopping:
+            tick = t0 + k * dt
+            self.clock.wait_until(tick)
+            t = self.now()
+            if last is not None:
+                self.period.add(t - last)
+                self.jitter.add(abs(t - last - dt))
+            last = t
+            self._tick(k)
+            self.hb.poll(self.now())
+            k += 1
+            if k % progress == 0:
+                print(f"hilrig plant: streaming, t = {k * dt:6.1f} s", flush=True)
+
+    def _run_lockstep(self) -> None:
+        tm = self.sc.timing
+        deadline = self.now() + tm.startup_timeout_s
+        while self.steps_to_run is None and not self.stopping:
+            t = self.now()
+            if t > deadline:
+                self.outcome = Outcome.CONDUCTOR_LOST
+                raise PeerLostError(
+                    f"lockstep: no START from the conductor within {tm.startup_timeout_s:g} s:"
+                    " is `hilrig conductor` running on the same bus?"
+                )
+            self.hb.poll(t)
+            self.recv(min(tm.heartbeat_s, deadline - t))
+        n = self.steps_to_run or 0
+        dt = self.sc.sample_time
+        progress = max(1, round(5.0 / dt))
+        for k in range(n):
+            if self.stopping:
+                return
+            self._tick(k)
+            self.clock.wait_until((k + 1) * dt)
+            self.hb.poll(self.now())
+            if (k + 1) % progress == 0:
+                print(
+                    f"hilrig plant: t = {(k + 1) * self.sc.sample_time:6.1f} s of {n * self.sc.sample_time:g} s",
+                    flush=True,
+                )
+        # Done: hold, with the servo where it is, until the conductor ends the run.
+        while not self.stopping:
+            self.hb.poll(self.now())
+            self.recv(tm.heartbeat_s)
+
+
+def run_plant(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path) -> int:
+    return run_node(PlantEmulatorNode(scenario, bus_cfg, mode, out), "plant")

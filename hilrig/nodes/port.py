@@ -1,0 +1,86 @@
+"""A node's end of the bus: the frames it reads, the frames it sent, and the health of what it got.
+
+Every node talks through one Port, so three rules live in one place:
+- it reads only the IDs it listens to (in the kernel on SocketCAN, here elsewhere);
+- it never acts on a frame that fails to decode or fails its E2E check, and counts it;
+- it logs what it sent, by message: a frame on the bus carries no sender, so this log is
+  what shows that every node sends only what the DBC says it transmits.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Collection, Mapping
+
+import can
+
+from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
+from hilrig.errors import ProtocolError
+from hilrig.protocol import Codec, Frame
+from hilrig.protocol.health import FrameHealth
+
+
+class Port:
+    def __init__(self, bus_cfg: BusConfig, codec: Codec, listens: Collection[int], large_buffer: bool = False) -> None:
+        self.codec = codec
+        self.accept = frozenset(int(i) for i in listens)
+        self.health = FrameHealth()
+        self.sent: dict[str, int] = {}
+        self.bus: can.BusABC = open_bus(bus_cfg, filters=self.accept)
+        if large_buffer:
+            enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
+
+    def send(self, name: str, signals: Mapping[str, float]) -> None:
+        self.bus.send(self.codec.encode(name, signals))
+        self.sent[name] = self.sent.get(name, 0) + 1
+
+    def recv(self, timeout: float) -> Frame | None:
+        """The next frame whose data may be used, within *timeout*; every frame read is counted.
+
+        Frames not listened to are dropped unread. Undecodable frames and frames that fail
+        their E2E check are counted and skipped: a flood of them does not stop the node.
+        """
+        deadline = time.perf_counter() + max(timeout, 0.0)
+        while True:
+            msg = self.bus.recv(max(deadline - time.perf_counter(), 0.0))
+            if msg is None:
+                return None
+            if msg.arbitration_id not in self.accept:
+                continue
+            try:
+                f = self.codec.decode(msg)
+            except ProtocolError:
+                self.health.undecodable += 1
+                continue
+            self.health.count(f.name, f.status, f.lost)
+            if f.status.valid:
+                return f
+
+    def recv_batched(self, timeout: float, batch_s: float) -> Frame | None:
+        """As recv, but sleeping *batch_s* between looks at the queue instead of blocking on it.
+
+        A process blocked in recv is woken by every frame; one that sleeps is woken once a
+        batch, and reads what queued meanwhile (the kernel's buffer holds it). For a node
+        off the critical path, that is the difference between waking at each of the rig's
+        720 frames a second and waking 100 times, on cores the control loop needs.
+        """
+        deadline = time.perf_counter() + max(timeout, 0.0)
+        while True:
+            f = self.recv(0.0)
+            left = deadline - time.perf_counter()
+            if f is not None or left <= 0.0:
+                return f
+            time.sleep(min(batch_s, left))
+
+    def discard_backlog(self) -> None:
+        """Drop the frames queued before this node listened: they describe the past.
+
+        A heartbeat queued for seconds does not show that a peer is alive now, and a
+        receive queue that overflowed meanwhile (socketcan's holds a few hundred frames)
+        would show up as a counter jump in the first fresh frame.
+        """
+        while self.bus.recv(0.0) is not None:
+            self.health.discarded_backlog += 1
+
+    def shutdown(self) -> None:
+        self.bus.shutdown()

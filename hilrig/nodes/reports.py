@@ -1,0 +1,117 @@
+"""What each node reports at the end of its run: typed, written as JSON, read back by the supervisor.
+
+Pydantic models, so that the file a node writes and the object the supervisor reads are
+the same type, and a report that is missing (a node killed before it wrote one) is a
+default report with outcome MISSING, not a dict of fallback values.
+"""
+
+from __future__ import annotations
+
+import enum
+from pathlib import Path
+from typing import Self
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from hilrig.protocol.health import FrameHealth
+
+
+class Outcome(enum.StrEnum):
+    RUNNING = "running"
+    COMPLETED = "completed"
+    INTERRUPTED = "interrupted"
+    CONTROLLER_LOST = "controller_lost"
+    PLANT_LOST = "plant_lost"
+    CONDUCTOR_LOST = "conductor_lost"
+    EMERGENCY_STOP = "emergency_stop"
+    ABORTED = "aborted"
+    MISSING = "missing"  # the node wrote no report: killed, or never started
+    DIED = "died"  # the process ended with an error before it could say more
+    EXTERNAL = "external"  # not ours: an outside platform or controller ECU
+
+
+class Summary(BaseModel):
+    """p50/p99/max of one quantity; None where there were no samples."""
+
+    p50: float | None = None
+    p99: float | None = None
+    max: float | None = None
+    count: int = 0
+
+
+class Stats:
+    """Samples of one quantity, summarised as p50/p99/max."""
+
+    def __init__(self) -> None:
+        self.values: list[float] = []
+
+    def add(self, v: float) -> None:
+        self.values.append(v)
+
+    def summary(self, scale: float = 1.0) -> Summary:
+        if not self.values:
+            return Summary()
+        a = np.asarray(self.values) * scale
+        return Summary(
+            p50=float(np.percentile(a, 50)), p99=float(np.percentile(a, 99)), max=float(a.max()), count=int(a.size)
+        )
+
+
+class NodeReport(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    outcome: Outcome = Outcome.MISSING
+    scheduling: str = ""
+    frames: FrameHealth = Field(default_factory=FrameHealth)
+    #: What the node sent, by message: its transmit log, checked against the DBC's transmitters.
+    sent: dict[str, int] = Field(default_factory=dict)
+    events: list[str] = Field(default_factory=list)
+
+    def write(self, path: Path) -> None:
+        """Written to a temporary file and renamed, so a reader never sees half a report."""
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(self.model_dump_json(indent=2) + "\n")
+        tmp.replace(path)
+
+    @classmethod
+    def read(cls, path: Path) -> Self:
+        """The report in *path*, or a MISSING one when there is none (or it cannot be read)."""
+        try:
+            return cls.model_validate_json(path.read_text())
+        except (OSError, ValidationError):
+            return cls()
+
+
+class PlantReport(NodeReport):
+    mode: str = ""
+    steps: int = 0
+    #: The platform step at which the conductor started the run (real time; 0 in lockstep).
+    first_step: int = 0
+    latency_us: Summary = Field(default_factory=Summary)
+    period_us: Summary = Field(default_factory=Summary)
+    jitter_us: Summary = Field(default_factory=Summary)
+    deadline_misses: int = 0
+    failsafe_steps: int = 0
+
+
+class ControllerReport(NodeReport):
+    controller: str = ""
+    commands: int = 0
+    compute_us: Summary = Field(default_factory=Summary)
+    sensor_interval_us: Summary = Field(default_factory=Summary)
+    missing_reference: int = 0
+    arming: list[str] = Field(default_factory=list)
+
+
+class ConductorReport(NodeReport):
+    mode: str = ""
+    #: The platform's step at which the run's time zero is (0 in lockstep).
+    first_step: int = 0
+    steps_planned: int = 0
+    #: Run steps the platform completed: sensor frames of the run that the conductor heard.
+    steps: int = 0
+    commands_seen: int = 0
+    references_sent: int = 0
+    #: Longest stretch of the run's sensor frames that no command answered.
+    max_unanswered: int = 0

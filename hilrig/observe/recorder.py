@@ -1,0 +1,154 @@
+"""Streaming channels to Rerun: always to DIR/recording.rrd, and to a viewer when asked.
+
+As the rerun examples do: setup (recording, sinks, blueprint, static styling once),
+then bulk data in batches through `send_columns`, then teardown, which flushes the file.
+The control loop never waits on this: it runs in the monitor process.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from hilrig.errors import HilrigError
+from hilrig.observe.channels import CHANNELS, PANELS, Sample
+from hilrig.observe.viewer import ViewerSpec, web_url
+
+APP_ID = "hilrig"
+SIM_TIME, WALL_TIME = "sim_time", "wall_time"
+
+
+def blueprint() -> rrb.Blueprint:
+    views = [rrb.TimeSeriesView(origin=origin, name=name) for origin, name in PANELS]
+    return rrb.Blueprint(rrb.Grid(*views, grid_columns=2), rrb.TimePanel(timeline=SIM_TIME), collapse_panels=False)
+
+
+def _rerun_cli() -> str:
+    local = Path(sys.executable).parent / "rerun"
+    found = str(local) if local.exists() else shutil.which("rerun")
+    if found is None:
+        raise HilrigError("the rerun CLI is not installed: pip install rerun-sdk (tools/setup-env does this)")
+    return found
+
+
+def start_web_viewer(grpc_port: int, web_port: int, recording: Path | None = None) -> subprocess.Popen[bytes]:
+    """A gRPC server plus the web viewer, on loopback only (the CLI binds 0.0.0.0 unless told).
+
+    It runs in a session of its own, so that stop_web_viewer() ends it and every process the
+    rerun launcher starts, and nothing outlives hilrig.
+    """
+    cmd = [
+        _rerun_cli(),
+        "--serve-web",
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        str(grpc_port),
+        "--web-viewer-port",
+        str(web_port),
+    ]
+    cmd += [str(recording)] if recording is not None else ["--expect-data-soon"]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def stop_web_viewer(proc: subprocess.Popen[bytes]) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+class Recorder:
+    """Buffers samples per channel and sends them as columns."""
+
+    def __init__(
+        self,
+        rrd_path: str | Path,
+        viewer: ViewerSpec | None = None,
+        batch: int = 2000,
+        max_delay_s: float = 0.25,
+        recording_id: str | None = None,
+    ) -> None:
+        self.path = Path(rrd_path)
+        self.viewer = viewer or ViewerSpec()
+        self.batch = batch
+        self.max_delay_s = max_delay_s
+        self._buf: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+        self._pending = 0
+        self._last_flush = time.monotonic()
+        self._web: subprocess.Popen[bytes] | None = None
+        self.samples_sent = 0
+        self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        self._open()
+
+    def _open(self) -> None:
+        v = self.viewer
+        sinks: list[rr.FileSink | rr.GrpcSink] = [rr.FileSink(str(self.path))]
+        if v.kind == "spawn":
+            rr.spawn(port=v.grpc_port, connect=False, recording=self.rec)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
+        elif v.kind == "connect":
+            sinks.append(rr.GrpcSink(v.url or f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
+        elif v.kind == "web":
+            self._web = start_web_viewer(v.grpc_port, v.web_port)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
+            print(f"hilrig: web viewer at {web_url(v)}", file=sys.stderr, flush=True)
+        rr.set_sinks(*sinks, recording=self.rec)
+        self.rec.send_blueprint(blueprint())
+        for path, (label, colour) in CHANNELS.items():
+            self.rec.log(path, rr.SeriesLines(names=label, colors=[colour]), static=True)
+
+    def add(self, samples: list[Sample]) -> None:
+        for s in samples:
+            self._buf[s.path].append((s.sim_time, s.wall_time, s.value))
+        self._pending += len(samples)
+        if self._pending >= self.batch or time.monotonic() - self._last_flush > self.max_delay_s:
+            self.flush()
+
+    def flush(self) -> None:
+        for path, rows in self._buf.items():
+            if not rows:
+                continue
+            a = np.asarray(rows, dtype=float)
+            rr.send_columns(
+                path,
+                indexes=[rr.TimeColumn(SIM_TIME, duration=a[:, 0]), rr.TimeColumn(WALL_TIME, timestamp=a[:, 1])],
+                columns=rr.Scalars.columns(scalars=a[:, 2]),
+                recording=self.rec,
+            )
+            self.samples_sent += len(rows)
+            rows.clear()
+        self._pending = 0
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Flush everything and close the file. Safe to call twice."""
+        if self.rec is None:
+            return
+        self.flush()
+        self.rec.disconnect()
+        self.rec = None  # type: ignore[assignment]
+        if self._web is not None:
+            stop_web_viewer(self._web)
+            self._web = None
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

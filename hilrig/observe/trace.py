@@ -1,0 +1,240 @@
+"""A run's time series, one column per signal, saved as CSV."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Mapping
+from dataclasses import astuple, dataclass, fields
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from hilrig.protocol.steps import nearest
+
+#: Columns every trace has, in file order.
+COLUMNS: tuple[str, ...] = (
+    "t",
+    "ref_command",
+    "ref_angle",
+    "ref_rate",
+    "angle",
+    "rate",
+    "true_angle",
+    "true_rate",
+    "command",
+    "servo_position",
+    "disturbance",
+    "ppd",
+    "dd_hat",
+    "observer_error",
+    "filtered_error",
+    "rate_limited",
+    "saturated",
+)
+
+
+class Trace:
+    """Column store for a run. Build with :meth:`from_rows` or :meth:`read_csv`."""
+
+    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
+        missing = [c for c in COLUMNS if c not in columns]
+        if missing:
+            raise ValueError(f"trace lacks columns: {', '.join(missing)}")
+        self.columns = {c: np.asarray(columns[c], dtype=float) for c in COLUMNS}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __len__(self) -> int:
+        return len(self.columns["t"])
+
+    @classmethod
+    def from_rows(cls, rows: Iterable[Iterable[float]]) -> Trace:
+        arr = np.array(list(rows), dtype=float).reshape(-1, len(COLUMNS))
+        return cls({c: arr[:, i] for i, c in enumerate(COLUMNS)})
+
+    def write_csv(self, path: str | Path) -> None:
+        data = np.column_stack([self.columns[c] for c in COLUMNS])
+        np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
+
+    @classmethod
+    def read_csv(cls, path: str | Path) -> Trace:
+        data = np.genfromtxt(path, delimiter=",", names=True)
+        return cls({c: data[c] for c in COLUMNS})
+
+
+# Each node writes its own share of a run's trace, streamed to disk as it goes, keyed by
+# the platform's step number; `assemble` joins them into the columns above. The offline
+# loop produces the same three shares in memory, so every trace is built one way.
+
+
+@dataclass(frozen=True, slots=True)
+class PlantRow:
+    """The platform's share: what its sensors read, what its servo did, and the truth (emulator only)."""
+
+    step: int
+    t: float
+    angle: float
+    rate: float
+    true_angle: float
+    true_rate: float
+    command: float  # the command the servo acted on (failsafe included)
+    servo_position: float
+    disturbance: float
+    failsafe: float
+
+
+@dataclass(frozen=True, slots=True)
+class ReferenceRow:
+    """The conductor's share: the reference at each step."""
+
+    step: int
+    ref_command: float
+    ref_angle: float
+    ref_rate: float
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerRow:
+    """The controller's share: its internal terms after each step."""
+
+    step: int
+    ppd: float
+    dd_hat: float
+    observer_error: float
+    filtered_error: float
+    rate_limited: float
+    saturated: float
+
+    @classmethod
+    def from_terms(cls, step: int, terms: Mapping[str, float]) -> ControllerRow:
+        return cls(
+            step,
+            float(terms["ppd"]),
+            float(terms["dd_hat"]),
+            float(terms["observer_error"]),
+            float(terms["filtered_error"]),
+            float(terms["rate_limited"]),
+            float(terms["saturated"]),
+        )
+
+
+Row = PlantRow | ReferenceRow | ControllerRow
+SHARE_FILES: dict[type, str] = {
+    PlantRow: "trace_plant.csv",
+    ReferenceRow: "trace_reference.csv",
+    ControllerRow: "trace_controller.csv",
+}
+
+
+class ShareWriter:
+    """Streams one node's rows to CSV, flushed every *flush_every* rows: a killed node loses at most that many.
+
+    Memory stays flat however long the run: nothing is kept but the open file.
+    """
+
+    def __init__(self, path: str | Path, row_type: type, flush_every: int = 100) -> None:
+        self.path = Path(path)
+        self.fields = [f.name for f in fields(row_type)]
+        self._f: IO[str] | None = self.path.open("w", newline="")
+        self._w = csv.writer(self._f)
+        self._w.writerow(self.fields)
+        self._n = 0
+        self.flush_every = flush_every
+
+    def __call__(self, row: Row) -> None:
+        self.write(row)
+
+    def write(self, row: Row) -> None:
+        self._w.writerow([repr(v) if isinstance(v, float) else v for v in astuple(row)])
+        self._n += 1
+        if self._n % self.flush_every == 0 and self._f is not None:
+            self._f.flush()
+
+    def close(self) -> None:
+        """Flush and close; safe to call twice."""
+        if self._f is not None:
+            self._f.close()
+            self._f = None
+
+
+def read_share(path: str | Path) -> dict[str, np.ndarray]:
+    """A share's columns; a share cut short by a kill is read up to its last complete row."""
+    with Path(path).open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None:
+            return {}
+        rows = [r for r in reader if len(r) == len(header)]
+    arr = np.array(rows, dtype=float).reshape(-1, len(header))
+    return {name: arr[:, i] for i, name in enumerate(header)}
+
+
+def unwrap_steps(raw: np.ndarray, anchor: int) -> np.ndarray:
+    """Steps known only mod 256 (as the frames carry them), in order, as full step numbers.
+
+    The first is taken as the one nearest *anchor*; each next one follows on by its
+    difference mod 256. Full step numbers go through unchanged.
+    """
+    if raw.size == 0:
+        return raw.astype(np.int64)
+    r = raw.astype(np.int64)
+    first = nearest(int(r[0]), anchor)
+    return first + np.concatenate(([0], np.cumsum(np.diff(r) & 0xFF)))
+
+
+def assemble(
+    plant: Mapping[str, np.ndarray],
+    reference: Mapping[str, np.ndarray] | None,
+    controller: Mapping[str, np.ndarray] | None,
+    dt: float,
+    first_step: int = 0,
+    steps: int | None = None,
+) -> Trace:
+    """The run's trace, joined on the platform's step number and timed from the run's start.
+
+    - *plant*: the platform's rows, by its own step number; the run is its steps
+      from *first_step* on, at most *steps* of them;
+    - *reference*: the conductor's rows, by run step (0 at *first_step*);
+    - *controller*: the controller's rows, by the step its frames carried (mod 256).
+
+    A step that a share lacks reads NaN there.
+    """
+    if not plant or len(plant.get("step", ())) == 0:
+        return Trace({c: np.zeros(0) for c in COLUMNS})
+    psteps = plant["step"].astype(np.int64)
+    keep = psteps >= first_step
+    if steps is not None:
+        keep &= psteps < first_step + steps
+    idx = np.flatnonzero(keep)
+    run_steps = psteps[idx]
+    cols: dict[str, np.ndarray] = {c: np.full(idx.size, np.nan) for c in COLUMNS}
+    for c in ("angle", "rate", "true_angle", "true_rate", "command", "servo_position", "disturbance"):
+        cols[c] = plant[c][idx]
+    cols["t"] = (run_steps - first_step) * dt
+    for share, keys in (
+        (reference, lambda s: first_step + s.astype(np.int64)),
+        (controller, lambda s: unwrap_steps(s, first_step)),
+    ):
+        if not share or len(share.get("step", ())) == 0:
+            continue
+        pos = {int(k): i for i, k in enumerate(keys(share["step"]))}
+        where = np.array([pos.get(int(s), -1) for s in run_steps], dtype=np.int64)
+        ok = where >= 0
+        for c, v in share.items():
+            if c != "step":
+                cols[c][ok] = v[where[ok]]
+    if not controller or len(controller.get("step", ())) == 0:
+        for c in ("rate_limited", "saturated"):
+            cols[c] = np.zeros(idx.size)
+    return Trace(cols)
+
+
+def columns_of(rows: list[PlantRow] | list[ReferenceRow] | list[ControllerRow]) -> dict[str, np.ndarray]:
+    """In-memory rows as the columns `read_share` gives for a file."""
+    if not rows:
+        return {}
+    names = [f.name for f in fields(rows[0])]
+    arr = np.array([astuple(r) for r in rows], dtype=float)
+    return {name: arr[:, i] for i, name in enumerate(names)}

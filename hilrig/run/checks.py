@@ -1,0 +1,113 @@
+"""Pass/fail checks of a rig run, from its metrics and the scenario's thresholds."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.scenario import Scenario
+
+
+class Verdict(enum.StrEnum):
+    PASS = "pass"
+    FAIL = "fail"
+    NOT_APPLICABLE = "not_applicable"  # the figure does not exist for this run (a 5 s run has no "after 10 s")
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    verdict: Verdict
+    detail: str
+
+    @classmethod
+    def of(cls, name: str, ok: bool, detail: str) -> Check:
+        return cls(name, Verdict.PASS if ok else Verdict.FAIL, detail)
+
+    @property
+    def passed(self) -> bool:
+        """Whether the check stands in the way of the run passing: a check that does not apply does not."""
+        return self.verdict is not Verdict.FAIL
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "verdict": self.verdict.value, "passed": self.passed, "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class RunFacts:
+    """What the checks judge: the nodes' typed reports, the frame totals and the tracking figures."""
+
+    conductor: ConductorReport
+    plant: PlantReport
+    controller: ControllerReport
+    frames: dict[str, Any]
+    tracking: dict[str, Any]
+
+
+def _finished(rep: PlantReport | ControllerReport) -> bool:
+    return rep.outcome in (Outcome.COMPLETED, Outcome.EXTERNAL)
+
+
+def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
+    tm = sc.timing
+    cond, plant, ctl, frames = facts.conductor, facts.plant, facts.controller, facts.frames
+    checks = [
+        Check.of(
+            "run_completed",
+            cond.outcome is Outcome.COMPLETED and cond.steps == cond.steps_planned,
+            f"conductor {cond.outcome.value} after {cond.steps} of {cond.steps_planned} steps"
+            + "".join(f"; {e}" for e in cond.events if "lost" in e),
+        ),
+        Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
+        Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
+        Check.of(
+            "deadline_misses",
+            plant.deadline_misses <= tm.max_deadline_misses,
+            f"{plant.deadline_misses} misses (limit {tm.max_deadline_misses})",
+        ),
+        Check.of(
+            "frames_lost", frames["lost"] <= tm.max_lost_frames, f"{frames['lost']} lost (limit {tm.max_lost_frames})"
+        ),
+        Check.of(
+            "crc_errors",
+            frames["crc_errors"] <= tm.max_crc_errors,
+            f"{frames['crc_errors']} CRC errors (limit {tm.max_crc_errors})",
+        ),
+        Check.of(
+            "sequence",
+            frames["repeated"] == 0 and frames["wrong_sequence"] == 0,
+            f"{frames['repeated']} repeated, {frames['wrong_sequence']} out of sequence"
+            + "".join(f"; {k} x{v}" for k, v in frames.get("anomalies", {}).items()),
+        ),
+        Check.of(
+            "frame_log",
+            frames.get("logged", 0) > 0 and frames.get("log_gaps", 0) == 0 and frames.get("log_errors", 0) == 0,
+            f"{frames.get('logged', 0)} frames logged, {frames.get('log_gaps', 0)} counter gaps, "
+            f"{frames.get('log_errors', 0)} undecodable",
+        ),
+    ]
+    if tm.max_latency_p99_us is not None:
+        p99 = plant.latency_us.p99
+        checks.append(
+            Check.of(
+                "latency_p99",
+                p99 is not None and p99 <= tm.max_latency_p99_us,
+                f"p99 {p99 if p99 is None else round(p99)} us (limit {tm.max_latency_p99_us:g} us)",
+            )
+        )
+    limit = sc.acceptance.max_rmse_after_10s_deg
+    if limit is not None:
+        e = facts.tracking.get("rmse_after_10s_deg")
+        if not facts.tracking:
+            checks.append(Check.of("tracking", False, "no tracking figure: the run produced no trace"))
+        elif e is None or not math.isfinite(e):
+            # No samples after 10 s: the figure does not exist, so it neither passes nor fails.
+            checks.append(
+                Check("tracking", Verdict.NOT_APPLICABLE, f"not applicable: the run ends before 10 s (limit {limit:g})")
+            )
+        else:
+            checks.append(Check.of("tracking", e <= limit, f"RMS after 10 s {e:.4f} deg (limit {limit:g})"))
+    return checks

@@ -1,0 +1,330 @@
+"""`hilrig run`: plant, controller and logger as separate processes, and the run's report.
+
+The nodes talk only through CAN frames. This process starts them, waits for each to say
+its bus is open (a READY line, so nothing waits on a sleep), relays the plant's progress,
+and at the end merges what the nodes wrote into metrics.json. Whatever happens, no child
+outlives it: Ctrl-C, SIGTERM, a dead node and a crash all end in the same clean-up.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from hilrig.bus import BusChoice
+from hilrig.cli.viewer_args import viewer_argv
+from hilrig.errors import HilrigError
+from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
+from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
+from hilrig.observe.viewer import ViewerSpec
+from hilrig.protocol.busload import bus_load
+from hilrig.run import rundir
+from hilrig.run.checks import Check, RunFacts, Verdict, run_checks
+from hilrig.run.metrics import tracking_metrics
+from hilrig.run.provenance import provenance
+from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
+
+EXTERNAL = Outcome.EXTERNAL
+CHECK_MARK = {Verdict.PASS: "PASS", Verdict.FAIL: "FAIL", Verdict.NOT_APPLICABLE: "N/A"}
+
+#: Frames on the bus per control sample (all 8 bytes): Sensor, Reference, ServoCommand,
+#: ServoFeedback, PlantTelemetry, ControllerTelemetry, ControllerTelemetry2.
+FRAMES_PER_SAMPLE = 7
+FRAME_LOG = "frames.log"  # candump -L format: python-can, can-utils and cantools all read it
+
+
+@dataclass
+class RunOptions:
+    scenario: Path
+    bus: BusChoice
+    mode: str = "lockstep"
+    duration: float | None = None
+    controller: str | None = None
+    out: Path = Path("runs/run")
+    junit: Path | None = None
+    slow_ms: float = 0.0
+    quiet: bool = False
+    viewer: ViewerSpec = field(default_factory=ViewerSpec)
+    monitor: bool = True
+    #: "emulator": start the plant emulator; "external": an outside platform is on the bus.
+    plant: str = "emulator"
+    #: "internal": start the controller node; "external": a controller ECU is on the bus.
+    controller_node: str = "internal"
+
+
+@dataclass
+class ChildProcess:
+    name: str
+    proc: subprocess.Popen[str]
+    lines: queue.Queue[str | None] = field(default_factory=queue.Queue)
+
+    def pump(self, echo: IO[str] | None) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if echo is not None and not line.startswith("READY"):
+                echo.write(line)
+                echo.flush()
+            self.lines.put(line.rstrip("\n"))
+        self.lines.put(None)
+
+    def wait_ready(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self.lines.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                raise HilrigError(f"{self.name} node did not open its bus within {timeout:g} s") from None
+            if line is None:
+                raise HilrigError(f"{self.name} node exited at start-up (exit code {self.proc.wait()})")
+            if line == f"READY {self.name}":
+                return
+
+
+def bus_load_figures(sc: Scenario, bitrate: int) -> dict[str, Any]:
+    rate = 1.0 / sc.sample_time
+    frames = [(8, FRAMES_PER_SAMPLE * rate), (2, 2.0 / sc.timing.heartbeat_s)]
+    load = bus_load(frames, bitrate)
+    return {"bitrate": bitrate, "frames_per_s": sum(r for _, r in frames), "worst_case_load": load}
+
+
+class Orchestrator:
+    def __init__(self, opts: RunOptions) -> None:
+        self.opts = opts
+        self.sc = load_scenario(opts.scenario)
+        self.controller_path = resolve_controller_path(opts.controller or self.sc.controller, self.sc.base_dir)
+        self.controller = build_controller(self.sc, opts.controller)  # fail fast on a bad controller
+        if opts.plant == "external" and opts.mode == "lockstep":
+            raise HilrigError(
+                "--plant external needs --mode realtime: an outside platform streams at its own rate"
+                " and does not wait for commands, so it cannot be held in lockstep"
+            )
+        self.out = rundir.prepare(opts.out)
+        self.nodes: list[ChildProcess] = []
+
+    def _spawn(self, name: str, args: list[str]) -> ChildProcess:
+        cmd = [sys.executable, "-m", "hilrig", *args, "--bus-json", self.opts.bus.config.model_dump_json()]
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
+        node = ChildProcess(name, proc)
+        echo = None if self.opts.quiet else sys.stdout
+        threading.Thread(target=node.pump, args=(echo,), daemon=True).start()
+        self.nodes.append(node)
+        return node
+
+    def stop_all(self, grace: float = 5.0) -> None:
+        for n in self.nodes:
+            if n.proc.poll() is None:
+                n.proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + grace
+        for n in self.nodes:
+            try:
+                n.proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+            except subprocess.TimeoutExpired:
+                n.proc.kill()
+                n.proc.wait()
+
+    def run(self) -> int:
+        o, sc = self.opts, self.sc
+        scen = str(o.scenario)
+        load = bus_load_figures(sc, o.bus.config.bitrate)
+        if not o.quiet:
+            print(f"hilrig run: bus {o.bus.config.interface} {o.bus.config.channel or ''} ({o.bus.reason})")
+            print(
+                f"hilrig run: {load['frames_per_s']:.0f} frames/s, worst-case bus load "
+                f"{load['worst_case_load']:.1%} at {load['bitrate'] / 1000:g} kbit/s"
+            )
+        rundir.write_config(
+            self.out,
+            rundir.resolved_config(
+                sc, self.controller, mode=o.mode, bus=o.bus.config.model_dump(mode="json"), bus_reason=o.bus.reason
+            ),
+        )
+        t0 = time.monotonic()
+        codes: dict[str, int | None] = {}
+        try:
+            # Listen-only nodes and the controller first, then the platform (which streams at
+            # once in real time), then the conductor, which waits for both and runs the timeline.
+            background = ["--background"] if o.mode == "realtime" else []
+            starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
+            if o.monitor:
+                mon_args = ["monitor", "--out", str(self.out), "--scenario", scen, *viewer_argv(o.viewer), *background]
+                starting.append(self._spawn("monitor", mon_args))
+            if o.controller_node == "internal":
+                ctl_args = ["controller", scen, "--out", str(self.out)]
+                if o.controller:
+                    ctl_args += ["--controller", o.controller]
+                if o.slow_ms:
+                    ctl_args += ["--slow-ms", str(o.slow_ms)]
+                starting.append(self._spawn("controller", ctl_args))
+            for node in starting:
+                node.wait_ready(sc.timing.startup_timeout_s)
+            if o.plant == "emulator":
+                self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)]).wait_ready(
+                    sc.timing.startup_timeout_s
+                )
+            cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out)]
+            if o.duration is not None:
+                cond_args += ["--duration", str(o.duration)]
+            conductor = self._spawn("conductor", cond_args)
+            codes["conductor"] = conductor.proc.wait()
+            # The conductor's STOP ends every other node; give them a moment to flush.
+            for n in self.nodes:
+                if n.name != "conductor":
+                    try:
+                        codes[n.name] = n.proc.wait(timeout=5.0)
+                    except subprocess.TimeoutExpired:
+                        codes[n.name] = None
+        except KeyboardInterrupt:
+            print("hilrig run: interrupted: stopping the nodes", file=sys.stderr)
+            self.stop_all()
+            self.report(time.monotonic() - t0, codes, interrupted=True)
+            return 130
+        finally:
+            self.stop_all()
+        return self.report(time.monotonic() - t0, codes)
+
+    def _reports(self, codes: dict[str, int | None]) -> tuple[ConductorReport, PlantReport, ControllerReport]:
+        o = self.opts
+        cond = ConductorReport.read(self.out / "conductor.json")
+        plant = PlantReport.read(self.out / "plant.json") if o.plant == "emulator" else PlantReport(outcome=EXTERNAL)
+        ctl = (
+            ControllerReport.read(self.out / "controller.json")
+            if o.controller_node == "internal"
+            else ControllerReport(outcome=EXTERNAL)
+        )
+        for name, rep in (("conductor", cond), ("plant", plant), ("controller", ctl)):
+            code = codes.get(name)
+            if code not in (0, None) and rep.outcome in (Outcome.RUNNING, Outcome.MISSING):
+                rep.outcome = Outcome.DIED
+                rep.events.append(f"exit code {code}")
+        return cond, plant, ctl
+
+    def trace(self, cond: ConductorReport, plant: PlantReport) -> Trace:
+        """The run's trace, from the nodes' shares (a share cut short by a crash is read up to its end)."""
+        o, out = self.opts, self.out
+        if o.plant == "emulator":
+            plant_rows = _share(out, PlantRow)
+            first = plant.first_step
+        else:
+            plant_rows, first = plant_share_from_log(out / FRAME_LOG, cond.first_step)
+        return assemble(
+            plant_rows,
+            _share(out, ReferenceRow),
+            _share(out, ControllerRow),
+            self.sc.sample_time,
+            first,
+            cond.steps_planned,
+        )
+
+    def report(self, elapsed: float, codes: dict[str, int | None], interrupted: bool = False) -> int:
+        o, sc = self.opts, self.sc
+        cond, plant, ctl = self._reports(codes)
+        trace = self.trace(cond, plant)
+        tracking: dict[str, Any] = {}
+        if len(trace):
+            trace.write_csv(self.out / "trace.csv")
+            tracking = tracking_metrics(trace)
+            from hilrig.observe.figure import plot_run
+
+            plot_run(trace, self.out / "figure.png", f"{sc.name}: {self.controller.type_name}, {o.mode} over CAN")
+        pf, cf, kf = plant.frames, ctl.frames, cond.frames
+
+        def total(key: str) -> int:
+            return sum(int(getattr(f, key)) for f in (pf, cf, kf))
+
+        metrics: dict[str, Any] = {
+            "scenario": sc.name,
+            "mode": o.mode,
+            "controller": self.controller.type_name,
+            "roles": {"plant": o.plant, "controller": o.controller_node},
+            "bus": {
+                "interface": o.bus.config.interface,
+                "channel": o.bus.config.channel,
+                "reason": o.bus.reason,
+                **bus_load_figures(sc, o.bus.config.bitrate),
+            },
+            "provenance": provenance(self.opts.scenario, self.controller_path, o.bus.config),
+            "tracking": tracking,
+            "timing": {
+                "cycles": cond.steps,
+                "cycles_planned": cond.steps_planned,
+                "latency_us": plant.latency_us.model_dump(),
+                "period_us": plant.period_us.model_dump(),
+                "jitter_us": plant.jitter_us.model_dump(),
+                "deadline_misses": plant.deadline_misses,
+                "controller_compute_us": ctl.compute_us.model_dump(),
+                "failsafe_steps": plant.failsafe_steps,
+                "max_unanswered": cond.max_unanswered,
+            },
+            "frames": {
+                k: total(k)
+                for k in ("received", "lost", "repeated", "wrong_sequence", "crc_errors", "undecodable", "stale")
+            },
+            "conductor": cond.model_dump(mode="json"),
+            "plant": plant.model_dump(mode="json"),
+            "controller_node": ctl.model_dump(mode="json"),
+            "exit_codes": codes,
+            "wall_time_s": elapsed,
+            "interrupted": interrupted,
+        }
+        metrics["frames"].update(audit_frame_log(self.out / FRAME_LOG))
+        anomalies: dict[str, int] = {}
+        for node, counts in (("plant", pf), ("controller", cf), ("conductor", kf)):
+            for key, n in counts.anomalies.items():
+                anomalies[f"{node} saw {key}"] = n
+        metrics["frames"]["anomalies"] = anomalies
+        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics["frames"], tracking))
+        metrics["checks"] = [c.as_dict() for c in checks]
+        metrics["passed"] = all(c.passed for c in checks) and not interrupted
+        rundir.write_metrics(self.out, metrics)
+        if o.junit is not None:
+            from hilrig.run.junit import write_junit
+
+            write_junit(o.junit, f"hilrig.{sc.name}.{o.mode}", checks, elapsed)
+        print_summary(metrics, checks, self.out)
+        return 0 if metrics["passed"] else 1
+
+
+def _share(out: Path, row_type: type) -> dict[str, Any]:
+    path = out / SHARE_FILES[row_type]
+    return read_share(path) if path.exists() else {}
+
+
+def print_summary(m: dict[str, Any], checks: list[Check], out: Path) -> None:
+    tr, tm, fr = m["tracking"], m["timing"], m["frames"]
+    lat = tm["latency_us"] or {}
+
+    def f(v: Any, spec: str = ".1f") -> str:
+        return "-" if v is None else format(v, spec)
+
+    print(
+        f"\nhilrig run: {m['scenario']}, {m['controller']}, {m['mode']}, {tm['cycles']} cycles, "
+        f"{m['wall_time_s']:.1f} s wall"
+    )
+    print(
+        "  tracking   RMS {} deg   RMS after 10 s {} deg   max after 10 s {} deg".format(
+            f(tr.get("rmse_deg"), ".4f"),
+            f(tr.get("rmse_after_10s_deg"), ".4f"),
+            f(tr.get("max_abs_error_after_10s_deg"), ".4f"),
+        )
+    )
+    print(
+        f"  latency    p50 {f(lat.get('p50'))} us   p99 {f(lat.get('p99'))} us   max {f(lat.get('max'))} us"
+        f"   deadline misses {tm['deadline_misses']}"
+    )
+    print(
+        f"  frames     {fr['received']} received, {fr['logged']} logged, {fr['lost']} lost, "
+        f"{fr['crc_errors']} CRC errors, {fr['repeated']} repeated, {fr['stale']} stale"
+    )
+    for c in checks:
+        print(f"  [{CHECK_MARK[c.verdict]}] {c.name}: {c.detail}")
+    print(f"  {'PASSED' if m['passed'] else 'FAILED'}; written to {out}/")

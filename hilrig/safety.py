@@ -1,0 +1,149 @@
+"""The rig's safety rules as small state machines: no I/O, no clock of their own.
+
+Each takes the time as an argument, as the nodes pass it in, so a unit test drives it
+with a fake clock and no process; the node loops only feed them what they read from
+the bus and act on what they answer.
+
+- `Arming`: may the controller command the servo? Disarmed until an explicit arm; an
+  emergency stop latches until it is cleared by hand.
+- `CommandWatchdog`: the platform's own rule. With no valid command for its timeout,
+  the servo goes to its failsafe position and stays there until a command comes.
+- `CycleWatch`: a peer that leaves N of our cycles unanswered is lost. Counted in cycles,
+  not wall time, so that a stall of this process does not blame the peer.
+- `SilenceWatch`: a peer that has not been heard for a time is lost (for a node that
+  has no cycle of its own to count, such as the controller waiting for sensor frames).
+- `DeadlinePolicy`: what a late answer costs: a count, and then warn, failsafe or abort.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+#: Times equal on paper (30 ms after a command, at a 10 ms step) are not split by float rounding.
+EPS = 1e-9
+
+
+class ArmState(enum.Enum):
+    DISARMED = "disarmed"
+    ARMED = "armed"
+    ESTOPPED = "estopped"  # latched: only clear_estop() leaves it
+
+
+@dataclass(frozen=True, slots=True)
+class ArmEvent:
+    """Who changed the arming state, when, and to what: the controller logs every one."""
+
+    t: float
+    state: ArmState
+    source: str
+
+
+@dataclass
+class Arming:
+    state: ArmState = ArmState.DISARMED
+    events: list[ArmEvent] = field(default_factory=list)
+
+    @property
+    def armed(self) -> bool:
+        return self.state is ArmState.ARMED
+
+    def arm(self, t: float, source: str) -> bool:
+        """Arm, unless an emergency stop is latched. Returns whether the rig is armed now."""
+        if self.state is ArmState.DISARMED:
+            self._set(t, ArmState.ARMED, source)
+        return self.armed
+
+    def disarm(self, t: float, source: str) -> None:
+        if self.state is ArmState.ARMED:
+            self._set(t, ArmState.DISARMED, source)
+
+    def estop(self, t: float, source: str) -> None:
+        if self.state is not ArmState.ESTOPPED:
+            self._set(t, ArmState.ESTOPPED, source)
+
+    def clear_estop(self, t: float, source: str) -> None:
+        """The hand reset after an emergency stop: back to disarmed, never straight to armed."""
+        if self.state is ArmState.ESTOPPED:
+            self._set(t, ArmState.DISARMED, source)
+
+    def _set(self, t: float, state: ArmState, source: str) -> None:
+        self.state = state
+        self.events.append(ArmEvent(t, state, source))
+
+
+class CommandWatchdog:
+    """Valid commands must keep coming; without one for *timeout* seconds, failsafe.
+
+    It starts expired: a platform that has never been commanded holds its failsafe.
+    """
+
+    def __init__(self, timeout: float) -> None:
+        self.timeout = timeout
+        self._last: float | None = None
+
+    def feed(self, t: float) -> None:
+        self._last = t
+
+    def expired(self, t: float) -> bool:
+        return self._last is None or t - self._last > self.timeout + EPS
+
+
+class CycleWatch:
+    """A peer is lost when *periods* of our cycles in a row pass with no answer from it."""
+
+    def __init__(self, periods: float) -> None:
+        self.periods = periods
+        self.unanswered = 0
+
+    def cycle(self, answered: bool) -> bool:
+        """Record one of our cycles; returns whether the peer is now lost."""
+        self.unanswered = 0 if answered else self.unanswered + 1
+        return self.unanswered >= self.periods
+
+
+class SilenceWatch:
+    """A peer is lost when it has not been heard for *timeout* seconds since it was first heard.
+
+    `lost` is asked only when nothing is queued: if this process stalled, the frames that
+    arrived meanwhile are read first, and the peer is not blamed for our stall.
+    """
+
+    def __init__(self, timeout: float) -> None:
+        self.timeout = timeout
+        self.last: float | None = None
+
+    def heard(self, t: float) -> None:
+        self.last = t
+
+    def silence(self, t: float) -> float:
+        return 0.0 if self.last is None else t - self.last
+
+    def lost(self, t: float) -> bool:
+        return self.last is not None and t - self.last > self.timeout + EPS
+
+
+class DeadlineAction(enum.Enum):
+    APPLY = "apply"  # on time: apply the command
+    HOLD = "hold"  # late, policy warn: count it, the servo holds the previous command
+    FAILSAFE = "failsafe"  # late, policy failsafe: servo to failsafe for this period
+    ABORT = "abort"  # late, policy abort: end the run
+
+
+class DeadlinePolicy:
+    def __init__(self, deadline_s: float, policy: str) -> None:
+        self.deadline_s = deadline_s
+        self.policy = policy
+        self.misses = 0
+
+    def judge(self, latency: float | None) -> DeadlineAction:
+        """*latency*: sensor frame to command, or None when no command came within the deadline."""
+        if latency is not None and latency <= self.deadline_s:
+            return DeadlineAction.APPLY
+        self.misses += 1
+        if self.policy == "abort":
+            return DeadlineAction.ABORT
+        if self.policy == "failsafe":
+            return DeadlineAction.FAILSAFE
+        # warn: a command that came late still acts from when it landed; none at all holds the last
+        return DeadlineAction.APPLY if latency is not None else DeadlineAction.HOLD

@@ -1,0 +1,88 @@
+"""`udp_loopback`: python-can's udp_multicast, confined to this host. hilrig's default bus.
+
+python-can's udp_multicast joins its group on the default network interface (eth0 here),
+binds to every address and sends with TTL 1. The rig's frames then go out to the local
+network, and any host there can inject a ServoCommand whose CRC is valid: a CRC is not
+authentication. Two CI machines on one subnet would talk into each other's runs.
+
+This bus is the same protocol (msgpack'd frames on a multicast group, so it interoperates
+with udp_multicast processes on the same host) with the socket built for loopback only:
+- bound to the group's address, not to every address: no unicast datagram reaches it;
+- group membership on the loopback interface only: nothing from eth0 is delivered;
+- sent through loopback, with TTL 0: nothing leaves the host.
+
+It is a python-can interface plugin, registered through the `can.interface` entry point
+(pyproject.toml), so `can.Bus(interface="udp_loopback")` works in any program. Why a
+plugin, not a socket adjusted after python-can opened it: python-can binds to every
+address before returning, and a socket cannot be re-bound; only one built this way from
+the start is deaf to unicast. The plugin reuses python-can's frame encoding and receive
+path and replaces only the socket.
+
+IPv4 only: IPv6 has no loopback multicast without a route of its own.
+"""
+
+from __future__ import annotations
+
+import errno
+import socket
+from typing import Any
+
+import can
+from can import CanProtocol
+from can.interfaces.udp_multicast.bus import GeneralPurposeUdpMulticastBus, UdpMulticastBus
+
+DEFAULT_GROUP = "239.74.163.2"
+LOOPBACK = "127.0.0.1"
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+
+
+class _LoopbackGroup(GeneralPurposeUdpMulticastBus):
+    def _create_socket(self, address_family: socket.AddressFamily) -> socket.socket:
+        if address_family != socket.AF_INET:
+            raise can.CanInitializationError(f"udp_loopback is IPv4 only: {self.group!r} is not an IPv4 group")
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton(LOOPBACK))
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if hasattr(socket, "SO_REUSEPORT"):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                self.timestamp_nanosecond = True
+            except OSError as exc:
+                if exc.errno not in (errno.ENOPROTOOPT, errno.EINVAL):
+                    raise
+            sock.bind((self.group, self.port))
+            membership = socket.inet_aton(self.group) + socket.inet_aton(LOOPBACK)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+            return sock
+        except OSError as exc:
+            sock.close()
+            raise can.CanInitializationError(f"cannot open udp_loopback on {self.group}:{self.port}: {exc}") from exc
+
+
+class UdpLoopbackBus(UdpMulticastBus):
+    """A udp_multicast bus whose frames never leave this host and whose socket hears only this host."""
+
+    def __init__(
+        self,
+        channel: str = DEFAULT_GROUP,
+        port: int = 43113,
+        receive_own_messages: bool = False,
+        fd: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        if receive_own_messages:
+            raise can.CanInterfaceNotImplementedError("receiving own messages is not implemented on udp_loopback")
+        can.BusABC.__init__(self, channel, **kwargs)
+        self._multicast = _LoopbackGroup(channel, port, hop_limit=0)
+        self._can_protocol = CanProtocol.CAN_FD if fd else CanProtocol.CAN_20
+
+    @staticmethod
+    def _detect_available_configs() -> list[Any]:
+        return [{"interface": "udp_loopback", "channel": DEFAULT_GROUP}]
+
+
+__all__ = ["UdpLoopbackBus"]

@@ -1,0 +1,91 @@
+"""The roles are the real rig's: hilrig drives a platform it did not write, and tests a controller it did not write.
+
+The stand-ins (tests/standins/) are bare python-can scripts that import nothing from
+hilrig: they know the DBC and nothing else. If the controller needed anything more from
+the platform than its sensor frames, or the emulator anything more from the controller
+than its commands and heartbeat, these runs would fail.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+from helpers import run_rig, short_scenario
+
+from hilrig.observe.trace import Trace
+from hilrig.protocol import DBC_PATH
+
+STANDINS = Path(__file__).parent / "standins"
+
+
+def bus_kwargs(bus_yaml: Path) -> str:
+    cfg = yaml.safe_load(bus_yaml.read_text())
+    return json.dumps({"interface": cfg["interface"], "channel": cfg["channel"], **cfg.get("options", {})})
+
+
+def start_standin(name: str, *args: str) -> subprocess.Popen[str]:
+    p = subprocess.Popen(
+        [sys.executable, str(STANDINS / f"{name}.py"), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert p.stdout is not None and p.stdout.readline().strip() == "READY", p.stderr.read() if p.stderr else ""
+    return p
+
+
+def test_the_standins_import_nothing_from_hilrig():
+    scripts = sorted(STANDINS.glob("*.py"))
+    assert [s.name for s in scripts] == ["outside_controller.py", "outside_platform.py"]
+    for script in scripts:
+        imports = [x.split()[1] for x in script.read_text().splitlines() if x.startswith(("import ", "from "))]
+        assert not [i for i in imports if i.split(".")[0] == "hilrig"], script
+        assert set(imports) <= {"json", "sys", "time", "can", "cantools", "e2e.p01"}, imports
+
+
+def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
+    sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
+    platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60")
+    try:
+        r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
+    finally:
+        platform.kill()
+        platform.wait()
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["roles"] == {"plant": "external", "controller": "internal"}
+    assert m["plant"]["outcome"] == "external"
+    assert m["timing"]["cycles"] == 400
+    assert m["tracking"]["error_source"] == "sensor", "an outside platform's truth is unknown"
+    trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
+    assert len(trace) == 400
+    assert np.all(np.isfinite(trace["ref_angle"])), "every step had its reference"
+    err = trace["angle"] - trace["ref_angle"]
+    # The platform starts 5 deg off the reference; the controller pulls it in within a
+    # second or two. Untracked (the servo held at trim), the error stays near 5 deg.
+    late = trace["t"] >= 3.0
+    assert np.sqrt(np.mean(err[late] ** 2)) < 0.5, f"RMS over the last second {np.sqrt(np.mean(err[late] ** 2)):.3f}"
+
+
+def test_the_emulator_and_conductor_test_an_outside_controller(tmp_path, udp_bus):
+    sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None})
+    controller = start_standin("outside_controller", bus_kwargs(udp_bus), str(DBC_PATH))
+    try:
+        r = run_rig(sc, "lockstep", udp_bus, tmp_path / "run", "--controller-node", "external", "--duration", "8")
+        controller.wait(timeout=30)  # it stops on the conductor's STOP
+    finally:
+        if controller.poll() is None:
+            controller.kill()
+            controller.wait()
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["roles"] == {"plant": "emulator", "controller": "external"}
+    assert m["timing"]["cycles"] == 800
+    trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
+    # The emulator applied the stand-in's commands (a PID around trim), not hilrig's MFAC.
+    assert np.all(np.isfinite(trace["command"]))
+    assert np.all(np.isnan(trace["ppd"])), "no hilrig controller ran"
+    err = trace["true_angle"] - trace["ref_angle"]
+    assert np.sqrt(np.mean(err[trace["t"] >= 6.0] ** 2)) < 1.0

@@ -1,0 +1,155 @@
+"""The safety rules as state machines, driven with a fake clock: no process, no bus, no sleep."""
+
+import pytest
+from helpers import PAPER
+
+from hilrig.core import InProcessLink, PlantLoop, Reply, SimulatedClock
+from hilrig.model.emulator import PlantEmulator, SensorSample
+from hilrig.safety import (
+    Arming,
+    ArmState,
+    CommandWatchdog,
+    CycleWatch,
+    DeadlineAction,
+    DeadlinePolicy,
+    SilenceWatch,
+)
+from hilrig.scenario import load_scenario
+
+
+def test_arming_starts_disarmed_and_arms_only_when_asked():
+    a = Arming()
+    assert not a.armed
+    assert a.arm(1.0, "conductor")
+    assert a.state is ArmState.ARMED
+    a.disarm(2.0, "operator")
+    assert not a.armed
+    assert [(e.t, e.state, e.source) for e in a.events] == [
+        (1.0, ArmState.ARMED, "conductor"),
+        (2.0, ArmState.DISARMED, "operator"),
+    ]
+
+
+def test_an_emergency_stop_latches_until_it_is_cleared_by_hand():
+    a = Arming()
+    a.arm(0.0, "conductor")
+    a.estop(1.0, "operator")
+    assert a.state is ArmState.ESTOPPED
+    # Nothing re-arms a latched emergency stop: not the conductor, not an operator's arm.
+    assert not a.arm(2.0, "conductor")
+    assert not a.arm(3.0, "operator")
+    a.disarm(4.0, "conductor")
+    assert a.state is ArmState.ESTOPPED
+    # The hand reset leaves it disarmed, never armed.
+    a.clear_estop(5.0, "operator")
+    assert a.state is ArmState.DISARMED
+    assert a.arm(6.0, "operator")
+
+
+def test_command_watchdog_starts_expired_and_fires_after_its_timeout():
+    w = CommandWatchdog(0.03)
+    assert w.expired(0.0), "a platform never commanded holds its failsafe"
+    w.feed(1.0)
+    assert not w.expired(1.0)
+    assert not w.expired(1.03)
+    assert w.expired(1.0301)
+    w.feed(1.05)
+    assert not w.expired(1.06)
+
+
+def test_cycle_watch_declares_a_peer_lost_after_n_unanswered_cycles_in_a_row():
+    c = CycleWatch(3)
+    assert not c.cycle(False)
+    assert not c.cycle(False)
+    assert not c.cycle(True), "an answer resets the count"
+    assert not c.cycle(False)
+    assert not c.cycle(False)
+    assert c.cycle(False)
+    assert c.unanswered == 3
+
+
+def test_silence_watch_is_quiet_until_the_peer_was_heard_once():
+    s = SilenceWatch(0.03)
+    assert not s.lost(100.0), "monitoring starts at the first frame, as CANopen's heartbeat consumer"
+    s.heard(1.0)
+    assert not s.lost(1.03)
+    assert s.lost(1.031)
+    assert s.silence(1.05) == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize(
+    ("policy", "late", "missing"),
+    [
+        ("warn", DeadlineAction.APPLY, DeadlineAction.HOLD),
+        ("failsafe", DeadlineAction.FAILSAFE, DeadlineAction.FAILSAFE),
+        ("abort", DeadlineAction.ABORT, DeadlineAction.ABORT),
+    ],
+)
+def test_deadline_policy_counts_every_late_or_missing_answer(policy, late, missing):
+    d = DeadlinePolicy(0.002, policy)
+    assert d.judge(0.0019) is DeadlineAction.APPLY
+    assert d.judge(0.0021) is late
+    assert d.judge(None) is missing
+    assert d.misses == 2
+
+
+class ScriptedLink:
+    """A controller that answers as scripted: a command, or None for no answer."""
+
+    def __init__(self, script):
+        self.script = list(script)
+
+    def exchange(self, step: int, sample: SensorSample) -> Reply:
+        return Reply(self.script[step])
+
+
+def test_plant_loop_holds_the_last_command_then_goes_to_failsafe_when_commands_stop():
+    sc = load_scenario(PAPER)
+    dt = sc.sample_time
+    rows = []
+    # Three periods of watchdog at 100 Hz: commands for 5 steps, then silence.
+    link = ScriptedLink([10.0] * 5 + [None] * 6)
+    loop = PlantLoop(PlantEmulator(sc), link, CommandWatchdog(0.03), failsafe_position=-1.0, sink=rows.append)
+    clock = SimulatedClock(dt)
+    for k in range(11):
+        loop.step(k, clock.now())
+        clock.wait_until((k + 1) * dt)
+    applied = [r.command for r in rows]
+    failsafe = [bool(r.failsafe) for r in rows]
+    # Held for the 30 ms of the watchdog (steps 5, 6, 7 are 10, 20, 30 ms after the last command)...
+    assert applied[:8] == [10.0] * 8
+    assert failsafe[:8] == [False] * 8
+    # ...then failsafe, and the loop goes on stepping.
+    assert applied[8:] == [-1.0] * 3 and all(failsafe[8:])
+    assert loop.failsafe_steps == 3
+
+
+def test_a_command_that_lands_late_in_the_period_acts_only_from_then_on():
+    sc = load_scenario(PAPER)
+
+    def run(delay: float) -> float:
+        emu = PlantEmulator(sc)
+        emu.apply(emu.servo.position + 5.0, delay=delay)
+        return emu.plant.r
+
+    on_time, late, whole = run(0.0), run(0.003), run(sc.sample_time)
+    held = PlantEmulator(sc)
+    held.apply(held.servo.position)  # the old command over the whole period
+    # The later the command lands, the closer the period is to one with the old command held.
+    assert abs(on_time - held.plant.r) > abs(late - held.plant.r) > 0
+    assert whole == pytest.approx(held.plant.r)
+
+
+def test_in_process_link_is_the_offline_loop():
+    sc = load_scenario(PAPER)
+    from hilrig.model.reference import sample_reference
+    from hilrig.offline.simulation import simulate
+    from hilrig.scenario import build_controller
+
+    trace = simulate(sc, build_controller(sc))
+    ctl = build_controller(sc)
+    ref = sample_reference(sc.reference, sc.sample_time, sc.steps + 1)
+    link = InProcessLink(ctl, ref)
+    emu = PlantEmulator(sc)
+    u0 = link.exchange(0, emu.sample()).command
+    assert u0 == pytest.approx(trace["command"][0])
