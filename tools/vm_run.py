@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import platform
 import re
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import sysconfig
@@ -110,6 +113,77 @@ def python_images() -> list[Image]:
     ]
 
 
+#: A KVM guest of vng boots and answers in 1-5 s; TCG here takes about 25 s. A guest that
+#: has not answered in this time hangs (as KVM guests do on these hosts).
+KVM_PROBE_TIMEOUT_S = 15.0
+KVM_OK = "HILRIG_KVM_OK"
+KVM_VERDICT = PROJECT / ".cache/vm/kvm-verdict.json"
+
+
+@dataclass(frozen=True)
+class Accel:
+    """How the guest runs: "kvm" or "tcg", and why."""
+
+    kind: str
+    reason: str
+
+
+def host_key() -> str:
+    """What a cached KVM verdict holds for: this host's kernel and machine."""
+    return f"{platform.node()} {platform.release()} {platform.machine()}"
+
+
+def probe_answers(cmd: list[str], timeout: float) -> bool:
+    """Run a probe guest; True when it prints KVM_OK before *timeout*. A hung guest is killed, with its children."""
+    with subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    ) as p:
+        try:
+            out, _ = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+            return False
+    return KVM_OK in out
+
+
+def choose_accel(
+    probe_cmd: list[str],
+    kvm: Path = Path("/dev/kvm"),
+    verdict_file: Path = KVM_VERDICT,
+    timeout: float = KVM_PROBE_TIMEOUT_S,
+) -> Accel:
+    """KVM when /dev/kvm is usable and a trivial guest answers under it, else TCG (software emulation).
+
+    The probe's verdict is cached for this host, so a host where KVM guests hang pays
+    the probe's timeout once, not at every run.
+    """
+    if not kvm.exists():
+        return Accel("tcg", f"no {kvm}")
+    if not os.access(kvm, os.R_OK | os.W_OK):
+        return Accel("tcg", f"{kvm} is there but this user cannot open it (a udev rule gives access)")
+    key = host_key()
+    try:
+        cached = json.loads(verdict_file.read_text())
+        if cached.get("host") == key:
+            return Accel(cached["kind"], f"cached verdict for this host ({cached['when']}): {cached['reason']}")
+    except (OSError, ValueError, KeyError):
+        pass
+    t0 = time.monotonic()
+    answered = probe_answers(probe_cmd, timeout)
+    took = time.monotonic() - t0
+    accel = (
+        Accel("kvm", f"a probe guest answered under KVM in {took:.1f} s")
+        if answered
+        else Accel("tcg", f"a probe guest under KVM did not answer within {timeout:g} s (it hangs on this host)")
+    )
+    verdict_file.parent.mkdir(parents=True, exist_ok=True)
+    verdict_file.write_text(
+        json.dumps({"host": key, "kind": accel.kind, "reason": accel.reason, "when": time.strftime("%Y-%m-%d %H:%M")})
+    )
+    return accel
+
+
 def run_here(cmd: list[str]) -> int:
     subprocess.run([str(PROJECT / ".venv/bin/hilrig"), "vcan"], check=True)
     return subprocess.call(cmd)
@@ -123,6 +197,10 @@ def run_in_vm(cmd: list[str]) -> int:
         print("vm-run: VM set-up failed", file=sys.stderr)
         return 125
     kernel = setup.stdout.strip().splitlines()[-1]
+    vng_bin = str(PROJECT / ".venv/bin/vng")
+    probe = [vng_bin, "--run", kernel, "--force-9p", "--memory", "256M", "--verbose", "--exec", f"echo {KVM_OK}"]
+    accel = Accel("tcg", "HILRIG_VM_ACCEL=tcg") if os.environ.get("HILRIG_VM_ACCEL") == "tcg" else choose_accel(probe)
+    print(f"vm-run: guest under {accel.kind.upper()}: {accel.reason}", file=sys.stderr, flush=True)
     # Python in the VM reads the project over 9p under emulation: compiling every module
     # there at each start took minutes. Byte-compile here once, and let the VM use it.
     subprocess.run(
@@ -167,10 +245,10 @@ def run_in_vm(cmd: list[str]) -> int:
     ]
     script.write_text("\n".join(lines) + "\n")
     vng = [
-        str(PROJECT / ".venv/bin/vng"),
+        vng_bin,
         "--run",
         kernel,
-        "--disable-kvm",
+        *(["--disable-kvm"] if accel.kind == "tcg" else []),
         "--force-9p",  # bookworm's /usr/lib/qemu/virtiofsd is not the one vng drives: skip 5 s of retries
         "--memory",
         "2G",
