@@ -14,7 +14,7 @@ import pytest
 from hilrig.paths import PROJECT_DIR
 
 sys.path.insert(0, str(PROJECT_DIR / "tools"))
-import vm_run  # noqa: E402
+import vm_run
 
 ANSWERS = [sys.executable, "-c", f"print({vm_run.KVM_OK!r})"]
 HANGS = ["sleep", "60"]
