@@ -25,6 +25,7 @@ SUBCOMMANDS: dict[str, str] = {
     "monitor": "hilrig.cli.monitor",
     "view": "hilrig.cli.view",
     "report": "hilrig.cli.report",
+    "bench": "hilrig.cli.bench",
 }
 
 

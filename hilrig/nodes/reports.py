@@ -8,6 +8,7 @@ default report with outcome MISSING, not a dict of fallback values.
 from __future__ import annotations
 
 import enum
+import time
 from pathlib import Path
 from typing import Self
 
@@ -66,10 +67,16 @@ class NodeReport(BaseModel):
     frames: FrameHealth = Field(default_factory=FrameHealth)
     #: What the node sent, by message: its transmit log, checked against the DBC's transmitters.
     sent: dict[str, int] = Field(default_factory=dict)
+    #: CPU time the process used, user and system, seconds.
+    cpu_s: float = 0.0
     events: list[str] = Field(default_factory=list)
 
     def write(self, path: Path) -> None:
-        """Written to a temporary file and renamed, so a reader never sees half a report."""
+        """Written to a temporary file and renamed, so a reader never sees half a report.
+
+        The process's CPU time is taken here, at the end of its run.
+        """
+        self.cpu_s = time.process_time()
         tmp = path.with_suffix(path.suffix + ".tmp")
         tmp.write_text(self.model_dump_json(indent=2) + "\n")
         tmp.replace(path)

@@ -6,6 +6,7 @@ can-utils and cantools all read it.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import can
@@ -99,3 +100,13 @@ def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarr
         "disturbance": np.full(len(steps), NAN),
     }
     return share, first
+
+
+def sensor_gaps_s(path: Path) -> list[float]:
+    """The gaps between consecutive Sensor frames in a frame log: one lockstep step each.
+
+    Read from the log's receive timestamps, so process start-up, which a run's wall time
+    includes, is left out.
+    """
+    times = [m.timestamp for m in can.LogReader(str(path)) if m.arbitration_id == MessageId.Sensor]
+    return [b - a for a, b in itertools.pairwise(times)]

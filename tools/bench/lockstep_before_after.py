@@ -25,20 +25,16 @@ from pathlib import Path
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from rig_timing import baseline_round_trip, step_time_us
+from rig_timing import step_time_us
 
-from hilrig.bus import BusConfig
+from hilrig.bus import BusConfig, free_udp_port
 from hilrig.paths import PROJECT_DIR
+from hilrig.perf import round_trip_floor
 
 
 def free_udp_bus(tmp: Path) -> tuple[BusConfig, Path]:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    cfg = BusConfig(interface="udp_loopback", channel="239.74.163.7", options={"port": port})
-    path = tmp / f"bus-{port}.yaml"
+    cfg = BusConfig(interface="udp_loopback", channel="239.74.163.7", options={"port": free_udp_port()})
+    path = tmp / f"bus-{cfg.options['port']}.yaml"
     path.write_text(yaml.safe_dump(cfg.model_dump(mode="json")))
     return cfg, path
 
@@ -72,7 +68,8 @@ def main() -> None:
         )
         try:
             floor_cfg, _ = free_udp_bus(tmp)
-            floor = baseline_round_trip(floor_cfg)
+            f = round_trip_floor(floor_cfg, 2000)
+            floor = {"p50_us": f["p50"], "p99_us": f["p99"], "max_us": f["max"], "count": f["count"]}
             runs: dict[str, list[float]] = {"before": [], "after": []}
             for _ in range(args.repeats):
                 for tag, tree in (("before", before), ("after", PROJECT_DIR)):

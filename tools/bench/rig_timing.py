@@ -15,7 +15,6 @@ Writes docs/generated/bench_rig_timing.json.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import statistics
 import subprocess
@@ -24,52 +23,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import can
 import yaml
 
-from hilrig.bus import BusConfig, load_bus_config, open_bus, pick_bus
+from hilrig.bus import load_bus_config, pick_bus
+from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.paths import CONFIG_DIR, PROJECT_DIR
-from hilrig.protocol import Codec
+from hilrig.perf import round_trip_floor
 
 SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
-
-
-def echo(bus_json: str, n: int) -> None:
-    with open_bus(BusConfig.model_validate_json(bus_json)) as bus:
-        print("READY", flush=True)
-        for _ in range(n):
-            msg = bus.recv(10.0)
-            if msg is None:
-                return
-            if msg.arbitration_id == 0x1:
-                bus.send(can.Message(arbitration_id=0x2, data=msg.data, is_extended_id=False))
-
-
-def baseline_round_trip(cfg: BusConfig, n: int = 2000) -> dict[str, float]:
-    child = subprocess.Popen(
-        [sys.executable, __file__, "--echo", cfg.model_dump_json(), str(2 * n + 100)], stdout=subprocess.PIPE, text=True
-    )
-    assert child.stdout is not None and child.stdout.readline().strip() == "READY"
-    rtts = []
-    with open_bus(cfg) as bus:
-        for i in range(n):
-            t0 = time.perf_counter()
-            bus.send(can.Message(arbitration_id=0x1, data=i.to_bytes(4, "little"), is_extended_id=False))
-            while True:
-                msg = bus.recv(1.0)
-                if msg is None or msg.arbitration_id == 0x2:
-                    break
-            rtts.append(time.perf_counter() - t0)
-            time.sleep(0.001)  # paced like a control loop, not a flood
-    child.kill()
-    child.wait()
-    rtts.sort()
-    return {
-        "p50_us": statistics.median(rtts) * 1e6,
-        "p99_us": rtts[int(0.99 * len(rtts))] * 1e6,
-        "max_us": rtts[-1] * 1e6,
-        "count": len(rtts),
-    }
 
 
 def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
@@ -109,15 +70,10 @@ def rig(mode: str, bus_yaml: Path, duration: float, out: Path) -> dict:
 
 
 def step_time_us(frames_log: Path) -> dict[str, float] | None:
-    """Median and p99 time between consecutive Sensor frames in the logger's log: one lockstep step.
-
-    This excludes process start-up, which the run's wall time includes.
-    """
-    sensor_id = Codec().frame_id("Sensor")
-    times = [m.timestamp for m in can.LogReader(str(frames_log)) if m.arbitration_id == sensor_id]
-    if len(times) < 3:
+    """Median and p99 of one lockstep step: the gap between Sensor frames in the frame log."""
+    gaps = sorted(sensor_gaps_s(frames_log))
+    if len(gaps) < 2:
         return None
-    gaps = sorted(b - a for a, b in itertools.pairwise(times))
     return {"p50": statistics.median(gaps) * 1e6, "p99": gaps[int(0.99 * len(gaps))] * 1e6}
 
 
@@ -147,17 +103,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--bus", help="bus YAML (default: the best bus here)")
-    ap.add_argument("--echo", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--out", default=str(PROJECT_DIR / "docs" / "generated" / "bench_rig_timing.json"))
     args = ap.parse_args()
-    if args.echo:
-        echo(args.echo[0], int(args.echo[1]))
-        return
     cfg = load_bus_config(args.bus) if args.bus else pick_bus().config
     with tempfile.TemporaryDirectory() as tmp:
         bus_yaml = Path(tmp) / "bus.yaml"
         bus_yaml.write_text(yaml.safe_dump(cfg.model_dump(mode="json")))
-        base = baseline_round_trip(cfg)
+        floor = round_trip_floor(cfg, 2000)
+        base = {"p50_us": floor["p50"], "p99_us": floor["p99"], "max_us": floor["max"], "count": floor["count"]}
         rt = rig("realtime", bus_yaml, args.duration, Path(tmp) / "rt")
         ls = rig("lockstep", bus_yaml, 60.0, Path(tmp) / "ls")
     off = offline()

@@ -1,0 +1,451 @@
+"""`hilrig bench`: how fast and how steady the rig is, against the floor the bus and the host set.
+
+Every figure is measured in the same run as its floor, because these machines are shared
+and noisy: a ratio to a floor measured an hour ago says nothing.
+
+- **Floor.** A bare python-can ping-pong between two processes (one frame each way), and
+  an idle loop in a process of its own that only sleeps to 1 kHz ticks: how late the host
+  itself wakes a sleeping process.
+- **Lockstep** on the paper scenario, with and without the monitor: steps per second, times
+  real time, and the median step (the gap between Sensor frames in the frame log) over the
+  floor's median round trip.
+- **Real time** at 100 Hz, 500 Hz and 1 kHz: latency, period jitter, deadline misses, the
+  rig's p99 over the floor's p99, each node's CPU use.
+- **The cost of one step** of each controller, and of a frame's encode and decode with E2E.
+- **Bus load** of each loop rate on classic CAN at 500 kbit/s and 1 Mbit/s, from the DBC.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import can
+
+from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bus
+from hilrig.observe.frame_log import sensor_gaps_s
+from hilrig.protocol import Codec
+from hilrig.protocol.busload import frame_bits
+
+PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How much of each figure to measure."""
+
+    round_trips: int
+    idle_s: float
+    lockstep_s: float
+    realtime_s: float
+    step_repeats: int
+
+    @classmethod
+    def named(cls, name: str) -> Plan:
+        return {
+            "full": cls(round_trips=3000, idle_s=30.0, lockstep_s=60.0, realtime_s=60.0, step_repeats=2000),
+            "quick": cls(round_trips=2000, idle_s=10.0, lockstep_s=60.0, realtime_s=10.0, step_repeats=1000),
+            # About a second a figure: for the test that every figure is there, never for its value.
+            "smoke": cls(round_trips=200, idle_s=1.0, lockstep_s=1.0, realtime_s=1.0, step_repeats=50),
+        }[name]
+
+
+#: Real-time rates, each with its deadline and controller (the MFAC is tuned for 100 Hz).
+RATES: tuple[tuple[float, float, str], ...] = (
+    (100.0, 0.002, "enhanced_mfac"),
+    (500.0, 0.001, "pid"),
+    (1000.0, 0.0005, "pid"),
+)
+
+
+def percentiles(values: list[float], scale: float = 1.0) -> dict[str, float]:
+    v = sorted(x * scale for x in values)
+    if not v:
+        return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+    return {"p50": statistics.median(v), "p99": v[min(len(v) - 1, int(0.99 * len(v)))], "max": v[-1]}
+
+
+# -- the floor -----------------------------------------------------------------------------
+
+
+def _echo(bus_json: str, n: int) -> None:
+    with open_bus(BusConfig.model_validate_json(bus_json)) as bus:
+        print("READY", flush=True)
+        for _ in range(n):
+            msg = bus.recv(10.0)
+            if msg is None:
+                return
+            if msg.arbitration_id == PING:
+                bus.send(can.Message(arbitration_id=PONG, data=msg.data, is_extended_id=False))
+
+
+def round_trip_floor(cfg: BusConfig, n: int) -> dict[str, float]:
+    """A raw python-can round trip between two processes, paced like a control loop."""
+    child = subprocess.Popen(
+        [sys.executable, "-m", "hilrig.perf", "echo", cfg.model_dump_json(), str(2 * n + 100)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert child.stdout is not None
+    if child.stdout.readline().strip() != "READY":
+        raise RuntimeError("the echo process did not start")
+    rtts = []
+    try:
+        with open_bus(cfg) as bus:
+            for i in range(n):
+                t0 = time.perf_counter()
+                bus.send(can.Message(arbitration_id=PING, data=i.to_bytes(4, "little"), is_extended_id=False))
+                while (msg := bus.recv(1.0)) is not None and msg.arbitration_id != PONG:
+                    pass
+                rtts.append(time.perf_counter() - t0)
+                time.sleep(0.001)
+    finally:
+        child.kill()
+        child.wait()
+    return {**percentiles(rtts, 1e6), "count": float(len(rtts))}
+
+
+def _idle(seconds: float, period: float) -> None:
+    """Sleep to absolute ticks; print each tick's lateness in microseconds, as JSON."""
+    late = []
+    t0 = time.perf_counter()
+    for k in range(1, round(seconds / period) + 1):
+        tick = t0 + k * period
+        while (left := tick - time.perf_counter()) > 0:
+            time.sleep(left)
+        late.append((time.perf_counter() - tick) * 1e6)
+    print(json.dumps(late))
+
+
+def idle_loop_floor(seconds: float, period: float = 0.001) -> dict[str, float]:
+    """How late the host wakes an idle process that sleeps to 1 kHz ticks: its own stalls."""
+    r = subprocess.run(
+        [sys.executable, "-m", "hilrig.perf", "idle", str(seconds), str(period)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    late: list[float] = json.loads(r.stdout)
+    over_2ms = sum(x > 2000 for x in late)
+    return {**percentiles(late), "late_over_2ms": float(over_2ms), "late_over_2ms_per_min": over_2ms * 60 / seconds}
+
+
+# -- the rig -------------------------------------------------------------------------------
+
+
+def _rig(args: list[str], out: Path, bus: Path) -> dict[str, Any]:
+    argv = [sys.executable, "-m", "hilrig", "run", *args, "--bus", str(bus), "--out", str(out), "--quiet"]
+    t0 = time.perf_counter()
+    subprocess.run(argv, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    m: dict[str, Any] = json.loads((out / "metrics.json").read_text())
+    m["_wall_s"] = wall
+    return m
+
+
+def _cpu(m: dict[str, Any]) -> dict[str, float]:
+    wall = m.get("wall_time_s") or math.nan
+    return {
+        node: m[key].get("cpu_s", math.nan) / wall
+        for node, key in (("plant", "plant"), ("controller", "controller_node"), ("conductor", "conductor"))
+    }
+
+
+def lockstep(tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: float) -> dict[str, Any]:
+    out = tmp / f"lockstep-{'monitor' if monitor else 'plain'}"
+    args = ["paper_fig4", "--mode", "lockstep", "--duration", str(seconds), *([] if monitor else ["--no-monitor"])]
+    m = _rig(args, out, bus)
+    gaps = sensor_gaps_s(out / "frames.log")
+    step_us = statistics.median(gaps) * 1e6 if gaps else math.nan
+    cycles = m["timing"]["cycles"]
+    loop_s = sum(gaps) if gaps else math.nan
+    return {
+        "monitor": monitor,
+        "cycles": cycles,
+        "step_p50_us": step_us,
+        "steps_per_s": len(gaps) / loop_s if gaps else math.nan,
+        "times_real_time": (seconds / loop_s) if gaps else math.nan,
+        "step_over_floor_rtt": step_us / floor_p50_us,
+        "wall_s": m["_wall_s"],
+        "cpu_share": _cpu(m),
+    }
+
+
+def realtime(
+    tmp: Path, bus: Path, rate: float, deadline: float, controller: str, seconds: float, floor_p99_us: float
+) -> dict[str, Any]:
+    sc = tmp / f"rt-{rate:g}.yaml"
+    from hilrig.paths import CONFIG_DIR
+
+    text = (CONFIG_DIR / "scenarios" / "paper_fig4.yaml").read_text()
+    sc.write_text(
+        text.replace("sample_time: 0.01", f"sample_time: {1.0 / rate:g}")
+        .replace("controller: enhanced_mfac", f"controller: {CONFIG_DIR / 'controllers' / f'{controller}.yaml'}")
+        .replace("deadline_s: 0.002 ", f"deadline_s: {deadline:g} ")
+        .replace("watchdog_s: 0.03 ", f"watchdog_s: {3.0 / rate:g} ")
+    )
+    m = _rig([str(sc), "--mode", "realtime", "--duration", str(seconds)], tmp / f"rt-{rate:g}", bus)
+    t = m["timing"]
+    p99 = t["latency_us"].get("p99") or math.nan
+    return {
+        "rate_hz": rate,
+        "deadline_us": deadline * 1e6,
+        "controller": controller,
+        "cycles": t["cycles"],
+        "cycles_planned": t["cycles_planned"],
+        "outcome": m["conductor"]["outcome"],
+        "latency_us": {k: t["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
+        "jitter_p99_us": t["jitter_us"].get("p99") or math.nan,
+        "deadline_misses": t["deadline_misses"],
+        "p99_over_floor_p99": p99 / floor_p99_us,
+        "cpu_share": _cpu(m),
+    }
+
+
+# -- the parts -----------------------------------------------------------------------------
+
+
+def _median_us(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e6
+
+
+def step_costs(repeats: int) -> dict[str, float]:
+    from hilrig.model.emulator import PlantEmulator
+    from hilrig.scenario import build_controller, load_scenario
+
+    sc = load_scenario("paper_fig4")
+    out = {}
+    for name in ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid"):
+        ctl = build_controller(sc, name)
+        emu = PlantEmulator(sc)
+        s = emu.sample()
+        for _ in range(50):  # past the start-up branch
+            ctl.step(s.angle, s.rate, 10.0, 0.0)
+        out[name] = _median_us(partial(ctl.step, s.angle, s.rate, 10.0, 0.0), repeats)
+    codec, rx = Codec(), Codec()
+    frame = codec.encode("Sensor", {"Status": 0, "Step": 1, "YawAngle": 12.345, "YawRate": -1.5})
+    out["encode_with_e2e"] = _median_us(
+        lambda: codec.encode("Sensor", {"Status": 0, "Step": 1, "YawAngle": 12.345, "YawRate": -1.5}), repeats
+    )
+    out["decode_with_e2e"] = _median_us(lambda: rx.decode(frame, check_sequence=False), repeats)
+    return out
+
+
+def bus_loads() -> dict[str, Any]:
+    """Worst-case load of the rig's frames at each loop rate on classic CAN, from the DBC.
+
+    The control path is the messages cycling at the sample rate (GenMsgCycleTime 10 ms at
+    100 Hz); heartbeats stay at 10 Hz whatever the rate.
+    """
+    db = Codec().db
+    cyclic = [m for m in db.messages if m.cycle_time == 10]
+    heartbeats = [m for m in db.messages if m.cycle_time == 100]
+    per_cycle = sum(frame_bits(m.length) for m in cyclic)
+    per_s_fixed = sum(frame_bits(m.length) * 10 for m in heartbeats)
+    rows = [
+        {"rate_hz": rate, "bitrate": bitrate, "load": (per_cycle * rate + per_s_fixed) / bitrate}
+        for rate, _, _ in RATES
+        for bitrate in (500_000, 1_000_000)
+    ]
+    return {
+        "frames_per_cycle": len(cyclic),
+        "bits_per_cycle_worst_case": per_cycle,
+        "rows": rows,
+        # Where the bus itself becomes the limit: 70 % load is the usual margin, 100 % the wall.
+        "max_rate_hz": {
+            str(b): {
+                "at_70_percent": 0.7 * (b - per_s_fixed) / per_cycle,
+                "at_100_percent": (b - per_s_fixed) / per_cycle,
+            }
+            for b in (500_000, 1_000_000)
+        },
+    }
+
+
+# -- the whole bench -----------------------------------------------------------------------
+
+
+@dataclass
+class BenchResult:
+    plan: str
+    machine: dict[str, Any]
+    bus: dict[str, Any]
+    floor: dict[str, Any] = field(default_factory=dict)
+    lockstep: list[dict[str, Any]] = field(default_factory=list)
+    realtime: list[dict[str, Any]] = field(default_factory=list)
+    step_us: dict[str, float] = field(default_factory=dict)
+    bus_load: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "host": platform.node(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+    }
+
+
+def run_bench(plan_name: str, progress: Callable[[str], None] = print) -> BenchResult:
+    plan = Plan.named(plan_name)
+    t0 = time.perf_counter()
+    # udp_loopback always; the best bus too when it is another (vcan0).
+    cfg = loopback_bus(free_udp_port())
+    res = BenchResult(plan_name, machine(), cfg.model_dump(mode="json"))
+    with tempfile.TemporaryDirectory() as tmp_s:
+        tmp = Path(tmp_s)
+        bus = tmp / "bus.yaml"
+        bus.write_text(cfg.model_dump_json())
+        progress("floor: round trip")
+        rtt = round_trip_floor(cfg, plan.round_trips)
+        progress("floor: idle loop")
+        res.floor = {"round_trip_us": rtt, "idle_loop_late_us": idle_loop_floor(plan.idle_s)}
+        for monitor in (True, False):
+            progress(f"lockstep {'with' if monitor else 'without'} the monitor")
+            res.lockstep.append(lockstep(tmp, bus, plan.lockstep_s, monitor, rtt["p50"]))
+        for rate, deadline, ctl in RATES:
+            progress(f"real time at {rate:g} Hz")
+            res.realtime.append(realtime(tmp, bus, rate, deadline, ctl, plan.realtime_s, rtt["p99"]))
+    progress("step costs")
+    res.step_us = step_costs(plan.step_repeats)
+    res.bus_load = bus_loads()
+    res.wall_s = time.perf_counter() - t0
+    return res
+
+
+def best_bus_note() -> str:
+    c = pick_bus()
+    return f"{c.config.interface} {c.config.channel or ''}".strip()
+
+
+def main() -> None:
+    if sys.argv[1] == "echo":
+        _echo(sys.argv[2], int(sys.argv[3]))
+    elif sys.argv[1] == "idle":
+        _idle(float(sys.argv[2]), float(sys.argv[3]))
+
+
+def to_json(res: BenchResult) -> str:
+    def clean(x: Any) -> Any:
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [clean(v) for v in x]
+        return x
+
+    return json.dumps(clean(asdict(res)), indent=2) + "\n"
+
+
+if __name__ == "__main__":
+    main()
+
+
+def to_markdown(res: BenchResult) -> str:
+    """docs/performance.md: every figure next to the floor it is measured against, from one run."""
+    f = res.floor
+    rtt, idle = f["round_trip_us"], f["idle_loop_late_us"]
+
+    def n(x: float | None, spec: str = ".0f") -> str:
+        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+    m = res.machine
+    lines = [
+        "# Performance",
+        "",
+        f"Generated by `hilrig bench{'' if res.plan == 'full' else ' --' + res.plan}` on {m['host']} ({m['cpus']} CPUs,"
+        f" Python {m['python']}, {m['platform']}), {m['date']}, in {res.wall_s:.0f} s, on"
+        f" {res.bus['interface']} {res.bus['channel']}. Every figure is measured in the same run as its floor.",
+        "",
+        "## The floor",
+        "",
+        "| what | p50 | p99 | max | |",
+        "| --- | --- | --- | --- | --- |",
+        f"| bare python-can round trip, two processes (us) | {n(rtt['p50'])} | {n(rtt['p99'])} | {n(rtt['max'])} |"
+        f" {n(rtt['count'])} round trips |",
+        f"| idle loop sleeping to 1 kHz ticks: lateness (us) | {n(idle['p50'])} | {n(idle['p99'])} | {n(idle['max'])} |"
+        f" {n(idle['late_over_2ms_per_min'], '.1f')} wake-ups a minute more than 2 ms late |",
+        "",
+        "## Lockstep (paper scenario)",
+        "",
+        "| monitor | steps/s | times real time | step p50 (us) | step / floor round trip |"
+        " CPU plant / controller / conductor |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for ls in res.lockstep:
+        cpu = ls["cpu_share"]
+        lines.append(
+            f"| {'yes' if ls['monitor'] else 'no'} | {n(ls['steps_per_s'])} | {n(ls['times_real_time'], '.1f')} |"
+            f" {n(ls['step_p50_us'])} | {n(ls['step_over_floor_rtt'], '.1f')} |"
+            f" {n(cpu['plant'], '.0%')} / {n(cpu['controller'], '.0%')} / {n(cpu['conductor'], '.0%')} |"
+        )
+    lines += [
+        "",
+        "## Real time",
+        "",
+        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) | jitter p99 (us) | misses |"
+        " p99 / floor p99 | outcome |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for rt in res.realtime:
+        lat = rt["latency_us"]
+        lines.append(
+            f"| {rt['rate_hz']:g} Hz | {rt['controller']} | {n(rt['deadline_us'])} | {rt['cycles']} of"
+            f" {rt['cycles_planned']} | {n(lat['p50'])} / {n(lat['p99'])} / {n(lat['max'])} |"
+            f" {n(rt['jitter_p99_us'])} |"
+            f" {rt['deadline_misses']} | {n(rt['p99_over_floor_p99'], '.2f')} | {rt['outcome']} |"
+        )
+    lines += [
+        "",
+        "Deadline misses are not yet attributed to the controller, the transport or a stall of the",
+        "host; the idle loop above shows how often the host alone wakes more than 2 ms late.",
+        "",
+        "## One step, in microseconds (median)",
+        "",
+        "| " + " | ".join(res.step_us) + " |",
+        "| " + " | ".join("---" for _ in res.step_us) + " |",
+        "| " + " | ".join(n(v, ".1f") for v in res.step_us.values()) + " |",
+        "",
+        "## Bus load on classic CAN (worst-case bit stuffing, from the DBC)",
+        "",
+        f"{res.bus_load['frames_per_cycle']} frames per cycle,"
+        f" {res.bus_load['bits_per_cycle_worst_case']} bits; heartbeats at 10 Hz on top.",
+        "",
+        "| loop rate | 500 kbit/s | 1 Mbit/s |",
+        "| --- | --- | --- |",
+    ]
+    by_rate: dict[float, dict[int, float]] = {}
+    for row in res.bus_load["rows"]:
+        by_rate.setdefault(row["rate_hz"], {})[row["bitrate"]] = row["load"]
+    for rate, loads in by_rate.items():
+        lines.append(f"| {rate:g} Hz | {loads[500_000]:.0%} | {loads[1_000_000]:.0%} |")
+    mx = res.bus_load["max_rate_hz"]
+    lines += [
+        "",
+        f"The bus itself is the limit above {mx['500000']['at_70_percent']:.0f} Hz at 500 kbit/s"
+        f" ({mx['500000']['at_100_percent']:.0f} Hz at full load) and {mx['1000000']['at_70_percent']:.0f} Hz"
+        f" at 1 Mbit/s ({mx['1000000']['at_100_percent']:.0f} Hz), with the usual 70 % margin. udp_loopback and vcan"
+        " have no bitrate: there the bus is not a limit.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,53 @@
+"""`hilrig bench --smoke`: every figure of the bench is there and finite.
+
+About a second a figure, on udp_loopback only (never inside the VM: the vcan group does
+not collect this module). It checks that the bench measures everything it reports; it
+checks no timing threshold, since the figures are the bench's to print, not a test's.
+"""
+
+import json
+import math
+
+import pytest
+from helpers import run_hilrig
+
+pytestmark = pytest.mark.slow
+
+
+def finite(x) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x)
+
+
+def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
+    out, md = tmp_path / "bench.json", tmp_path / "performance.md"
+    r = run_hilrig("bench", "--smoke", "--out", str(out), "--markdown", str(md), timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    b = json.loads(out.read_text())
+    assert b["bus"]["interface"] == "udp_loopback"
+    rtt, idle = b["floor"]["round_trip_us"], b["floor"]["idle_loop_late_us"]
+    assert all(finite(rtt[k]) for k in ("p50", "p99", "max")) and rtt["count"] == 200
+    assert all(finite(idle[k]) for k in ("p50", "p99", "max", "late_over_2ms_per_min"))
+    assert [ls["monitor"] for ls in b["lockstep"]] == [True, False]
+    for ls in b["lockstep"]:
+        assert ls["cycles"] == 100
+        assert all(finite(ls[k]) for k in ("steps_per_s", "times_real_time", "step_p50_us", "step_over_floor_rtt"))
+        assert all(finite(v) for v in ls["cpu_share"].values())
+    assert [rt["rate_hz"] for rt in b["realtime"]] == [100, 500, 1000]
+    for rt in b["realtime"]:
+        # A stall can end a 1 s run early at 1 kHz; what was measured must still be there.
+        assert rt["cycles"] > 0, rt
+        assert all(finite(rt["latency_us"][k]) for k in ("p50", "p99", "max")), rt
+        assert finite(rt["jitter_p99_us"]) and finite(rt["p99_over_floor_p99"]), rt
+    assert set(b["step_us"]) == {
+        "enhanced_mfac",
+        "baseline_mfac",
+        "cfdl_mfac",
+        "pid",
+        "encode_with_e2e",
+        "decode_with_e2e",
+    }
+    assert all(finite(v) and v > 0 for v in b["step_us"].values())
+    assert len(b["bus_load"]["rows"]) == 6 and all(finite(r["load"]) for r in b["bus_load"]["rows"])
+    text = md.read_text()
+    for heading in ("## The floor", "## Lockstep", "## Real time", "## One step", "## Bus load"):
+        assert heading in text
