@@ -56,3 +56,9 @@ def test_a_verdict_cached_for_another_host_is_not_reused(kvm, tmp_path):
     verdict.write_text(json.dumps({"host": "elsewhere", "kind": "tcg", "reason": "hung", "when": "then"}))
     accel = vm_run.choose_accel(ANSWERS, kvm=kvm, verdict_file=verdict, timeout=30)
     assert accel.kind == "kvm"
+
+
+def test_a_probe_that_exits_without_answering_means_tcg_and_says_how_it_ended(kvm, tmp_path):
+    accel = vm_run.choose_accel(["sh", "-c", "echo no virtme-run here; exit 127"], kvm=kvm, verdict_file=tmp_path / "v")
+    assert accel.kind == "tcg"
+    assert "exited (127) without answering: no virtme-run here" in accel.reason

@@ -133,18 +133,29 @@ def host_key() -> str:
     return f"{platform.node()} {platform.release()} {platform.machine()}"
 
 
-def probe_answers(cmd: list[str], timeout: float) -> bool:
-    """Run a probe guest; True when it prints KVM_OK before *timeout*. A hung guest is killed, with its children."""
+@dataclass(frozen=True)
+class Probe:
+    answered: bool
+    detail: str  # how it ended, for the log
+
+
+def probe_guest(cmd: list[str], timeout: float, env: dict[str, str] | None = None) -> Probe:
+    """Run a probe guest: it answers when it prints KVM_OK before *timeout*. A hung one is killed, children too."""
+    t0 = time.monotonic()
     with subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, env=env
     ) as p:
         try:
             out, _ = p.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
             os.killpg(p.pid, signal.SIGKILL)
             p.communicate()
-            return False
-    return KVM_OK in out
+            return Probe(False, f"a probe guest under KVM did not answer within {timeout:g} s (it hangs on this host)")
+    took = time.monotonic() - t0
+    if KVM_OK in out:
+        return Probe(True, f"a probe guest answered under KVM in {took:.1f} s")
+    last = out.strip().splitlines()[-1] if out.strip() else ""
+    return Probe(False, f"a probe guest under KVM exited ({p.returncode}) without answering: {last[:200]}")
 
 
 def choose_accel(
@@ -152,6 +163,7 @@ def choose_accel(
     kvm: Path = Path("/dev/kvm"),
     verdict_file: Path = KVM_VERDICT,
     timeout: float = KVM_PROBE_TIMEOUT_S,
+    env: dict[str, str] | None = None,
 ) -> Accel:
     """KVM when /dev/kvm is usable and a trivial guest answers under it, else TCG (software emulation).
 
@@ -169,19 +181,18 @@ def choose_accel(
             return Accel(cached["kind"], f"cached verdict for this host ({cached['when']}): {cached['reason']}")
     except (OSError, ValueError, KeyError):
         pass
-    t0 = time.monotonic()
-    answered = probe_answers(probe_cmd, timeout)
-    took = time.monotonic() - t0
-    accel = (
-        Accel("kvm", f"a probe guest answered under KVM in {took:.1f} s")
-        if answered
-        else Accel("tcg", f"a probe guest under KVM did not answer within {timeout:g} s (it hangs on this host)")
-    )
+    probe = probe_guest(probe_cmd, timeout, env)
+    accel = Accel("kvm" if probe.answered else "tcg", probe.detail)
     verdict_file.parent.mkdir(parents=True, exist_ok=True)
     verdict_file.write_text(
         json.dumps({"host": key, "kind": accel.kind, "reason": accel.reason, "when": time.strftime("%Y-%m-%d %H:%M")})
     )
     return accel
+
+
+def vm_env() -> dict[str, str]:
+    """vng runs virtme-run and friends from the virtualenv: its bin first on PATH."""
+    return {**os.environ, "PATH": f"{PROJECT / '.venv/bin'}:{os.environ.get('PATH', '')}"}
 
 
 def run_here(cmd: list[str]) -> int:
@@ -199,7 +210,11 @@ def run_in_vm(cmd: list[str]) -> int:
     kernel = setup.stdout.strip().splitlines()[-1]
     vng_bin = str(PROJECT / ".venv/bin/vng")
     probe = [vng_bin, "--run", kernel, "--force-9p", "--memory", "256M", "--verbose", "--exec", f"echo {KVM_OK}"]
-    accel = Accel("tcg", "HILRIG_VM_ACCEL=tcg") if os.environ.get("HILRIG_VM_ACCEL") == "tcg" else choose_accel(probe)
+    accel = (
+        Accel("tcg", "HILRIG_VM_ACCEL=tcg")
+        if os.environ.get("HILRIG_VM_ACCEL") == "tcg"
+        else choose_accel(probe, env=vm_env())
+    )
     print(f"vm-run: guest under {accel.kind.upper()}: {accel.reason}", file=sys.stderr, flush=True)
     # Python in the VM reads the project over 9p under emulation: compiling every module
     # there at each start took minutes. Byte-compile here once, and let the VM use it.
@@ -259,7 +274,7 @@ def run_in_vm(cmd: list[str]) -> int:
         f"sh {shlex.quote(str(script))}",
         *([f"--qemu-opts={drives}"] if drives else []),  # vng wants it last
     ]
-    env = {**os.environ, "PATH": f"{PROJECT / '.venv/bin'}:{os.environ.get('PATH', '')}"}
+    env = vm_env()
     code: int | None = None
     t_boot = time.monotonic()
     try:
