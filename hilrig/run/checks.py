@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.run.results import FrameTotals
 from hilrig.scenario import Scenario
 
 
@@ -43,7 +44,7 @@ class RunFacts:
     conductor: ConductorReport
     plant: PlantReport
     controller: ControllerReport
-    frames: dict[str, Any]
+    frames: FrameTotals
     tracking: dict[str, Any]
 
 
@@ -68,25 +69,22 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             plant.deadline_misses <= tm.max_deadline_misses,
             f"{plant.deadline_misses} misses (limit {tm.max_deadline_misses})",
         ),
-        Check.of(
-            "frames_lost", frames["lost"] <= tm.max_lost_frames, f"{frames['lost']} lost (limit {tm.max_lost_frames})"
-        ),
+        Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
             "crc_errors",
-            frames["crc_errors"] <= tm.max_crc_errors,
-            f"{frames['crc_errors']} CRC errors (limit {tm.max_crc_errors})",
+            frames.crc_errors <= tm.max_crc_errors,
+            f"{frames.crc_errors} CRC errors (limit {tm.max_crc_errors})",
         ),
         Check.of(
             "sequence",
-            frames["repeated"] == 0 and frames["wrong_sequence"] == 0,
-            f"{frames['repeated']} repeated, {frames['wrong_sequence']} out of sequence"
-            + "".join(f"; {k} x{v}" for k, v in frames.get("anomalies", {}).items()),
+            frames.repeated == 0 and frames.wrong_sequence == 0,
+            f"{frames.repeated} repeated, {frames.wrong_sequence} out of sequence"
+            + "".join(f"; {k} x{v}" for k, v in frames.anomalies.items()),
         ),
         Check.of(
             "frame_log",
-            frames.get("logged", 0) > 0 and frames.get("log_gaps", 0) == 0 and frames.get("log_errors", 0) == 0,
-            f"{frames.get('logged', 0)} frames logged, {frames.get('log_gaps', 0)} counter gaps, "
-            f"{frames.get('log_errors', 0)} undecodable",
+            frames.logged > 0 and frames.log_gaps == 0 and frames.log_errors == 0,
+            f"{frames.logged} frames logged, {frames.log_gaps} counter gaps, {frames.log_errors} undecodable",
         ),
     ]
     if tm.max_latency_p99_us is not None:

@@ -31,6 +31,7 @@ from hilrig.run import rundir
 from hilrig.run.checks import Check, RunFacts, Verdict, run_checks
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
+from hilrig.run.results import BusSummary, CheckResult, FrameTotals, Roles, RunMetrics, TimingSummary
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 
 EXTERNAL = Outcome.EXTERNAL
@@ -236,62 +237,49 @@ class Orchestrator:
             from hilrig.observe.figure import plot_run
 
             plot_run(trace, self.out / "figure.png", f"{sc.name}: {self.controller.type_name}, {o.mode} over CAN")
-        pf, cf, kf = plant.frames, ctl.frames, cond.frames
-
-        def total(key: str) -> int:
-            return sum(int(getattr(f, key)) for f in (pf, cf, kf))
-
-        metrics: dict[str, Any] = {
-            "scenario": sc.name,
-            "mode": o.mode,
-            "controller": self.controller.type_name,
-            "roles": {"plant": o.plant, "controller": o.controller_node},
-            "bus": {
-                "interface": o.bus.config.interface,
-                "channel": o.bus.config.channel,
-                "reason": o.bus.reason,
-                **bus_load_figures(sc, o.bus.config.bitrate),
-            },
-            "provenance": provenance(self.opts.scenario, self.controller_path, o.bus.config),
-            "tracking": tracking,
-            "timing": {
-                "cycles": cond.steps,
-                "cycles_planned": cond.steps_planned,
-                "latency_us": plant.latency_us.model_dump(),
-                "period_us": plant.period_us.model_dump(),
-                "jitter_us": plant.jitter_us.model_dump(),
-                "deadline_misses": plant.deadline_misses,
-                "controller_compute_us": ctl.compute_us.model_dump(),
-                "failsafe_steps": plant.failsafe_steps,
-                "max_unanswered": cond.max_unanswered,
-            },
-            "frames": {
-                k: total(k)
-                for k in ("received", "lost", "repeated", "wrong_sequence", "crc_errors", "undecodable", "stale")
-            },
-            "conductor": cond.model_dump(mode="json"),
-            "plant": plant.model_dump(mode="json"),
-            "controller_node": ctl.model_dump(mode="json"),
-            "exit_codes": codes,
-            "wall_time_s": elapsed,
-            "interrupted": interrupted,
-        }
-        metrics["frames"].update(audit_frame_log(self.out / FRAME_LOG))
-        anomalies: dict[str, int] = {}
-        for node, counts in (("plant", pf), ("controller", cf), ("conductor", kf)):
-            for key, n in counts.anomalies.items():
-                anomalies[f"{node} saw {key}"] = n
-        metrics["frames"]["anomalies"] = anomalies
-        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics["frames"], tracking))
-        metrics["checks"] = [c.as_dict() for c in checks]
-        metrics["passed"] = all(c.passed for c in checks) and not interrupted
-        rundir.write_metrics(self.out, metrics)
+        bus = o.bus.config
+        metrics = RunMetrics(
+            scenario=sc.name,
+            mode=o.mode,
+            controller=self.controller.type_name,
+            roles=Roles(plant=o.plant, controller=o.controller_node),
+            bus=BusSummary(
+                interface=bus.interface, channel=bus.channel, reason=o.bus.reason, **bus_load_figures(sc, bus.bitrate)
+            ),
+            provenance=provenance(self.opts.scenario, self.controller_path, bus),
+            tracking=tracking,
+            timing=TimingSummary(
+                cycles=cond.steps,
+                cycles_planned=cond.steps_planned,
+                latency_us=plant.latency_us,
+                period_us=plant.period_us,
+                jitter_us=plant.jitter_us,
+                deadline_misses=plant.deadline_misses,
+                controller_compute_us=ctl.compute_us,
+                failsafe_steps=plant.failsafe_steps,
+                max_unanswered=cond.max_unanswered,
+            ),
+            frames=FrameTotals.of(
+                {"plant": plant.frames, "controller": ctl.frames, "conductor": cond.frames},
+                audit_frame_log(self.out / FRAME_LOG),
+            ),
+            conductor=cond,
+            plant=plant,
+            controller_node=ctl,
+            exit_codes=codes,
+            wall_time_s=elapsed,
+            interrupted=interrupted,
+        )
+        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking))
+        metrics.checks = [CheckResult(**c.as_dict()) for c in checks]
+        metrics.passed = all(c.passed for c in checks) and not interrupted
+        rundir.write_metrics(self.out, metrics.model_dump(mode="json"))
         if o.junit is not None:
             from hilrig.run.junit import write_junit
 
             write_junit(o.junit, f"hilrig.{sc.name}.{o.mode}", checks, elapsed)
         print_summary(metrics, checks, self.out)
-        return 0 if metrics["passed"] else 1
+        return 0 if metrics.passed else 1
 
 
 def _share(out: Path, row_type: type) -> dict[str, Any]:
@@ -299,17 +287,13 @@ def _share(out: Path, row_type: type) -> dict[str, Any]:
     return read_share(path) if path.exists() else {}
 
 
-def print_summary(m: dict[str, Any], checks: list[Check], out: Path) -> None:
-    tr, tm, fr = m["tracking"], m["timing"], m["frames"]
-    lat = tm["latency_us"] or {}
+def print_summary(m: RunMetrics, checks: list[Check], out: Path) -> None:
+    tr, tm, fr, lat = m.tracking, m.timing, m.frames, m.timing.latency_us
 
     def f(v: Any, spec: str = ".1f") -> str:
         return "-" if v is None else format(v, spec)
 
-    print(
-        f"\nhilrig run: {m['scenario']}, {m['controller']}, {m['mode']}, {tm['cycles']} cycles, "
-        f"{m['wall_time_s']:.1f} s wall"
-    )
+    print(f"\nhilrig run: {m.scenario}, {m.controller}, {m.mode}, {tm.cycles} cycles, {m.wall_time_s:.1f} s wall")
     print(
         "  tracking   RMS {} deg   RMS after 10 s {} deg   max after 10 s {} deg".format(
             f(tr.get("rmse_deg"), ".4f"),
@@ -318,13 +302,13 @@ def print_summary(m: dict[str, Any], checks: list[Check], out: Path) -> None:
         )
     )
     print(
-        f"  latency    p50 {f(lat.get('p50'))} us   p99 {f(lat.get('p99'))} us   max {f(lat.get('max'))} us"
-        f"   deadline misses {tm['deadline_misses']}"
+        f"  latency    p50 {f(lat.p50)} us   p99 {f(lat.p99)} us   max {f(lat.max)} us"
+        f"   deadline misses {tm.deadline_misses}"
     )
     print(
-        f"  frames     {fr['received']} received, {fr['logged']} logged, {fr['lost']} lost, "
-        f"{fr['crc_errors']} CRC errors, {fr['repeated']} repeated, {fr['stale']} stale"
+        f"  frames     {fr.received} received, {fr.logged} logged, {fr.lost} lost, "
+        f"{fr.crc_errors} CRC errors, {fr.repeated} repeated, {fr.stale} stale"
     )
     for c in checks:
         print(f"  [{CHECK_MARK[c.verdict]}] {c.name}: {c.detail}")
-    print(f"  {'PASSED' if m['passed'] else 'FAILED'}; written to {out}/")
+    print(f"  {'PASSED' if m.passed else 'FAILED'}; written to {out}/")

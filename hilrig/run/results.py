@@ -1,0 +1,92 @@
+"""A rig run's results, as the supervisor merges them: the model behind metrics.json.
+
+Each part is typed: the nodes' own reports (hilrig.nodes.reports), the frame totals and
+the audit of the frame log, the timing summary and the checks' verdicts. What a reader of
+metrics.json finds is this model dumped, NaN written as null.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from hilrig.nodes.reports import ConductorReport, ControllerReport, PlantReport, Summary
+from hilrig.protocol.health import FrameHealth
+
+
+class Roles(BaseModel):
+    plant: str  # "emulator" or "external"
+    controller: str  # "internal" or "external"
+
+
+class BusSummary(BaseModel):
+    interface: str
+    channel: str | None
+    reason: str
+    bitrate: int
+    frames_per_s: float
+    worst_case_load: float
+
+
+class TimingSummary(BaseModel):
+    cycles: int  # run steps the platform completed, as the conductor heard them
+    cycles_planned: int
+    latency_us: Summary
+    period_us: Summary
+    jitter_us: Summary
+    deadline_misses: int
+    controller_compute_us: Summary
+    failsafe_steps: int
+    max_unanswered: int
+
+
+class FrameTotals(BaseModel):
+    """Every node's receive-side counts added up, and the audit of the frame log."""
+
+    received: int = 0
+    lost: int = 0
+    repeated: int = 0
+    wrong_sequence: int = 0
+    crc_errors: int = 0
+    undecodable: int = 0
+    stale: int = 0
+    logged: int = 0
+    log_gaps: int = 0
+    log_errors: int = 0
+    #: "node saw Message:STATUS" -> count
+    anomalies: dict[str, int] = Field(default_factory=dict)
+
+    @classmethod
+    def of(cls, nodes: dict[str, FrameHealth], audit: dict[str, int]) -> FrameTotals:
+        keys = ("received", "lost", "repeated", "wrong_sequence", "crc_errors", "undecodable", "stale")
+        totals = {k: sum(int(getattr(h, k)) for h in nodes.values()) for k in keys}
+        anomalies = {f"{node} saw {key}": n for node, h in nodes.items() for key, n in h.anomalies.items()}
+        return cls(**totals, **audit, anomalies=anomalies)
+
+
+class CheckResult(BaseModel):
+    name: str
+    verdict: str
+    passed: bool
+    detail: str
+
+
+class RunMetrics(BaseModel):
+    scenario: str
+    mode: str
+    controller: str
+    roles: Roles
+    bus: BusSummary
+    provenance: dict[str, Any]
+    tracking: dict[str, Any]
+    timing: TimingSummary
+    frames: FrameTotals
+    conductor: ConductorReport
+    plant: PlantReport
+    controller_node: ControllerReport
+    exit_codes: dict[str, int | None]
+    wall_time_s: float
+    interrupted: bool
+    checks: list[CheckResult] = Field(default_factory=list)
+    passed: bool = False
