@@ -101,6 +101,26 @@ def lan_warning(cfg: BusConfig) -> str | None:
     )
 
 
+#: What each adapter needs besides python-can, as the fix in the message when it is missing.
+DRIVER_HINTS: dict[str, str] = {
+    "pcan": "install PEAK's PCAN-Basic library (Linux: libpcanbasic from peak-system.com; Windows: the PCAN driver"
+    " package, which brings PCANBasic.dll)",
+    "kvaser": "install Kvaser CANlib (Linux: the linuxcan driver from kvaser.com; Windows: Kvaser Drivers)",
+    "ixxat": "install the IXXAT VCI driver (Windows) or its Linux ECI driver",
+    "vector": "install Vector's XL Driver Library (Windows only), and set up the channel in Vector Hardware Config",
+    "slcan": "pip install pyserial, and check the serial port (ls /dev/ttyACM* /dev/ttyUSB*; your user in dialout)",
+    "serial": "pip install pyserial, and check the serial port",
+    "gs_usb": "pip install gs-usb pyusb, and a udev rule that gives your user the USB device",
+    "nican": "install NI-CAN (Windows only)",
+    "nixnet": "install NI-XNET, and pip install nixnet",
+}
+
+
+def _hint(interface: str) -> str:
+    hint = DRIVER_HINTS.get(interface)
+    return f" Fix: {hint}." if hint else ""
+
+
 def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[int] | None = None) -> can.BusABC:
     """A python-can bus for *cfg*, or a BusError that says how to fix the problem.
 
@@ -123,7 +143,9 @@ def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterab
         hint = ""
         if cfg.interface == "socketcan":
             hint = " This kernel has no SocketCAN: use a udp_multicast bus config, or run inside tools/vm-run."
-        raise BusError(f"interface {cfg.interface!r} is not available here: {exc}.{hint}") from None
+        raise BusError(
+            f"interface {cfg.interface!r} is not available here: {exc}.{hint or _hint(cfg.interface)}"
+        ) from None
     except (OSError, can.CanError, ValueError, ImportError) as exc:
         hint = ""
         if cfg.interface == "socketcan":
@@ -131,7 +153,13 @@ def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterab
                 f" Bring it up with `hilrig vcan --channel {cfg.channel}` (root), or: sudo modprobe vcan &&"
                 f" sudo ip link add dev {cfg.channel} type vcan && sudo ip link set {cfg.channel} up"
             )
-        raise BusError(f"cannot open {cfg.interface} channel {cfg.channel!r}: {exc}.{hint}") from None
+        raise BusError(
+            f"cannot open {cfg.interface} channel {cfg.channel!r}: {exc}.{hint or _hint(cfg.interface)}"
+        ) from None
+    except Exception as exc:
+        raise BusError(
+            f"cannot open {cfg.interface} channel {cfg.channel!r}: {type(exc).__name__}: {exc}.{_hint(cfg.interface)}"
+        ) from None
 
 
 def enlarge_receive_buffer(bus: can.BusABC, size: int = 8 << 20) -> int:

@@ -17,8 +17,12 @@ class PeerLostError(HilrigError, TimeoutError):
     """A peer node stopped answering (no heartbeat or frame within its timeout)."""
 
 
+class FrameLogError(HilrigError, ValueError):
+    """A frame log that cannot be read; the message names the file and the formats that can."""
+
+
 class ProtocolError(HilrigError, ValueError):
     """A frame could not be decoded or failed its E2E check."""
 
 
-__all__ = ["BusError", "ConfigError", "HilrigError", "PeerLostError", "ProtocolError"]
+__all__ = ["BusError", "ConfigError", "FrameLogError", "HilrigError", "PeerLostError", "ProtocolError"]

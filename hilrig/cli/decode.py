@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from hilrig.cli.busargs import add_bus_args, resolve_bus
 
@@ -21,11 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import can
 
     from hilrig.bus import enlarge_receive_buffer, open_bus
-    from hilrig.errors import HilrigError
     from hilrig.nodes.common import announce_ready, install_signal_handlers
+    from hilrig.observe.frame_log import read_frame_log
     from hilrig.protocol.decoding import FrameDecoder, live_messages
 
     install_signal_handlers()
@@ -33,10 +31,7 @@ def run(args: argparse.Namespace) -> int:
     out = open(args.out, "w") if args.out else sys.stdout  # noqa: SIM115 - closed below
     try:
         if args.file:
-            if not Path(args.file).exists():
-                raise HilrigError(f"{args.file}: no such frame log")
-            source = can.LogReader(args.file)
-            for rec in dec.records(source):
+            for rec in dec.records(read_frame_log(args.file)):
                 out.write(json.dumps(rec) + "\n")
         else:
             with open_bus(resolve_bus(args).config) as bus:

@@ -18,11 +18,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import can
 
     from hilrig.errors import HilrigError
     from hilrig.nodes.common import install_signal_handlers
     from hilrig.observe.channels import ChannelMapper
+    from hilrig.observe.frame_log import read_frame_log
     from hilrig.observe.recorder import Recorder, start_web_viewer, stop_web_viewer
     from hilrig.observe.replay import pump, run_settings
     from hilrig.observe.viewer import ViewerSpec, web_url
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     live = spec if spec.kind in ("spawn", "connect") else ViewerSpec()
     with Recorder(out, live) as rec:
         tally = pump(
-            can.LogReader(str(log)),
+            read_frame_log(log),
             ChannelMapper(args.sample_time or st["sample_time"], st["deadline_s"], st["bitrate"]),
             rec,
         )

@@ -7,17 +7,48 @@ can-utils and cantools all read it.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from pathlib import Path
 
 import can
 import numpy as np
 
+from hilrig.errors import FrameLogError
 from hilrig.protocol import Codec
 from hilrig.protocol.decoding import FrameDecoder, is_end_of_run
 from hilrig.protocol.steps import StepClock
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 
 NAN = float("nan")
+FORMATS = "candump -L text (.log), Vector ASC (.asc), BLF (.blf), CSV (.csv), PEAK TRC (.trc), MF4 (.mf4)"
+
+
+def read_frame_log(path: str | Path) -> Iterator[can.Message]:
+    """The frames of a log, or a FrameLogError that names the file and the formats hilrig reads.
+
+    python-can's readers pick the format by suffix and raise whatever their parser meets on
+    a binary or truncated file (UnicodeDecodeError, struct.error, ValueError, ...): here
+    that becomes one error with the file, the frame it stopped at and the fix.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FrameLogError(f"{p}: no such frame log")
+    n = 0
+    try:
+        for msg in can.LogReader(str(p)):
+            n += 1
+            yield msg
+    except Exception as exc:
+        where = f"after {n} frames" if n else "at its start"
+        raise FrameLogError(
+            f"{p}: not a frame log hilrig can read ({type(exc).__name__} {where}: {exc}). It reads {FORMATS},"
+            " chosen by the file's suffix; convert others with `python -m can.logconvert`."
+        ) from None
+    if n == 0 and p.stat().st_size > 0:
+        raise FrameLogError(
+            f"{p}: no frame could be read from it ({p.stat().st_size} bytes). hilrig reads {FORMATS},"
+            " chosen by the file's suffix: is the suffix the file's format?"
+        )
 
 
 def audit_frame_log(path: Path) -> dict[str, int]:
@@ -27,9 +58,9 @@ def audit_frame_log(path: Path) -> dict[str, int]:
         return out
     dec = FrameDecoder()
     try:
-        for msg in can.LogReader(str(path)):
+        for msg in read_frame_log(path):
             dec.decode(msg)
-    except (OSError, ValueError):
+    except FrameLogError:
         out["log_errors"] += 1
     health = dec.tally
     out["logged"] = health.received + health.undecodable
@@ -56,7 +87,7 @@ def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarr
     first = 0
     if not path.exists():
         return {}, 0
-    for msg in can.LogReader(str(path)):
+    for msg in read_frame_log(path):
         if is_end_of_run(msg):
             break
         mid = msg.arbitration_id
@@ -108,5 +139,5 @@ def sensor_gaps_s(path: Path) -> list[float]:
     Read from the log's receive timestamps, so process start-up, which a run's wall time
     includes, is left out.
     """
-    times = [m.timestamp for m in can.LogReader(str(path)) if m.arbitration_id == MessageId.Sensor]
+    times = [m.timestamp for m in read_frame_log(path) if m.arbitration_id == MessageId.Sensor]
     return [b - a for a, b in itertools.pairwise(times)]
