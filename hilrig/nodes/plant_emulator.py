@@ -217,10 +217,12 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
     def _tick(self, k: int) -> None:
         """One platform period: the loop's step, then the feedback and truth frames."""
         row = self.loop.step(k, self.clock.now())
-        failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL
-        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": self.emu.servo.position})
         p = self.emu.plant
         self.send("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance})
+        # The feedback is the step's last frame: the conductor ends a lockstep run on it, so
+        # every frame of the step is on the bus before its STOP.
+        failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL
+        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": self.emu.servo.position})
         self.report.steps = k + 1
 
     def run(self) -> int:
