@@ -8,6 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from hilrig.errors import ConfigError, HilrigError, PeerLostError
+from hilrig.nodes.common import EXIT_CONFIG, EXIT_INTERRUPTED, EXIT_PEER_LOST
 
 #: Subcommand name -> module; each module has `register(subparsers)` and `run(args) -> int`.
 SUBCOMMANDS: dict[str, str] = {
@@ -46,13 +47,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code
     except PeerLostError as exc:
         print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
-        return 3
+        return EXIT_PEER_LOST
     except (ConfigError, HilrigError) as exc:
         print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_CONFIG
     except KeyboardInterrupt:
         print(f"hilrig {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import json
 import os
 import signal
-import sys
 import time
 from collections.abc import Mapping
-from pathlib import Path
 from types import FrameType
-from typing import Any, Generic, Protocol, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 import can
 
@@ -109,17 +106,6 @@ class Heartbeat:
         self.state = HeartbeatState.STOPPED
         with contextlib.suppress(can.CanError):
             self.poll(float("inf"))
-
-
-def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Written to a temporary file and renamed, so a reader never sees half a report."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
-
-
-def fail(node: str, message: str) -> None:
-    print(f"hilrig {node}: error: {message}", file=sys.stderr, flush=True)
 
 
 def now() -> float:

@@ -22,6 +22,7 @@ from typing import IO, Any
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
+from hilrig.nodes.common import EXIT_INTERRUPTED
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
@@ -188,7 +189,7 @@ class Orchestrator:
             print("hilrig run: interrupted: stopping the nodes", file=sys.stderr)
             self.stop_all()
             self.report(time.monotonic() - t0, codes, interrupted=True)
-            return 130
+            return EXIT_INTERRUPTED
         finally:
             self.stop_all()
         return self.report(time.monotonic() - t0, codes)
