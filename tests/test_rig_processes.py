@@ -10,11 +10,13 @@ import subprocess
 from pathlib import Path
 
 import can
+import numpy as np
 import pytest
 import yaml
 from helpers import PAPER, hilrig_argv
 
 from hilrig.bus import BusConfig, open_bus
+from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import ServoFeedbackStatus
 
@@ -167,3 +169,37 @@ def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bu
     frames = list(can.LogReader(str(out / "frames.log")))
     assert len(frames) > 0, "the frame log was flushed"
     assert (out / "trace.csv").exists()
+
+
+def node_pid(role: str, out: Path) -> int:
+    """The pid of `hilrig ROLE ... --out OUT`, started by a `hilrig run`."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"hilrig" in argv and role.encode() in argv and str(out).encode() in argv:
+            return int(d.name)
+    raise AssertionError(f"no {role} node for {out}")
+
+
+def test_a_plant_killed_mid_run_ends_the_run_and_its_trace_survives_aligned_to_the_run(tmp_path, udp_bus):
+    out = tmp_path / "run"
+    run = start(
+        ["run", str(PAPER), "--mode", "realtime", "--bus", str(udp_bus), "--out", str(out), "--quiet", "--no-monitor"]
+    )
+    wait_for_frame(udp_bus, "ServoCommand", count=300)  # 3 s into the run, past the first flushes
+    os.kill(node_pid("plant", out), signal.SIGKILL)
+    run.communicate(timeout=60)
+    assert run.returncode == 1
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["conductor"]["outcome"] == "plant_lost"
+    assert m["plant"]["outcome"] == "died", "no report from a killed node: the run says it died"
+    trace = Trace.read_csv(out / "trace.csv")
+    # The emulator's share is on disk up to its last flush (every 100 rows), and starts at
+    # the run's first step although the emulator could not report where that was.
+    assert len(trace) >= 200
+    assert trace["t"][0] == 0.0
+    assert np.all(np.isfinite(trace["ref_angle"])) and np.all(np.isfinite(trace["ppd"]))

@@ -216,6 +216,10 @@ class Orchestrator:
         if o.plant == "emulator":
             plant_rows = _share(out, PlantRow)
             first = plant.first_step
+            if o.mode == "realtime" and plant.outcome in (Outcome.MISSING, Outcome.DIED):
+                # The emulator died before it could say where the run began: the frame log
+                # says it (its steps count from the emulator's first frame, as the share's do).
+                first = plant_share_from_log(out / FRAME_LOG, cond.first_step)[1]
         else:
             plant_rows, first = plant_share_from_log(out / FRAME_LOG, cond.first_step)
         return assemble(
