@@ -209,6 +209,8 @@ def realtime(
         "latency_us": {k: t["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
         "jitter_p99_us": t["jitter_us"].get("p99") or math.nan,
         "deadline_misses": t["deadline_misses"],
+        "misses_by_cause": t.get("misses_by_cause") or {},
+        "verdict": m.get("verdict"),
         "p99_over_floor_p99": p99 / floor_p99_us,
         "cpu_share": _cpu(m),
     }
@@ -361,6 +363,13 @@ if __name__ == "__main__":
     main()
 
 
+def _causes(rt: dict[str, Any]) -> str:
+    c = rt.get("misses_by_cause") or {}
+    if not c:
+        return str(rt["deadline_misses"])
+    return f"{c.get('controller', 0)} / {c.get('transport', 0)} / {c.get('host_stall', 0)}"
+
+
 def to_markdown(res: BenchResult) -> str:
     """docs/performance.md: every figure next to the floor it is measured against, from one run."""
     f = res.floor
@@ -403,9 +412,9 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "## Real time",
         "",
-        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) | jitter p99 (us) | misses |"
-        " p99 / floor p99 | outcome |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) | jitter p99 (us) |"
+        " misses: controller / transport / host stall | p99 / floor p99 | outcome | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for rt in res.realtime:
         lat = rt["latency_us"]
@@ -413,12 +422,12 @@ def to_markdown(res: BenchResult) -> str:
             f"| {rt['rate_hz']:g} Hz | {rt['controller']} | {n(rt['deadline_us'])} | {rt['cycles']} of"
             f" {rt['cycles_planned']} | {n(lat['p50'])} / {n(lat['p99'])} / {n(lat['max'])} |"
             f" {n(rt['jitter_p99_us'])} |"
-            f" {rt['deadline_misses']} | {n(rt['p99_over_floor_p99'], '.2f')} | {rt['outcome']} |"
+            f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} | {rt['outcome']} | {rt['verdict']} |"
         )
     lines += [
         "",
-        "Deadline misses are not yet attributed to the controller, the transport or a stall of the",
-        "host; the idle loop above shows how often the host alone wakes more than 2 ms late.",
+        "Each miss is attributed (hilrig.run.attribution); only the controller's and the transport's",
+        "count against a run's limit, and a run whose misses were the host's is inconclusive.",
         "",
         "## One step, in microseconds (median)",
         "",

@@ -5,9 +5,11 @@ noisy the shared CI machine is; the paper scenario's 2 ms figure is measured by
 tools/bench/rig_timing.py and reported in its output.
 
 These machines themselves stall a process for 1-10 ms a few times a minute (seen in an idle
-100 Hz sleep loop, and as a single 10 ms miss in one CI run of 300 cycles), so the check's
-limit here is 1 % of the cycles, as rigs count late iterations rather than abort on one.
-A controller that is too slow misses nearly every cycle, far beyond it.
+100 Hz sleep loop, and as a single 10 ms miss in one CI run of 300 cycles). Each miss is
+attributed (hilrig.run.attribution): only the controller's and the transport's count
+against the limit, 1 % of the cycles, and a run whose misses were the host's is
+inconclusive, not failed. A controller that is too slow misses nearly every cycle, and
+those misses are its own.
 """
 
 import json
@@ -31,8 +33,13 @@ def realtime_run(tmp_path, udp_bus, slow_ms: float, **timing: float):
 
 def test_realtime_checks_pass(tmp_path, udp_bus):
     r, m = realtime_run(tmp_path, udp_bus, 0.0)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert m["timing"]["deadline_misses"] <= MISS_LIMIT
+    # Pass, or inconclusive when the host stalled where a deadline was judged (exit 5):
+    # never fail for the host's stalls. The controller's and the transport's misses count.
+    assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
+    by_cause = m["timing"]["misses_by_cause"]
+    assert by_cause["controller"] + by_cause["transport"] <= MISS_LIMIT, by_cause
+    assert sum(by_cause.values()) == m["timing"]["deadline_misses"], "every miss is attributed"
+    assert m["timing"]["host_stalls"] is not None, "the sentinel reported"
     assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]
     assert 9000 < period["p50"] < 11000
@@ -42,8 +49,10 @@ def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
     # Late on every cycle; the plant would call it lost after 3 (peer_timeout_periods), so
     # that is raised here to let the run go on and count.
     r, m = realtime_run(tmp_path, udp_bus, 6.0, peer_timeout_periods=1000)
-    assert r.returncode == 1
-    assert m["timing"]["deadline_misses"] > CYCLES * 0.9  # a slow controller, not a stall
+    assert r.returncode == 1 and m["verdict"] == "fail"
+    assert m["timing"]["deadline_misses"] > CYCLES * 0.9
+    # ...and the misses are the controller's: its own compute took the time, not a stall.
+    assert m["timing"]["misses_by_cause"]["controller"] > CYCLES * 0.9, m["timing"]["misses_by_cause"]
     check = {c["name"]: c for c in m["checks"]}["deadline_misses"]
     assert check["passed"] is False
     assert "FAIL] deadline_misses" in r.stdout

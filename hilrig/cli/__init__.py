@@ -27,6 +27,7 @@ SUBCOMMANDS: dict[str, str] = {
     "view": "hilrig.cli.view",
     "report": "hilrig.cli.report",
     "bench": "hilrig.cli.bench",
+    "sentinel": "hilrig.cli.sentinel",
 }
 
 

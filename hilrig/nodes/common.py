@@ -24,6 +24,8 @@ MODES: dict[str, RunControlMode] = {"lockstep": RunControlMode.LOCKSTEP, "realti
 
 #: Exit codes of node processes.
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_PEER_LOST, EXIT_ESTOP, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+#: `hilrig run`: the checks could not judge the run, because the host stalled where they were to.
+EXIT_INCONCLUSIVE = 5
 
 
 class Interrupted(KeyboardInterrupt):

@@ -30,7 +30,7 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import ControllerReport, Outcome, Stats
+from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, Outcome, SlowStep, Stats
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.vocabulary import (
@@ -237,6 +237,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.report.commands += 1
         compute = now() - t_rx
         self.compute.add(compute)
+        if compute > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
+            self.report.slow_steps.append(SlowStep(step=step, t_rx=t_rx, compute_s=compute))
         terms = self.ctl.internals
         port.send(
             "ControllerTelemetry",

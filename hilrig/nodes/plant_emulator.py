@@ -34,7 +34,7 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import Outcome, PlantReport, Stats
+from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, Outcome, PlantReport, Stats
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
@@ -58,6 +58,7 @@ class CanLink:
         self.wait = tm.deadline_s if realtime else tm.lockstep_timeout_s
         self.spin = tm.spin_s if realtime else 0.0
         self.judging = False
+        self.wake_late = 0.0  # how late the node's loop woke for the step in flight
         self.delay = 0.0 if realtime else tm.transport_delay_s
         self.deadline = DeadlinePolicy(tm.deadline_s, tm.policy)
         self.unanswered = 0
@@ -119,7 +120,11 @@ class CanLink:
         if not self.judging or (command is None and node.stopping):
             # Outside the run: before its first step, or the step in flight when STOP came.
             return Reply(command, latency or 0.0)
+        missed_before = self.deadline.misses
         action = self.deadline.judge(latency)
+        if self.deadline.misses > missed_before and len(node.report.misses) < MAX_EVENTS:
+            miss = DeadlineMiss(step=step, t_sent=t_sent, latency_s=latency, wake_late_s=self.wake_late)
+            node.report.misses.append(miss)
         if action is DeadlineAction.ABORT:
             node.events.append(f"deadline missed at step {step}: abort (policy)")
             node.report.outcome = Outcome.ABORTED
@@ -255,6 +260,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                 self.period.add(t - last)
                 self.jitter.add(abs(t - last - dt))
             last = t
+            self.link.wake_late = t - tick
             self._tick(k)
             self.hb.poll(self.now())
             k += 1

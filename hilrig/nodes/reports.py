@@ -90,6 +90,27 @@ class NodeReport(BaseModel):
             return cls()
 
 
+#: Events kept per report at most, so that memory stays bounded on a long, bad run.
+MAX_EVENTS = 10_000
+
+
+class DeadlineMiss(BaseModel):
+    """One step whose command was late or missing, as the platform saw it."""
+
+    step: int
+    t_sent: float  # host monotonic clock (time.perf_counter), the Sensor frame's send
+    latency_s: float | None  # None: no command at all within the deadline
+    wake_late_s: float  # how late the emulator's own loop woke for this step
+
+
+class SlowStep(BaseModel):
+    """One step whose compute took a large share of the deadline, as the controller measured it."""
+
+    step: int  # 8-bit, as the frame carried it
+    t_rx: float  # host monotonic clock, when its Sensor frame was read
+    compute_s: float
+
+
 class PlantReport(NodeReport):
     mode: str = ""
     steps: int = 0
@@ -99,6 +120,7 @@ class PlantReport(NodeReport):
     period_us: Summary = Field(default_factory=Summary)
     jitter_us: Summary = Field(default_factory=Summary)
     deadline_misses: int = 0
+    misses: list[DeadlineMiss] = Field(default_factory=list)
     failsafe_steps: int = 0
 
 
@@ -108,6 +130,7 @@ class ControllerReport(NodeReport):
     compute_us: Summary = Field(default_factory=Summary)
     sensor_interval_us: Summary = Field(default_factory=Summary)
     missing_reference: int = 0
+    slow_steps: list[SlowStep] = Field(default_factory=list)
     arming: list[str] = Field(default_factory=list)
 
 

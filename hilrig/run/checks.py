@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals
 from hilrig.scenario import Scenario
 
@@ -16,6 +17,7 @@ class Verdict(enum.StrEnum):
     PASS = "pass"
     FAIL = "fail"
     NOT_APPLICABLE = "not_applicable"  # the figure does not exist for this run (a 5 s run has no "after 10 s")
+    INCONCLUSIVE = "inconclusive"  # within its limit, but the host stalled where it was to be judged
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,31 @@ class RunFacts:
     controller: ControllerReport
     frames: FrameTotals
     tracking: dict[str, Any]
+    attribution: Attribution | None = None  # real time only
+
+
+def deadline_check(att: Attribution | None, misses: int, limit: int) -> Check:
+    """Only the controller's and the transport's misses count; the host's stalls make the check inconclusive."""
+    if att is None or not att.causes:
+        return Check.of("deadline_misses", misses <= limit, f"{misses} misses (limit {limit})")
+    counts = ", ".join(f"{att.count(c)} {c.value.replace('_', ' ')}" for c in Cause)
+    detail = f"{att.judged} misses of the controller or the transport (limit {limit}); all {misses}: {counts}"
+    if att.judged > limit:
+        return Check("deadline_misses", Verdict.FAIL, detail)
+    if att.count(Cause.HOST_STALL):
+        return Check(
+            "deadline_misses", Verdict.INCONCLUSIVE, detail + ": the host stalled, so those cycles were not judged"
+        )
+    return Check("deadline_misses", Verdict.PASS, detail)
+
+
+def run_verdict(checks: list[Check]) -> Verdict:
+    """The run's verdict, as CANoe and TestStand give it: pass, fail, or inconclusive."""
+    if any(c.verdict is Verdict.FAIL for c in checks):
+        return Verdict.FAIL
+    if any(c.verdict is Verdict.INCONCLUSIVE for c in checks):
+        return Verdict.INCONCLUSIVE
+    return Verdict.PASS
 
 
 def _finished(rep: PlantReport | ControllerReport) -> bool:
@@ -64,11 +91,7 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         ),
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
-        Check.of(
-            "deadline_misses",
-            plant.deadline_misses <= tm.max_deadline_misses,
-            f"{plant.deadline_misses} misses (limit {tm.max_deadline_misses})",
-        ),
+        deadline_check(facts.attribution, plant.deadline_misses, tm.max_deadline_misses),
         Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
             "crc_errors",

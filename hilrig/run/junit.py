@@ -10,7 +10,7 @@ from hilrig.run.checks import Check, Verdict
 
 def write_junit(path: str | Path, suite: str, checks: list[Check], time_s: float) -> None:
     failures = sum(c.verdict is Verdict.FAIL for c in checks)
-    skipped = sum(c.verdict is Verdict.NOT_APPLICABLE for c in checks)
+    skipped = sum(c.verdict in (Verdict.NOT_APPLICABLE, Verdict.INCONCLUSIVE) for c in checks)
     root = ET.Element("testsuites")
     ts = ET.SubElement(
         root,
@@ -25,7 +25,7 @@ def write_junit(path: str | Path, suite: str, checks: list[Check], time_s: float
         case = ET.SubElement(ts, "testcase", classname=suite, name=c.name)
         if c.verdict is Verdict.FAIL:
             ET.SubElement(case, "failure", message=c.detail).text = c.detail
-        elif c.verdict is Verdict.NOT_APPLICABLE:
+        elif c.verdict in (Verdict.NOT_APPLICABLE, Verdict.INCONCLUSIVE):
             ET.SubElement(case, "skipped", message=c.detail)
         else:
             ET.SubElement(case, "system-out").text = c.detail

@@ -39,6 +39,10 @@ class TimingSummary(BaseModel):
     controller_compute_us: Summary
     failsafe_steps: int
     max_unanswered: int
+    #: Real time: each deadline miss put to its cause (controller, transport, host_stall).
+    misses_by_cause: dict[str, int] = Field(default_factory=dict)
+    #: Real time: the sentinel's count of host stalls (wake-ups more than 1 ms late), None if it wrote none.
+    host_stalls: int | None = None
 
 
 class FrameTotals(BaseModel):
@@ -89,4 +93,7 @@ class RunMetrics(BaseModel):
     wall_time_s: float
     interrupted: bool
     checks: list[CheckResult] = Field(default_factory=list)
+    #: pass, fail or inconclusive (the host stalled where the run was to be judged).
+    verdict: str = "fail"
+    verdict_reasons: list[str] = Field(default_factory=list)
     passed: bool = False

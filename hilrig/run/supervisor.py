@@ -22,21 +22,27 @@ from typing import IO, Any
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
-from hilrig.nodes.common import EXIT_INTERRUPTED
+from hilrig.nodes.common import EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
 from hilrig.observe.viewer import ViewerSpec
 from hilrig.protocol.busload import bus_load
 from hilrig.run import rundir
-from hilrig.run.checks import Check, RunFacts, Verdict, run_checks
+from hilrig.run.attribution import attribute, read_stalls
+from hilrig.run.checks import Check, RunFacts, Verdict, run_checks, run_verdict
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
 from hilrig.run.results import BusSummary, CheckResult, FrameTotals, Roles, RunMetrics, TimingSummary
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 
 EXTERNAL = Outcome.EXTERNAL
-CHECK_MARK = {Verdict.PASS: "PASS", Verdict.FAIL: "FAIL", Verdict.NOT_APPLICABLE: "N/A"}
+CHECK_MARK = {
+    Verdict.PASS: "PASS",
+    Verdict.FAIL: "FAIL",
+    Verdict.NOT_APPLICABLE: "N/A",
+    Verdict.INCONCLUSIVE: "INCONCLUSIVE",
+}
 
 #: Frames on the bus per control sample (all 8 bytes): Sensor, Reference, ServoCommand,
 #: ServoFeedback, PlantTelemetry, ControllerTelemetry, ControllerTelemetry2.
@@ -112,8 +118,10 @@ class Orchestrator:
         self.out = rundir.prepare(opts.out)
         self.nodes: list[ChildProcess] = []
 
-    def _spawn(self, name: str, args: list[str]) -> ChildProcess:
-        cmd = [sys.executable, "-m", "hilrig", *args, "--bus-json", self.opts.bus.config.model_dump_json()]
+    def _spawn(self, name: str, args: list[str], on_bus: bool = True) -> ChildProcess:
+        cmd = [sys.executable, "-m", "hilrig", *args]
+        if on_bus:
+            cmd += ["--bus-json", self.opts.bus.config.model_dump_json()]
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
         node = ChildProcess(name, proc)
@@ -157,6 +165,9 @@ class Orchestrator:
             # once in real time), then the conductor, which waits for both and runs the timeline.
             background = ["--background"] if o.mode == "realtime" else []
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
+            if o.mode == "realtime":
+                # Watches the host for stalls, so that a miss it caused is not blamed on the controller.
+                starting.append(self._spawn("sentinel", ["sentinel", "--out", str(self.out)], on_bus=False))
             if o.monitor:
                 mon_args = ["monitor", "--out", str(self.out), "--scenario", scen, *viewer_argv(o.viewer), *background]
                 starting.append(self._spawn("monitor", mon_args))
@@ -178,7 +189,11 @@ class Orchestrator:
                 cond_args += ["--duration", str(o.duration)]
             conductor = self._spawn("conductor", cond_args)
             codes["conductor"] = conductor.proc.wait()
-            # The conductor's STOP ends every other node; give them a moment to flush.
+            # The conductor's STOP ends every other node; give them a moment to flush. The
+            # sentinel is not on the bus: it is told to stop, and writes what it saw.
+            for n in self.nodes:
+                if n.name == "sentinel":
+                    n.proc.send_signal(signal.SIGTERM)
             for n in self.nodes:
                 if n.name != "conductor":
                     try:
@@ -275,16 +290,29 @@ class Orchestrator:
             wall_time_s=elapsed,
             interrupted=interrupted,
         )
-        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking))
+        attribution = None
+        if o.mode == "realtime":
+            stalls = read_stalls(self.out / "sentinel.json")
+            attribution = attribute(plant.misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
+            metrics.timing.misses_by_cause = attribution.as_dict()
+            metrics.timing.host_stalls = None if stalls is None else len(stalls)
+        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking, attribution))
         metrics.checks = [CheckResult(**c.as_dict()) for c in checks]
-        metrics.passed = all(c.passed for c in checks) and not interrupted
+        verdict = Verdict.FAIL if interrupted else run_verdict(checks)
+        metrics.verdict = verdict.value
+        metrics.verdict_reasons = [
+            f"{c.name}: {c.detail}" for c in checks if c.verdict in (Verdict.FAIL, Verdict.INCONCLUSIVE)
+        ]
+        if interrupted:
+            metrics.verdict_reasons.append("interrupted")
+        metrics.passed = verdict is Verdict.PASS
         rundir.write_metrics(self.out, metrics.model_dump(mode="json"))
         if o.junit is not None:
             from hilrig.run.junit import write_junit
 
             write_junit(o.junit, f"hilrig.{sc.name}.{o.mode}", checks, elapsed)
         print_summary(metrics, checks, self.out)
-        return 0 if metrics.passed else 1
+        return {Verdict.PASS: EXIT_OK, Verdict.INCONCLUSIVE: EXIT_INCONCLUSIVE}.get(verdict, EXIT_FAILED)
 
 
 def _share(out: Path, row_type: type) -> dict[str, Any]:
@@ -316,4 +344,5 @@ def print_summary(m: RunMetrics, checks: list[Check], out: Path) -> None:
     )
     for c in checks:
         print(f"  [{CHECK_MARK[c.verdict]}] {c.name}: {c.detail}")
-    print(f"  {'PASSED' if m.passed else 'FAILED'}; written to {out}/")
+    word = {"pass": "PASSED", "fail": "FAILED", "inconclusive": "INCONCLUSIVE"}[m.verdict]
+    print(f"  {word}; written to {out}/" + "".join(f"\n    because {r}" for r in m.verdict_reasons))

@@ -1,0 +1,67 @@
+"""The stall sentinel: a process of its own that only sleeps to 1 kHz ticks and notes when it wakes late.
+
+These hosts stall: an idle loop like this one woke more than 2 ms late 56 times a minute
+here. When the sentinel saw a stall at the moment a deadline was missed, the host, not
+the controller, is to blame. It is a process and not a thread, because a thread would
+share the GIL with a spinning node loop and see stalls that are only the GIL.
+Steal time in /proc/stat reads 0 under TCG emulation, so it cannot be the only signal;
+the sentinel records it beside its own lateness where the kernel has it.
+
+It writes sentinel.json at SIGTERM or SIGINT: every wake-up later than STALL_S, with its
+time on the host's monotonic clock (the same clock the nodes stamp their events with).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from hilrig.nodes.common import announce_ready
+
+#: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
+STALL_S = 0.001
+MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very bad host
+
+
+def steal_ticks() -> int | None:
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8]) if len(fields) > 8 else None
+    except (OSError, ValueError):
+        return None
+
+
+def run_sentinel(out: Path, period: float = 0.001) -> int:
+    stalls: list[tuple[float, float]] = []
+    steal0 = steal_ticks()
+    t0 = time.perf_counter()
+    k = 0
+    announce_ready("sentinel")
+    try:
+        while True:
+            k += 1
+            tick = t0 + k * period
+            while (left := tick - time.perf_counter()) > 0:
+                time.sleep(left)
+            now = time.perf_counter()
+            late = now - tick
+            if late > STALL_S and len(stalls) < MAX_STALLS:
+                stalls.append((tick, late))
+            if late > period:  # after a stall, restart the grid rather than burst through the ticks it missed
+                t0, k = now, 0
+    except KeyboardInterrupt:
+        pass
+    finally:
+        steal1 = steal_ticks()
+        report = {
+            "period_s": period,
+            "stall_threshold_s": STALL_S,
+            "seconds": time.perf_counter() - t0,
+            "stalls": stalls,
+            "steal_ticks": None if steal0 is None or steal1 is None else steal1 - steal0,
+        }
+        tmp = out / "sentinel.json.tmp"
+        tmp.write_text(json.dumps(report))
+        tmp.replace(out / "sentinel.json")
+    return 0

@@ -1,0 +1,93 @@
+"""Whose fault a deadline miss was: the controller's, the transport's, or a stall of the host.
+
+A verdict on a controller must not fail it for the host's stalls: these machines wake an
+idle process more than 2 ms late dozens of times a minute. Each miss the emulator
+recorded is put to three signals, in this order:
+
+1. **controller**, when its own compute for that step (measured from reading the Sensor
+   frame to sending the command) exceeds what a stall of the host explains by half the
+   deadline or more: a slow controller cannot hide behind a stall;
+2. **host stall**, when the emulator's own loop woke late for that step, or the sentinel
+   (a process that only sleeps to 1 kHz ticks) woke late during the step's window;
+3. **controller** again when it was slow at all, else **transport**: the frames sat on the
+   bus or in a queue. A controller process that the host did not run before it read the
+   frame shows here too: nothing on this host tells the two apart yet.
+
+Only controller and transport misses count against the limits. A run whose only trouble
+was host stalls is *inconclusive*: it could not judge those cycles.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hilrig.nodes.reports import DeadlineMiss, SlowStep
+
+#: The emulator's loop waking this late for a step is a stall of the host.
+WAKE_LATE_S = 0.001
+
+
+class Cause(enum.StrEnum):
+    CONTROLLER = "controller"
+    TRANSPORT = "transport"
+    HOST_STALL = "host_stall"
+
+
+@dataclass(frozen=True)
+class Stall:
+    t: float  # when the sentinel's tick was due, host monotonic clock
+    late: float  # how late it woke
+
+
+@dataclass
+class Attribution:
+    causes: list[Cause] = field(default_factory=list)
+
+    def count(self, cause: Cause) -> int:
+        return sum(c is cause for c in self.causes)
+
+    @property
+    def judged(self) -> int:
+        """Misses that count against the limits: the controller's and the transport's."""
+        return self.count(Cause.CONTROLLER) + self.count(Cause.TRANSPORT)
+
+    def as_dict(self) -> dict[str, int]:
+        return {c.value: self.count(c) for c in Cause}
+
+
+def read_stalls(path: Path) -> list[Stall] | None:
+    """The sentinel's stalls, or None when it wrote none (not started, or killed)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return [Stall(float(t), float(late)) for t, late in data.get("stalls", [])]
+
+
+def attribute(
+    misses: list[DeadlineMiss], slow: list[SlowStep], stalls: list[Stall] | None, deadline_s: float
+) -> Attribution:
+    by_step: dict[int, list[SlowStep]] = {}
+    for s in slow:
+        by_step.setdefault(s.step & 0xFF, []).append(s)
+    stalls = sorted(stalls or [], key=lambda s: s.t)
+    out = Attribution()
+    for m in misses:
+        start, end = m.t_sent - WAKE_LATE_S, m.t_sent + deadline_s
+        host_late = max([m.wake_late_s] + [s.late for s in stalls if s.t < end and s.t + s.late > start])
+        # The controller's slow step with this 8-bit step number, read close to this send.
+        compute = max(
+            [s.compute_s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - m.t_sent) < deadline_s + 0.05],
+            default=0.0,
+        )
+        if compute and compute - host_late >= 0.5 * deadline_s:
+            cause = Cause.CONTROLLER  # more compute than a stall of the host explains
+        elif host_late > WAKE_LATE_S:
+            cause = Cause.HOST_STALL
+        else:
+            cause = Cause.CONTROLLER if compute else Cause.TRANSPORT
+        out.causes.append(cause)
+    return out

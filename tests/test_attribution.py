@@ -1,0 +1,52 @@
+"""Each deadline miss is put to its cause, and only the controller's and the transport's count."""
+
+from hilrig.nodes.reports import DeadlineMiss, SlowStep
+from hilrig.run.attribution import Cause, Stall, attribute
+from hilrig.run.checks import Verdict, deadline_check, run_verdict
+
+DEADLINE = 0.002
+
+
+def miss(step: int, t: float, wake_late: float = 0.0, latency: float | None = None) -> DeadlineMiss:
+    return DeadlineMiss(step=step, t_sent=t, latency_s=latency, wake_late_s=wake_late)
+
+
+def test_a_miss_when_the_emulator_itself_woke_late_is_the_hosts():
+    att = attribute([miss(1, 10.0, wake_late=0.004)], [], [], DEADLINE)
+    assert att.causes == [Cause.HOST_STALL]
+
+
+def test_a_miss_during_a_stall_the_sentinel_saw_is_the_hosts():
+    stall = Stall(t=10.0005, late=0.006)  # the sentinel slept through the step's window
+    att = attribute([miss(1, 10.0)], [], [stall], DEADLINE)
+    assert att.causes == [Cause.HOST_STALL]
+    # The same miss, with the stall a second earlier: not the host's.
+    assert attribute([miss(1, 10.0)], [], [Stall(9.0, 0.006)], DEADLINE).causes == [Cause.TRANSPORT]
+
+
+def test_a_miss_whose_step_the_controller_computed_slowly_is_the_controllers():
+    slow = [SlowStep(step=1, t_rx=10.0001, compute_s=0.006)]
+    assert attribute([miss(257, 10.0)], slow, [], DEADLINE).causes == [Cause.CONTROLLER]  # 257 is step 1 mod 256
+    # A slow step of the same 8-bit number 2.56 s earlier is another step.
+    assert attribute([miss(257, 12.56)], slow, [], DEADLINE).causes == [Cause.TRANSPORT]
+
+
+def test_only_the_controllers_and_the_transports_misses_count_and_stalls_make_it_inconclusive():
+    stalls = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0, wake_late=0.01)], [], [], DEADLINE)
+    check = deadline_check(stalls, misses=2, limit=0)
+    assert check.verdict is Verdict.INCONCLUSIVE and "2 host stall" in check.detail
+    assert run_verdict([check]) is Verdict.INCONCLUSIVE
+    own = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0)], [], [], DEADLINE)
+    failing = deadline_check(own, misses=2, limit=0)
+    assert failing.verdict is Verdict.FAIL and "1 misses of the controller or the transport" in failing.detail
+    assert run_verdict([check, failing]) is Verdict.FAIL
+    assert deadline_check(None, misses=0, limit=0).verdict is Verdict.PASS
+
+
+def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():
+    slow = [SlowStep(step=1, t_rx=10.0001, compute_s=0.006)]
+    # The host stalled 2 ms in the window, but the controller computed for 6 ms: 4 ms more
+    # than the stall explains, twice the half-deadline rule.
+    assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.002)], DEADLINE).causes == [Cause.CONTROLLER]
+    # A stall as long as the compute explains it all: the host's.
+    assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.006)], DEADLINE).causes == [Cause.HOST_STALL]
