@@ -41,6 +41,8 @@ def test_only_the_controllers_and_the_transports_misses_count_and_stalls_make_it
     assert failing.verdict is Verdict.FAIL and "1 misses of the controller or the transport" in failing.detail
     assert run_verdict([check, failing]) is Verdict.FAIL
     assert deadline_check(None, misses=0, limit=0).verdict is Verdict.PASS
+    # Within the limit even counting the host's misses: judged, and passed.
+    assert deadline_check(stalls, misses=2, limit=5).verdict is Verdict.PASS
 
 
 def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():

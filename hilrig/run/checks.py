@@ -52,18 +52,21 @@ class RunFacts:
 
 
 def deadline_check(att: Attribution | None, misses: int, limit: int) -> Check:
-    """Only the controller's and the transport's misses count; the host's stalls make the check inconclusive."""
+    """Only the controller's and the transport's misses count against the limit.
+
+    When they are within it but all the misses are not, the host's stalls decided the
+    outcome: the check is inconclusive.
+    """
     if att is None or not att.causes:
         return Check.of("deadline_misses", misses <= limit, f"{misses} misses (limit {limit})")
     counts = ", ".join(f"{att.count(c)} {c.value.replace('_', ' ')}" for c in Cause)
     detail = f"{att.judged} misses of the controller or the transport (limit {limit}); all {misses}: {counts}"
     if att.judged > limit:
         return Check("deadline_misses", Verdict.FAIL, detail)
-    if att.count(Cause.HOST_STALL):
-        return Check(
-            "deadline_misses", Verdict.INCONCLUSIVE, detail + ": the host stalled, so those cycles were not judged"
-        )
-    return Check("deadline_misses", Verdict.PASS, detail)
+    if misses <= limit:
+        return Check("deadline_misses", Verdict.PASS, detail)  # within the limit even with the host's
+    detail += ": the host stalled, so those cycles were not judged"
+    return Check("deadline_misses", Verdict.INCONCLUSIVE, detail)
 
 
 def run_verdict(checks: list[Check]) -> Verdict:
