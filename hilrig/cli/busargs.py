@@ -16,23 +16,24 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
 
 def add_background_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--background", action="store_true", help="run at lower priority (real-time runs)")
-
-
-#: A background listener reads in batches this far apart (its kernel buffer holds the frames).
-BACKGROUND_BATCH_S = float(__import__("os").environ.get("XB", "0.02"))
+    p.add_argument(
+        "--batch-ms",
+        type=float,
+        default=0.0,
+        help="read the bus in batches this far apart instead of waking at every frame (0: every frame)",
+    )
 
 
 def apply_background(args: argparse.Namespace) -> float:
-    """A listen-only node of a real-time run yields the CPU to the control loop.
+    """A listen-only node yields the CPU to the control loop: lower priority (--background) and batched reads.
 
-    Returns the batch period it should read with: 0 (block on each frame) unless in the background.
+    Returns the batch period, in seconds, it should read with (0: block on each frame).
     """
-    if not args.background:
-        return 0.0
-    from hilrig.nodes.common import background_setup
+    if args.background:
+        from hilrig.nodes.common import background_setup
 
-    background_setup()
-    return BACKGROUND_BATCH_S
+        background_setup()
+    return float(args.batch_ms) / 1000.0
 
 
 def resolve_bus(args: argparse.Namespace, isolated: bool = False) -> BusChoice:

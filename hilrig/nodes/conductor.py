@@ -47,6 +47,7 @@ from hilrig.safety import CycleWatch, SilenceWatch
 from hilrig.scenario import Scenario
 
 LOCKSTEP_LEAD = 64
+LOCKSTEP_BATCH_S = 0.002
 #: Real time: the conductor reads its frames in batches, once a period (see _recv), so a
 #: reference goes out up to a period after the sensor frame it follows; three steps ahead
 #: it still lands a period before the controller needs it.
@@ -128,10 +129,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.sent_upto = max(self.sent_upto, upto)
 
     def _recv(self, timeout: float) -> Frame | None:
-        if self.realtime:
-            # Off the critical path: woken once a period, not at every frame on the bus.
-            return self.port.recv_batched(timeout, self.sc.sample_time)
-        return self.port.recv(timeout)
+        # Off the critical path, it reads in batches rather than waking at every frame: once
+        # a period in real time; every 2 ms in lockstep, where the reference runs 32 to 64
+        # steps ahead (and the controller holds a step whose reference is late).
+        return self.port.recv_batched(timeout, self.sc.sample_time if self.realtime else LOCKSTEP_BATCH_S)
 
     def wait_for_peers(self) -> Frame | None:
         """Until the controller's heartbeat is fresh and the platform is there; returns its first Sensor frame.

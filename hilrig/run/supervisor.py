@@ -48,6 +48,7 @@ CHECK_MARK = {
 #: ServoFeedback, PlantTelemetry, ControllerTelemetry, ControllerTelemetry2.
 FRAMES_PER_SAMPLE = 7
 FRAME_LOG = "frames.log"  # candump -L format: python-can, can-utils and cantools all read it
+LISTENER_BATCH_MS = 20
 
 
 @dataclass
@@ -163,7 +164,10 @@ class Orchestrator:
         try:
             # Listen-only nodes and the controller first, then the platform (which streams at
             # once in real time), then the conductor, which waits for both and runs the timeline.
-            background = ["--background"] if o.mode == "realtime" else []
+            # Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
+            # not wake at each of the rig's frames on the cores the loop needs; in real time
+            # they also run at lower priority.
+            background = ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if o.mode == "realtime" else [])]
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.mode == "realtime":
                 # Watches the host for stalls, so that a miss it caused is not blamed on the controller.
