@@ -1,26 +1,22 @@
-"""docs/paper-reproduction.md's tables are what tools/paper_tables.py produces now."""
+"""Generated docs are what their generators produce now: the paper-reproduction tables and the architecture doc."""
 
 import subprocess
 import sys
 
+import pytest
+
 from hilrig.paths import PROJECT_DIR
 
 
-def test_paper_reproduction_tables_are_current():
+@pytest.mark.parametrize(
+    ("tool", "timeout"),
+    [("paper_tables.py", 300), ("architecture.py", 60)],
+)
+def test_generated_doc_is_current(tool, timeout):
     r = subprocess.run(
-        [sys.executable, str(PROJECT_DIR / "tools" / "paper_tables.py"), "--check"],
+        [sys.executable, str(PROJECT_DIR / "tools" / tool), "--check"],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
     )
-    assert r.returncode == 0, r.stderr + "\nregenerate with: .venv/bin/python tools/paper_tables.py"
-
-
-def test_architecture_doc_is_what_the_dbc_says():
-    r = subprocess.run(
-        [sys.executable, str(PROJECT_DIR / "tools" / "architecture.py"), "--check"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert r.returncode == 0, r.stderr + "\nregenerate with: .venv/bin/python tools/architecture.py"
+    assert r.returncode == 0, r.stderr + f"\nregenerate with: .venv/bin/python tools/{tool}"

@@ -63,7 +63,8 @@ class FrameTotals(BaseModel):
 
     @classmethod
     def of(cls, nodes: dict[str, FrameHealth], audit: dict[str, int]) -> FrameTotals:
-        keys = ("received", "lost", "repeated", "wrong_sequence", "crc_errors", "undecodable", "stale")
+        # The counts FrameHealth and this model share, by name: one list, the model's own fields.
+        keys = [k for k in cls.model_fields if k in FrameHealth.__dataclass_fields__ and k != "anomalies"]
         totals = {k: sum(int(getattr(h, k)) for h in nodes.values()) for k in keys}
         anomalies = {f"{node} saw {key}": n for node, h in nodes.items() for key, n in h.anomalies.items()}
         return cls(**totals, **audit, anomalies=anomalies)
