@@ -19,13 +19,17 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from firmware_model import Controller
+from firmware_model.failsafe import FailsafeConfig, InputGuard
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.model.reference import Reference
 from hilrig.observe.trace import ControllerRow, PlantRow, ReferenceRow
 from hilrig.safety import CommandWatchdog
+
+if TYPE_CHECKING:
+    from hilrig.faults.inject import FrameFaultPair, PlatformFaults
 
 
 class Clock(Protocol):
@@ -86,17 +90,29 @@ class PlantLoop:
         watchdog: CommandWatchdog,
         failsafe_position: float,
         sink: Callable[[PlantRow], None],
+        faults: PlatformFaults | None = None,
     ) -> None:
         self.emu = emulator
         self.link = link
         self.watchdog = watchdog
         self.failsafe_position = failsafe_position
         self.sink = sink
+        self.faults = faults
+        #: The platform step of the run's step 0, which fault schedules count from; None: not started.
+        self.run_origin: int | None = 0
         self.held = emulator.servo.position  # the command the servo holds
         self.failsafe_steps = 0
 
+    def arm(self, now: float) -> None:
+        """The run starts: the platform's watchdog is re-armed, and the servo follows commands."""
+        self.watchdog.rearm(now)
+
     def step(self, k: int, now: float) -> PlantRow:
         s = self.emu.sample()  # read
+        faults, origin = self.faults, self.run_origin
+        if faults is not None and origin is not None:
+            s = faults.sample(k - origin, s)
+            faults.servo(k - origin)
         reply = self.link.exchange(k, s)  # update: the controller, in process or over CAN
         if reply.command is not None:
             self.watchdog.feed(now + reply.delay)
@@ -122,7 +138,14 @@ class PlantLoop:
 
 
 class InProcessLink:
-    """The controller called directly: the firmware with no bus between, in simulated time."""
+    """The controller called directly: the firmware with no bus between, in simulated time.
+
+    The controller runs behind its input guard, as on its ECU. With frame faults, each
+    step's Sensor and ServoCommand frames are encoded and put through them as a node
+    would send them; a frame that does not arrive intact is a lost sample or command.
+    (Over CAN a replayed frame whose old counter happens to look fresh is accepted; here
+    every frame a fault touches is lost.)
+    """
 
     def __init__(
         self,
@@ -131,8 +154,13 @@ class InProcessLink:
         delay: float = 0.0,
         on_reference: Callable[[ReferenceRow], None] | None = None,
         on_controller: Callable[[ControllerRow], None] | None = None,
+        guard: FailsafeConfig | None = None,
+        frames: FrameFaultPair | None = None,
     ) -> None:
         self.ctl = controller
+        self.guard = None if guard is None else InputGuard(controller, guard)
+        if self.guard is not None:
+            self.guard.rearm()
         self.ref = reference
         self.delay = delay
         self._angle, self._rate, self._command = (
@@ -142,11 +170,22 @@ class InProcessLink:
         )
         self.on_reference = on_reference
         self.on_controller = on_controller
+        self.frames = frames
 
     def exchange(self, step: int, sample: SensorSample) -> Reply:
-        u = self.ctl.step(sample.angle, sample.rate, self._angle[step + 1], self._rate[step + 1])
+        frames = self.frames
+        got: tuple[float, float] | None = (sample.angle, sample.rate)
+        if frames is not None and not frames.sensor_intact(step, sample):
+            got = None
+        ref = (self._angle[step + 1], self._rate[step + 1])
+        if self.guard is not None:
+            u = self.guard.step(got, ref)
+        else:  # the bare law, as printed: what it does with every sample, bad ones included
+            u = self.ctl.step(sample.angle, sample.rate, *ref) if got is not None else self.ctl.command
         if self.on_reference is not None:
             self.on_reference(ReferenceRow(step, self._command[step], self._angle[step], self._rate[step]))
         if self.on_controller is not None:
             self.on_controller(ControllerRow.from_terms(step, self.ctl.internals))
+        if frames is not None and not frames.command_intact(step, u):
+            return Reply(None, self.delay)
         return Reply(u, self.delay)

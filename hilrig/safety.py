@@ -6,8 +6,9 @@ the bus and act on what they answer.
 
 - `Arming`: may the controller command the servo? Disarmed until an explicit arm; an
   emergency stop latches until it is cleared by hand.
-- `CommandWatchdog`: the platform's own rule. With no valid command for its timeout,
-  the servo goes to its failsafe position and stays there until a command comes.
+- `CommandWatchdog`: the platform's own rule, the one the controller keeps for its
+  sensors: with no valid command the servo holds the last one for the timeout, then its
+  failsafe latches until the platform is re-armed.
 - `CycleWatch`: a peer that leaves N of our cycles unanswered is lost. Counted in cycles,
   not wall time, so that a stall of this process does not blame the peer.
 - `SilenceWatch`: a peer that has not been heard for a time is lost (for a node that
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+
+from firmware_model.failsafe import LossLatch, LossState
 
 #: Times equal on paper (30 ms after a command, at a 10 ms step) are not split by float rounding.
 EPS = 1e-9
@@ -73,20 +76,29 @@ class Arming:
 
 
 class CommandWatchdog:
-    """Valid commands must keep coming; without one for *timeout* seconds, failsafe.
+    """The platform's rule for lost commands, firmware_model.failsafe.LossLatch: the controller's rule too.
 
-    It starts expired: a platform that has never been commanded holds its failsafe.
+    With no valid command for up to *timeout* seconds, the servo holds the last one; past
+    it, the failsafe latches, and only a re-arm (the conductor's or an operator's ARM)
+    releases it. It starts latched: a platform that was never armed holds its failsafe.
     """
 
     def __init__(self, timeout: float) -> None:
         self.timeout = timeout
-        self._last: float | None = None
+        self._rule = LossLatch(timeout)
+        self.latches = 0  # times a loss latched the failsafe after the platform was armed
+
+    def rearm(self, t: float) -> None:
+        self._rule.rearm(t)
 
     def feed(self, t: float) -> None:
-        self._last = t
+        self._rule.feed(t)
 
     def expired(self, t: float) -> bool:
-        return self._last is None or t - self._last > self.timeout + EPS
+        was = self._rule.latched
+        latched = self._rule.state(t) is LossState.LATCHED
+        self.latches += latched and not was
+        return latched
 
 
 class CycleWatch:

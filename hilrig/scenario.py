@@ -9,6 +9,8 @@ from pydantic import Field, model_validator
 
 from firmware_model import ConfigError, Controller, load_controller
 from firmware_model.config import StrictModel, load_yaml, validate
+from firmware_model.failsafe import FailsafeConfig
+from hilrig.faults.spec import FaultSpec
 from hilrig.model.disturbance import DisturbanceComponent
 from hilrig.model.dynamics import PlantConfig
 from hilrig.model.reference import ReferenceConfig
@@ -37,6 +39,8 @@ class Scenario(StrictModel):
     servo: ServoConfig = ServoConfig()
     timing: TimingConfig = TimingConfig()
     acceptance: Acceptance = Acceptance()
+    failsafe: FailsafeConfig = FailsafeConfig()
+    faults: list[FaultSpec] = Field(default_factory=list, max_length=255)
     # Set by load_scenario: where relative controller paths are resolved from.
     base_dir: str = "."
 
@@ -48,6 +52,29 @@ class Scenario(StrictModel):
     def failsafe_position(self) -> float:
         """Where the platform's servo goes when its watchdog fires."""
         return self.servo.failsafe if self.servo.failsafe is not None else self.servo.initial
+
+    @property
+    def guard(self) -> FailsafeConfig:
+        """The controller's failsafe, holding a loss as long as the platform's watchdog does: one rule."""
+        return self.failsafe.model_copy(update={"hold_s": self.timing.watchdog_s})
+
+    @model_validator(mode="after")
+    def _one_loss_rule(self) -> Scenario:
+        if "hold_s" in self.failsafe.model_fields_set:
+            raise ValueError(
+                "failsafe.hold_s is not set on its own: the controller holds a loss as long as the"
+                " platform's watchdog, timing.watchdog_s; set that instead"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _faults_within_run(self) -> Scenario:
+        for i, f in enumerate(self.faults):
+            if f.start >= self.duration:
+                raise ValueError(
+                    f"faults[{i}] ({f.kind}) starts at {f.start:g} s, after the run's end at {self.duration:g} s"
+                )
+        return self
 
     @model_validator(mode="after")
     def _delay_within_period(self) -> Scenario:

@@ -1,4 +1,8 @@
-"""Generated docs are what their generators produce now: the paper-reproduction tables and the architecture doc."""
+"""Generated docs are what their generators produce now: the paper tables, the architecture doc, the fault matrix.
+
+The fault matrix comes from real lockstep rig runs, one per scenario of configs/scenarios/faults/;
+its check also fails when any of those runs does not pass.
+"""
 
 import subprocess
 import sys
@@ -10,7 +14,7 @@ from hilrig.paths import PROJECT_DIR
 
 @pytest.mark.parametrize(
     ("tool", "timeout"),
-    [("paper_tables.py", 300), ("architecture.py", 60)],
+    [("paper_tables.py", 300), ("architecture.py", 60), ("fault_matrix.py", 900)],
 )
 def test_generated_doc_is_current(tool, timeout):
     r = subprocess.run(

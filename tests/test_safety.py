@@ -46,15 +46,22 @@ def test_an_emergency_stop_latches_until_it_is_cleared_by_hand():
     assert a.arm(6.0, "operator")
 
 
-def test_command_watchdog_starts_expired_and_fires_after_its_timeout():
+def test_command_watchdog_starts_latched_holds_a_short_loss_and_latches_a_long_one():
     w = CommandWatchdog(0.03)
-    assert w.expired(0.0), "a platform never commanded holds its failsafe"
+    assert w.expired(0.0), "a platform never armed holds its failsafe"
+    w.feed(0.5)
+    assert w.expired(0.5), "a command does not arm the platform: only a re-arm does"
+    w.rearm(1.0)
     w.feed(1.0)
-    assert not w.expired(1.0)
-    assert not w.expired(1.03)
-    assert w.expired(1.0301)
-    w.feed(1.05)
+    assert not w.expired(1.03), "a loss of up to the timeout is held"
+    w.feed(1.03)
     assert not w.expired(1.06)
+    assert w.expired(1.0601), "past the timeout the failsafe latches"
+    w.feed(1.07)
+    assert w.expired(1.07), "and commands that come back do not release it"
+    assert w.latches == 1
+    w.rearm(2.0)
+    assert not w.expired(2.0)
 
 
 def test_cycle_watch_declares_a_peer_lost_after_n_unanswered_cycles_in_a_row():
@@ -109,7 +116,9 @@ def test_plant_loop_holds_the_last_command_then_goes_to_failsafe_when_commands_s
     rows = []
     # Three periods of watchdog at 100 Hz: commands for 5 steps, then silence.
     link = ScriptedLink([10.0] * 5 + [None] * 6)
-    loop = PlantLoop(PlantEmulator(sc), link, CommandWatchdog(0.03), failsafe_position=-1.0, sink=rows.append)
+    watchdog = CommandWatchdog(0.03)
+    watchdog.rearm(0.0)
+    loop = PlantLoop(PlantEmulator(sc), link, watchdog, failsafe_position=-1.0, sink=rows.append)
     clock = SimulatedClock(dt)
     for k in range(11):
         loop.step(k, clock.now())

@@ -90,8 +90,7 @@ class PlantEmulator:
             self._advance(self._target, self.dt - delay, self._substeps)
 
     def _advance(self, target: float, dt: float, substeps: int) -> None:
-        cfg = self.servo.cfg
-        if cfg.time_constant == 0.0 and cfg.rate_limit is None:
+        if self.servo.instant:
             self.plant.advance(dt, self.servo.move(target, dt), substeps=substeps)
             return
         h = dt / substeps

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
 
 from pydantic import Field, model_validator
 
@@ -30,10 +31,21 @@ class ServoConfig(StrictModel):
         return self
 
 
+@dataclass(frozen=True, slots=True)
+class ServoOverride:
+    """A mechanical fault in force (hilrig.faults): what the servo does instead of its config."""
+
+    stuck: bool = False
+    limits: tuple[float, float] | None = None
+    rate_limit: float | None = None
+    reversed_about: float | None = None
+
+
 class Servo:
     def __init__(self, cfg: ServoConfig, initial: float) -> None:
         self.cfg = cfg
         self._initial = initial
+        self.override: ServoOverride | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -48,13 +60,29 @@ class Servo:
         self._queue.append(u)
         return self._queue.popleft()
 
+    @property
+    def instant(self) -> bool:
+        """Whether the servo reaches its target within any substep: no lag and no rate limit."""
+        o = self.override
+        return self.cfg.time_constant == 0.0 and self.cfg.rate_limit is None and (o is None or o.rate_limit is None)
+
     def move(self, target: float, dt: float) -> float:
         """Move toward *target* over *dt*; return the new position."""
+        o = self.override
         lo, hi = self.cfg.limits
+        rl = self.cfg.rate_limit
+        if o is not None:
+            if o.stuck:
+                return self.position
+            if o.reversed_about is not None:
+                target = 2.0 * o.reversed_about - target
+            if o.limits is not None:
+                lo, hi = max(lo, o.limits[0]), min(hi, o.limits[1])
+            if o.rate_limit is not None:
+                rl = o.rate_limit if rl is None else min(rl, o.rate_limit)
         target = min(max(target, lo), hi)
         tc = self.cfg.time_constant
         new = target if tc == 0.0 else self.position + (1.0 - math.exp(-dt / tc)) * (target - self.position)
-        rl = self.cfg.rate_limit
         if rl is not None:
             step = rl * dt
             new = min(max(new, self.position - step), self.position + step)

@@ -27,6 +27,7 @@ import can
 
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
+from hilrig.faults.inject import span_of
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.common import (
     EXIT_ESTOP,
@@ -56,7 +57,6 @@ REALTIME_LEAD = 3
 #: from the loop (on udp_multicast every process receives every frame).
 LISTENS = {
     "lockstep": (
-        MessageId.Sensor,
         MessageId.ServoFeedback,
         MessageId.ControllerTelemetry2,
         MessageId.PlantHeartbeat,
@@ -187,10 +187,18 @@ class ConductorNode(ReportingNode[ConductorReport]):
         if 0 <= j < self.n:
             self.trace.write(ReferenceRow(j, self._command[j], self._angle[j], self._rate[j]))
 
+    def _send_faults(self) -> None:
+        """The scenario's faults, each with its span in run steps, before START: the owners inject them."""
+        for i, spec in enumerate(self.sc.faults):
+            first, steps = span_of(spec, self.sc.sample_time)
+            self.port.send("FaultSchedule", {"Index": i, "FirstStep": first, "Steps": steps or 0})
+            self.events.append(f"scheduled fault {i} ({spec.kind} on {spec.target}): steps {first} + {steps or 'end'}")
+
     def begin_lockstep(self) -> None:
-        """The first references, then ARM (the controller) and START (the emulator, for n steps)."""
+        """The first references and the faults, then ARM (the controller) and START (the emulator, for n steps)."""
         self.s0, self.sent_upto = 0, 0
         self._send_reference(min(LOCKSTEP_LEAD, self.n))
+        self._send_faults()
         self._send_control(RunControlCommand.ARM, self.n)
         self._send_control(RunControlCommand.START, self.n)
         self.events.append("armed and started")
@@ -214,18 +222,20 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     f"lockstep stalled at step {self.report.steps}: no frame for {self.platform.timeout:g} s"
                 )
             name = f.name
-            if name == "Sensor":
+            if name == "ServoFeedback":
+                # The step's last frame, and one no fault touches: it paces the reference
+                # (a Sensor frame may be dropped on purpose) and ends the run.
                 k = self.steps.advance(int(f["Step"]))
                 self.platform.heard(t)
                 self._record(k)
                 self.report.steps = k + 1
                 if self.sent_upto < self.n and k + LOCKSTEP_LEAD // 2 >= self.sent_upto:
                     self._send_reference(min(k + LOCKSTEP_LEAD, self.n))
+                if self.report.steps == self.n and end_by is None:
+                    end_by = t + END_GRACE_S
             elif name == "ControllerTelemetry2":
                 telemetry += 1
                 self.report.commands_seen += 1
-            elif name == "ServoFeedback" and self.report.steps == self.n and end_by is None:
-                end_by = t + END_GRACE_S
             elif name == "PlantHeartbeat" and int(f["State"]) == HeartbeatState.STOPPED:
                 self.outcome = Outcome.PLANT_LOST
                 raise PeerLostError(f"the emulator stopped at step {self.report.steps}")
@@ -251,6 +261,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.sent_upto = k
         r.first_step = self.s0 & 0xFF
         self._send_reference(k + REALTIME_LEAD)  # ref[0] until the run starts
+        self._send_faults()
         self._send_control(RunControlCommand.ARM, self.n)
         self._send_control(RunControlCommand.START, self.s0 & 0xFF)
         self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")

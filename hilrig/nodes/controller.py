@@ -17,8 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from firmware_model import Controller
+from firmware_model.failsafe import InputGuard
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
+from hilrig.faults.inject import FaultBook, FrameFaults
+from hilrig.faults.spec import Owner
 from hilrig.nodes.common import (
     EXIT_ESTOP,
     EXIT_OK,
@@ -30,9 +33,11 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, Outcome, SlowStep, Stats
+from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outcome, SlowStep, Stats
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.e2e import E2EStatus
+from hilrig.protocol.steps import StepClock, nearest
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
     MessageId,
@@ -47,6 +52,8 @@ from hilrig.scenario import Scenario
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
 LISTENS = (
     MessageId.Sensor,
+    MessageId.LockstepSkip,
+    MessageId.FaultSchedule,
     MessageId.Reference,
     MessageId.RunControl,
     MessageId.OperatorControl,
@@ -100,6 +107,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.codec = Codec()
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
         self.arming = Arming()
+        self.guard = InputGuard(controller, scenario.guard)
+        self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
+        self.frame_faults = FrameFaults(self.faults, self.codec)
+        self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
+        self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
         self.refs = ReferenceBook()
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
@@ -111,8 +123,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: Lockstep: the steps the conductor armed for, and a sensor frame waiting for its reference.
         self.steps_armed: int | None = None
         self.sensors = 0
-        self._pending: Frame | None = None
+        self._pending: tuple[int, tuple[float, float] | None] | None = None
         self._pending_at = 0.0
+        self._last_step: int | None = None  # the 8-bit step of the last sample period taken
 
     def close(self) -> None:
         self.hb.stop()
@@ -123,6 +136,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
         r.missing_reference = self.refs.missing
         r.arming = [f"{e.t:.6f} {e.state.value} by {e.source}" for e in self.arming.events]
+        r.bad_samples = self.guard.bad_samples
+        r.faults = list(self.faults.injected.values())
         if self.out is not None:
             r.write(self.out / "controller.json")
 
@@ -158,20 +173,37 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
         if name == "Sensor":
-            if self.arming.armed:
+            if not f.status.valid:
+                # Lockstep only (pass_invalid): a frame came but fails E2E, such as the first
+                # one after a long loss. Its data, Step included, is not trusted: the step is
+                # the next one, run with no sample. A repeated counter is a copy of a frame
+                # already taken (or one the platform said it broke): nothing to run.
+                if self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
+                    self._missed((self._last_step + 1) & 0xFF)
+            elif self.arming.armed:
                 self.sensors += 1
-                self.step(f)
+                self.sample(int(f["Step"]), (f["YawAngle"], f["YawRate"]))
+        elif name == "LockstepSkip":
+            # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
+            # the step is run as one with no sample, as a real-time ECU's timer would.
+            if self.arming.armed and int(f["Skipped"]) == MessageId.Sensor & 0xFF:
+                self._missed(int(f["Step"]))
+        elif name == "FaultSchedule":
+            steps = int(f["Steps"])
+            self.faults.schedule(int(f["Index"]), int(f["FirstStep"]), steps or None)
         elif name == "Reference":
             self.refs.add(int(f["Step"]), f["RefAngle"], f["RefRate"])
             pending = self._pending
-            if pending is not None and (int(pending["Step"]) + 1) & 0xFF == int(f["Step"]):
+            if pending is not None and (pending[0] + 1) & 0xFF == int(f["Step"]):
                 self._pending = None
-                self.step(pending, received=self._pending_at)
+                self.step(*pending, received=self._pending_at)
         elif name == "RunControl":
             cmd = int(f["Command"])
             if cmd == RunControlCommand.ARM:
                 self.arm("conductor", RunControlMode(int(f["Mode"])))
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
+            elif cmd == RunControlCommand.START and self.mode == RunControlMode.REALTIME:
+                self.run_origin = nearest(int(f["Arg"]), max(self.run_steps.current, 0))
             elif cmd == RunControlCommand.DISARM:
                 self.disarm("conductor")
             elif cmd == RunControlCommand.STOP:
@@ -196,7 +228,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self.arming.armed or not self.arming.arm(now(), source):
             return
         self.mode = mode
-        self.ctl.reset()
+        self.guard.rearm()
+        self.run_steps = StepClock()
+        self.run_origin = 0
         self.hb.state = HeartbeatState.OPERATIONAL
         self.plant.last = None
         if mode == RunControlMode.REALTIME:
@@ -204,6 +238,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.report.scheduling = realtime_setup(cpu=1)
         else:
             self.plant.timeout = self.sc.timing.lockstep_timeout_s
+            self.port.pass_invalid = frozenset({"Sensor"})
 
     def disarm(self, source: str) -> None:
         self.arming.disarm(now(), source)
@@ -213,27 +248,53 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """In lockstep, after the steps it was armed for, the platform holds: silence is no loss."""
         return self.steps_armed is None or self.sensors < self.steps_armed
 
-    def step(self, f: Frame, received: float | None = None) -> None:
-        """read → update → write for one sensor frame."""
-        t_rx = now() if received is None else received
-        if received is None:
-            if self.plant.last is not None:
-                self.interval.add(t_rx - self.plant.last)
-            self.plant.heard(t_rx)
-        step = int(f["Step"])
+    def _missed(self, step: int) -> None:
+        """Lockstep: the cycle of *step* had no usable sample; run it once, however often that is said."""
+        if step == self._last_step or (self._pending is not None and self._pending[0] == step):
+            return
+        self.sensors += 1
+        self.sample(step, None)
+
+    def sample(self, step: int, sample: tuple[float, float] | None) -> None:
+        """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit)."""
+        t_rx = now()
+        if self.plant.last is not None:
+            self.interval.add(t_rx - self.plant.last)
+        self.plant.heard(t_rx)
+        self.step(step, sample, received=t_rx)
+
+    def step(self, step: int, sample: tuple[float, float] | None, received: float) -> None:
+        """read → update → write for one sample period."""
+        t_rx = received
+        self._last_step = step
         if self.mode == RunControlMode.LOCKSTEP and not self.refs.has(step + 1):
             # Lockstep holds time until every input of the step is here: the conductor sends
             # the reference ahead, and should it fall behind, the step waits for it.
-            self._pending, self._pending_at = f, t_rx
+            self._pending, self._pending_at = (step, sample), t_rx
             return
         ref = self.refs.for_step(step + 1)
         if ref is None:
             return  # no reference at all yet: nothing to track
         if self.slow_s:
             time.sleep(self.slow_s)  # fault injection: an artificially slow controller
-        u = self.ctl.step(f["YawAngle"], f["YawRate"], ref[0], ref[1])
+        j = self.run_steps.advance(step) - self.run_origin
+        guard = self.guard
+        changes = len(guard.events)
+        u = guard.step(sample, ref)
+        if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
+            e = guard.events[-1]
+            cause = e.cause.value if e.cause is not None else None
+            change = GuardChange(step=j, state=e.state.name.lower(), cause=cause, command=e.command, held=e.held)
+            self.report.guard.append(change)
         port = self.port
-        port.send("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
+        msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
+        out = self.frame_faults.outgoing(j, "ServoCommand", msg) if self.faults else None
+        if out is None:
+            port.transmit("ServoCommand", (msg,))
+        else:
+            port.transmit("ServoCommand", out.frames)
+            if not out.intact and self.mode == RunControlMode.LOCKSTEP:
+                port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
         self.report.commands += 1
         compute = now() - t_rx
         self.compute.add(compute)
@@ -246,7 +307,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 "Mode": self.mode,
                 "PPD": _finite(terms["ppd"]),
                 "ObserverError": _finite(terms["observer_error"]),
-                "DeadlineMisses": 0,
+                "Guard": guard.state,
+                "BadSamples": min(guard.bad_samples, 4095),
                 "Step": step,
             },
         )

@@ -23,6 +23,8 @@ from pathlib import Path
 from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
 from hilrig.errors import PeerLostError
+from hilrig.faults.inject import FaultBook, FrameFaults, PlatformFaults
+from hilrig.faults.spec import Owner
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.nodes.common import (
     EXIT_ESTOP,
@@ -37,6 +39,7 @@ from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, Outcome, PlantReport, Stats
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.e2e import E2EStatus
 from hilrig.protocol.health import FrameHealth
 from hilrig.protocol.steps import nearest
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand, ServoFeedbackStatus
@@ -44,7 +47,15 @@ from hilrig.safety import CommandWatchdog, DeadlineAction, DeadlinePolicy
 from hilrig.scenario import Scenario
 
 #: What the emulator listens to; everything else is dropped in the kernel on SocketCAN.
-LISTENS = (MessageId.ServoCommand, MessageId.RunControl, MessageId.EmergencyStop)
+LISTENS = (
+    MessageId.ServoCommand,
+    MessageId.LockstepSkip,
+    MessageId.FaultSchedule,
+    MessageId.RunControl,
+    MessageId.EmergencyStop,
+)
+#: LockstepSkip's Skipped: the low byte of the broken message's ID.
+SKIPPED_SENSOR, SKIPPED_COMMAND = MessageId.Sensor & 0xFF, MessageId.ServoCommand & 0xFF
 
 
 class CanLink:
@@ -72,13 +83,14 @@ class CanLink:
         node, now = self.node, self.node.now
         raw = step & 0xFF
         self.judging = self.judge_from is not None and step >= self.judge_from
-        node.send("Sensor", {"Status": 0, "Step": raw, "YawAngle": sample.angle, "YawRate": sample.rate})
+        node.send_sensor(step, sample)
         t_sent = now()
         self._sent_at[raw] = t_sent
         command: float | None = None
         latency: float | None = None
         spin_until = t_sent + self.spin
         wait = self.wait
+        skipped = False
         if self.realtime and node.loop.watchdog.expired(t_sent):
             # No controller commanding (none yet, or it went silent): waiting out the whole
             # deadline every period would leave the platform no time of its own when the
@@ -94,8 +106,21 @@ class CanLink:
                 if spinning:
                     continue
                 break
+            if f.name == "LockstepSkip":
+                if not self.realtime and int(f["Skipped"]) == SKIPPED_COMMAND and int(f["Step"]) == raw:
+                    skipped = True  # the controller broke its command of this step on purpose: a missed cycle
+                    break
+                continue
             if f.name != "ServoCommand":
                 continue
+            if not f.status.valid:
+                # Lockstep only (pass_invalid): a command came but fails E2E (the first one
+                # after a long loss, say); it is not used, and the cycle is missed. A repeated
+                # counter is a copy of one already taken.
+                if f.status is E2EStatus.REPEATED:
+                    continue
+                skipped = True
+                break
             answered = int(f["Step"])
             sent = self._sent_at.pop(answered, None)
             if answered == raw:
@@ -111,7 +136,7 @@ class CanLink:
                     node.latency.add(now() - sent)
         self.unanswered = 0 if command is not None else self.unanswered + 1
         if not self.realtime:
-            if command is None and not node.stopping:
+            if command is None and not node.stopping and not skipped:
                 node.report.outcome = Outcome.CONTROLLER_LOST
                 raise PeerLostError(
                     f"controller lost: no servo command for step {step} within {self.wait:g} s (lockstep)"
@@ -156,21 +181,42 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self._wall = WallClock()
         self.stopping = False
         self.estopped = False
+        self._t0 = 0.0  # real time: the wall-clock time of platform step 0
         self.steps_to_run: int | None = None  # lockstep: from the conductor's START
         self.link = CanLink(self, self.clock, self.realtime)
+        self.faults = FaultBook(Owner.PLANT, scenario.faults)
+        self.frame_faults = FrameFaults(self.faults, self.codec)
         self.loop = PlantLoop(
             self.emu,
             self.link,
             CommandWatchdog(scenario.timing.watchdog_s),
             scenario.failsafe_position,
             self.trace,
+            faults=PlatformFaults(self.faults, self.emu.servo, self.codec),
         )
+        if not self.realtime:
+            self.port.pass_invalid = frozenset({"ServoCommand"})
+        # Real time: no fault before the conductor's START names the run's first step.
+        self.loop.run_origin = None if self.realtime else 0
 
     def now(self) -> float:
         return self._wall.now()
 
     def send(self, name: str, signals: dict[str, float]) -> None:
         self.port.send(name, signals)
+
+    def send_sensor(self, k: int, sample: SensorSample) -> None:
+        """The Sensor frame of platform step *k*, through the frame faults scheduled for it."""
+        raw = k & 0xFF
+        msg = self.codec.encode("Sensor", {"Status": 0, "Step": raw, "YawAngle": sample.angle, "YawRate": sample.rate})
+        origin = self.loop.run_origin
+        if not self.faults or origin is None:
+            self.port.transmit("Sensor", (msg,))
+            return
+        out = self.frame_faults.outgoing(k - origin, "Sensor", msg)
+        self.port.transmit("Sensor", out.frames)
+        if not out.intact and not self.realtime:
+            self.send("LockstepSkip", {"Step": raw, "Skipped": SKIPPED_SENSOR})
 
     @property
     def frames(self) -> FrameHealth:
@@ -190,6 +236,9 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                 self.stopping = True
             elif cmd == RunControlCommand.START:
                 self._start(int(f["Arg"]))
+        elif f.name == "FaultSchedule":
+            steps = int(f["Steps"])
+            self.faults.schedule(int(f["Index"]), int(f["FirstStep"]), steps or None)
         return f
 
     def _start(self, arg: int) -> None:
@@ -199,10 +248,13 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             k0 = nearest(arg, self.report.steps)
             self.report.first_step = k0
             self.link.judge_from = k0
+            self.loop.run_origin = k0
+            self.loop.arm(k0 * self.sc.sample_time + self._t0)
             self.emu.set_time_origin(k0 * self.sc.sample_time)
             self.events.append(f"run started at platform step {k0}")
         else:
             self.steps_to_run = arg
+            self.loop.arm(self.clock.now())
             self.events.append(f"started for {arg} steps")
 
     def close(self) -> None:
@@ -217,6 +269,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         )
         r.deadline_misses = self.link.deadline.misses
         r.failsafe_steps = self.loop.failsafe_steps
+        r.watchdog_latches = self.loop.watchdog.latches
+        r.faults = list(self.faults.injected.values())
         r.write(self.out / "plant.json")
 
     def _tick(self, k: int) -> None:
@@ -248,7 +302,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
 
     def _run_realtime(self) -> None:
         dt = self.sc.sample_time
-        t0 = self.now()
+        t0 = self._t0 = self.now()
         last = None
         progress = max(1, round(5.0 / dt))
         k = 0

@@ -10,7 +10,7 @@ Every node talks through one Port, so three rules live in one place:
 from __future__ import annotations
 
 import time
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 
 import can
 
@@ -26,6 +26,9 @@ class Port:
         self.accept = frozenset(int(i) for i in listens)
         self.health = FrameHealth()
         self.sent: dict[str, int] = {}
+        #: Messages whose frames are returned even when their E2E check fails (status not
+        #: valid): lockstep must step past a cycle whose frame came but cannot be used.
+        self.pass_invalid: frozenset[str] = frozenset()
         self.bus: can.BusABC = open_bus(bus_cfg, filters=self.accept)
         if large_buffer:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
@@ -33,6 +36,12 @@ class Port:
     def send(self, name: str, signals: Mapping[str, float]) -> None:
         self.bus.send(self.codec.encode(name, signals))
         self.sent[name] = self.sent.get(name, 0) + 1
+
+    def transmit(self, name: str, frames: Sequence[can.Message]) -> None:
+        """Send frames of message *name* already encoded (and perhaps broken by a fault)."""
+        for m in frames:
+            self.bus.send(m)
+        self.sent[name] = self.sent.get(name, 0) + len(frames)
 
     def recv(self, timeout: float) -> Frame | None:
         """The next frame whose data may be used, within *timeout*; every frame read is counted.
@@ -53,7 +62,7 @@ class Port:
                 self.health.undecodable += 1
                 continue
             self.health.count(f.name, f.status, f.lost)
-            if f.status.valid:
+            if f.status.valid or f.name in self.pass_invalid:
                 return f
 
     def recv_batched(self, timeout: float, batch_s: float) -> Frame | None:

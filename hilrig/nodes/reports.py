@@ -15,6 +15,7 @@ from typing import Self
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from hilrig.faults.inject import Injected
 from hilrig.protocol.health import FrameHealth
 
 
@@ -111,6 +112,16 @@ class SlowStep(BaseModel):
     compute_s: float
 
 
+class GuardChange(BaseModel):
+    """The controller's input guard changed state at run step *step*."""
+
+    step: int
+    state: str  # ok, hold, latched
+    cause: str | None  # missing, implausible; None on recovery
+    command: float
+    held: float
+
+
 class PlantReport(NodeReport):
     mode: str = ""
     steps: int = 0
@@ -122,6 +133,9 @@ class PlantReport(NodeReport):
     deadline_misses: int = 0
     misses: list[DeadlineMiss] = Field(default_factory=list)
     failsafe_steps: int = 0
+    #: Times a loss of commands latched the platform's failsafe after the run began.
+    watchdog_latches: int = 0
+    faults: list[Injected] = Field(default_factory=list)
 
 
 class ControllerReport(NodeReport):
@@ -132,6 +146,10 @@ class ControllerReport(NodeReport):
     missing_reference: int = 0
     slow_steps: list[SlowStep] = Field(default_factory=list)
     arming: list[str] = Field(default_factory=list)
+    #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.
+    bad_samples: int = 0
+    guard: list[GuardChange] = Field(default_factory=list)
+    faults: list[Injected] = Field(default_factory=list)
 
 
 class ConductorReport(NodeReport):

@@ -31,6 +31,7 @@ COLUMNS: tuple[str, ...] = (
     "filtered_error",
     "rate_limited",
     "saturated",
+    "failsafe",  # the platform's servo was in its failsafe at this step
 )
 
 
@@ -210,8 +211,9 @@ def assemble(
     idx = np.flatnonzero(keep)
     run_steps = psteps[idx]
     cols: dict[str, np.ndarray] = {c: np.full(idx.size, np.nan) for c in COLUMNS}
-    for c in ("angle", "rate", "true_angle", "true_rate", "command", "servo_position", "disturbance"):
-        cols[c] = plant[c][idx]
+    for c in ("angle", "rate", "true_angle", "true_rate", "command", "servo_position", "disturbance", "failsafe"):
+        if c in plant:  # a share rebuilt from the frame log may lack some
+            cols[c] = plant[c][idx]
     cols["t"] = (run_steps - first_step) * dt
     for share, keys in (
         (reference, lambda s: first_step + s.astype(np.int64)),

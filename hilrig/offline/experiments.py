@@ -32,4 +32,4 @@ def run_case(
     cfg = controller_dict(controller) if isinstance(controller, str) else dict(controller)
     cfg.update(controller_overrides or {})
     cfg["sample_time"] = sc.sample_time
-    return tracking_metrics(simulate(sc, load_controller(cfg)))
+    return tracking_metrics(simulate(sc, load_controller(cfg), guarded=False))  # the law as printed

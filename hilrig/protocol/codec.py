@@ -104,6 +104,32 @@ class Codec:
             protect(data, spec.message.frame_id)
         return can.Message(arbitration_id=spec.message.frame_id, data=data, is_extended_id=False)
 
+    def counter_of(self, msg: can.Message) -> int:
+        """The alive counter a frame of a counted message carries."""
+        spec = self._by_id[msg.arbitration_id]
+        values: dict[str, Any] = spec.message.decode(bytes(msg.data), decode_choices=False, scaling=False)  # type: ignore[assignment]
+        return int(values["Counter"])
+
+    def with_counter(self, msg: can.Message, counter: int) -> can.Message:
+        """*msg* with its alive counter set to *counter* (modulo), and a valid CRC: fault injection."""
+        spec = self._by_id[msg.arbitration_id]
+        m = spec.message
+        values: dict[str, Any] = dict(m.decode(bytes(msg.data), decode_choices=False, scaling=False))  # type: ignore[arg-type]
+        values["Counter"] = counter % (spec.counter_modulo or 1)
+        data = bytearray(m.encode(values, scaling=False, strict=False))
+        if spec.protected:
+            protect(data, m.frame_id)
+        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False)
+
+    def skip_counter(self, name: str, by: int) -> None:
+        """Advance the transmit counter of *name* by *by* frames that are never sent: fault injection."""
+        spec = self._spec(name)
+        if spec.counter_modulo is not None:
+            self._tx_counter[name] = (self._tx_counter.get(name, -1) + by) % spec.counter_modulo
+
+    def signal_range(self, name: str, signal: str) -> tuple[float, float]:
+        return self._spec(name).ranges[signal]
+
     def decode(self, msg: can.Message, *, check_sequence: bool = True) -> Frame:
         """Decode *msg*; its E2E status says whether its data may be used.
 

@@ -12,6 +12,8 @@ class MessageId(IntEnum):
     EmergencyStop = 0x010
     RunControl = 0x080
     OperatorControl = 0x081
+    FaultSchedule = 0x082
+    LockstepSkip = 0x0F0
     Sensor = 0x100
     Reference = 0x101
     ServoCommand = 0x110
@@ -80,6 +82,14 @@ class ServoFeedbackStatus(IntEnum):
 
     NORMAL = 0
     FAILSAFE = 1
+
+
+class ControllerTelemetryGuard(IntEnum):
+    """ControllerTelemetry.Guard, from the DBC's VAL_ table."""
+
+    OK = 0
+    HOLD = 1
+    LATCHED = 2
 
 
 class PlantHeartbeatState(IntEnum):

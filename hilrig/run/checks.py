@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from hilrig.faults.spec import MESSAGE_KINDS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals
@@ -113,6 +114,14 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             f"{frames.logged} frames logged, {frames.log_gaps} counter gaps, {frames.log_errors} undecodable",
         ),
     ]
+    if any(f.kind in MESSAGE_KINDS for f in sc.faults):
+        # The frames a fault broke on purpose are the fault's evidence, judged by its own check.
+        checks[4:8] = [
+            c
+            if c.passed
+            else Check(c.name, Verdict.NOT_APPLICABLE, c.detail + "; frames broken on purpose: see the fault checks")
+            for c in checks[4:8]
+        ]
     if tm.max_latency_p99_us is not None:
         p99 = plant.latency_us.p99
         checks.append(

@@ -11,6 +11,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from hilrig.faults.spec import Reaction
 from hilrig.nodes.reports import ConductorReport, ControllerReport, PlantReport, Summary
 from hilrig.protocol.health import FrameHealth
 
@@ -77,6 +78,26 @@ class CheckResult(BaseModel):
     detail: str
 
 
+class FaultRecord(BaseModel):
+    """One injected fault, as the run saw it (hilrig.run.faults)."""
+
+    index: int
+    kind: str
+    target: str
+    owner: str
+    start_s: float
+    end_s: float | None  # None: to the end of the run
+    injected: int  # steps at which the owner injected it
+    detected: bool
+    detected_by: str | None = None  # "controller" (input guard) or "platform" (servo watchdog)
+    detection_s: float | None = None  # from the fault's start
+    reaction: Reaction = Reaction.NONE
+    recovery_s: float | None = None  # from the fault's end to the guard's return to ok
+    release_step_deg: float | None = None  # command step when a held loss ended
+    worst_error_during_deg: float | None = None
+    worst_error_after_deg: float | None = None  # from SETTLE_S after the end to the run's end
+
+
 class RunMetrics(BaseModel):
     scenario: str
     mode: str
@@ -93,6 +114,7 @@ class RunMetrics(BaseModel):
     exit_codes: dict[str, int | None]
     wall_time_s: float
     interrupted: bool
+    faults: list[FaultRecord] = Field(default_factory=list)
     checks: list[CheckResult] = Field(default_factory=list)
     #: pass, fail or inconclusive (the host stalled where the run was to be judged).
     verdict: str = "fail"

@@ -31,6 +31,7 @@ from hilrig.protocol.busload import bus_load
 from hilrig.run import rundir
 from hilrig.run.attribution import attribute, read_stalls
 from hilrig.run.checks import Check, RunFacts, Verdict, run_checks, run_verdict
+from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
 from hilrig.run.results import BusSummary, CheckResult, FrameTotals, Roles, RunMetrics, TimingSummary
@@ -301,6 +302,9 @@ class Orchestrator:
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
         checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking, attribution))
+        if sc.faults:
+            metrics.faults = fault_records(sc, plant, ctl, trace)
+            checks += fault_checks(sc, metrics.faults)
         metrics.checks = [CheckResult(**c.as_dict()) for c in checks]
         verdict = Verdict.FAIL if interrupted else run_verdict(checks)
         metrics.verdict = verdict.value

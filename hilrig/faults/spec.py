@@ -1,0 +1,221 @@
+"""Faults as a scenario writes them: timed events with a kind, a target and parameters.
+
+    faults:
+      - {kind: drop, target: Sensor, start: 3.0, duration: 0.02}
+      - {kind: bias, target: yaw_angle, start: 4.0, duration: 1.0, value: 2.0}
+
+Each kind is carried out by the node that owns what it faults (`owner`): the platform's
+frames, sensors and servo by the plant emulator, the controller's frames by the
+controller. The conductor schedules them (the FaultSchedule frame), so a node injects
+nothing it was not told to. Each fault says what the run must show (`expect`): whether
+the controller detects it, within how many periods, and how it reacts.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from firmware_model.config import StrictModel
+
+MessageTarget = Literal["Sensor", "ServoCommand"]
+SensorTarget = Literal["yaw_angle", "yaw_rate"]
+
+
+class Owner(enum.StrEnum):
+    PLANT = "plant"
+    CONTROLLER = "controller"
+
+
+class Reaction(enum.StrEnum):
+    NONE = "none"  # nothing to detect, or nothing to do: the run goes on
+    HOLD = "hold"  # the controller held its last good command, then recovered
+    FAILSAFE = "failsafe"  # the controller latched its failsafe (ramp to trim) until re-armed
+    PLATFORM_FAILSAFE = "platform_failsafe"  # the platform's watchdog latched the servo's failsafe
+
+
+class Expect(StrictModel):
+    """What the run must show for this fault; `hilrig run` checks it from the reports."""
+
+    detected: bool = Field(default=True, description="the controller sees the fault")
+    within_periods: float = Field(default=3.0, ge=0.0, description="detection bound, sample periods")
+    reaction: Reaction = Reaction.HOLD
+    max_release_step_deg: float | None = Field(
+        default=None, gt=0.0, description="bound on the command step when a held loss ends"
+    )
+    max_error_after_deg: float | None = Field(
+        default=None, gt=0.0, description="bound on the tracking error 1 s after the fault ends, to the run's end"
+    )
+
+
+class _Fault(StrictModel):
+    start: float = Field(ge=0.0, description="s after the run's start")
+    duration: float | None = Field(default=None, gt=0.0, description="s; none: to the end of the run")
+    seed: int = Field(default=0, ge=0, description="for the kinds that draw random numbers")
+    expect: Expect = Expect()
+
+    @property
+    def owner(self) -> Owner:
+        return Owner.PLANT
+
+
+class _MessageFault(_Fault):
+    target: MessageTarget
+
+    @property
+    def owner(self) -> Owner:
+        return Owner.CONTROLLER if self.target == "ServoCommand" else Owner.PLANT
+
+
+class Drop(_MessageFault):
+    """Frames are not sent, each with a probability (1: a burst)."""
+
+    kind: Literal["drop"]
+    probability: float = Field(default=1.0, gt=0.0, le=1.0)
+
+
+class Slow(_MessageFault):
+    """A slow update rate: only every n-th frame is sent."""
+
+    kind: Literal["slow"]
+    every: int = Field(default=3, ge=2, le=1000)
+
+
+class Corrupt(_MessageFault):
+    """Bits flipped after the CRC was computed: the receiver's CRC check must catch them."""
+
+    kind: Literal["corrupt"]
+    bits: int = Field(default=1, ge=1, le=8)
+
+
+class CounterFreeze(_MessageFault):
+    """The alive counter stops: every frame repeats the last counter (E2E: REPEATED)."""
+
+    kind: Literal["counter_freeze"]
+
+
+class CounterSkip(_MessageFault):
+    """The alive counter jumps by *by* at every frame (E2E: WRONGSEQUENCE past the receiver's max delta)."""
+
+    kind: Literal["counter_skip"]
+    by: int = Field(default=5, ge=2, le=14)
+
+
+class Replay(_MessageFault):
+    """An old frame, recorded *age* frames ago, is sent again in place of the fresh one."""
+
+    kind: Literal["replay"]
+    age: int = Field(default=8, ge=1, le=255)
+
+
+class Duplicate(_MessageFault):
+    """Each frame is sent twice; the copy repeats the counter and must be ignored."""
+
+    kind: Literal["duplicate"]
+
+
+class WrongDlc(_MessageFault):
+    """Frames with the wrong data length: the receiver must count them undecodable."""
+
+    kind: Literal["wrong_dlc"]
+    dlc: int = Field(default=4, ge=0, le=7)
+
+
+class _SensorFault(_Fault):
+    target: SensorTarget
+
+
+class Stuck(_SensorFault):
+    """The sensor keeps reporting the value it had when the fault began."""
+
+    kind: Literal["stuck"]
+
+
+class OutOfRange(_SensorFault):
+    """The sensor reports *value*, beyond anything the platform can do; the frame is valid."""
+
+    kind: Literal["out_of_range"]
+    value: float = 400.0
+
+
+class Garbage(_SensorFault):
+    """Uniform random values over the signal's whole range, in frames with a valid CRC."""
+
+    kind: Literal["garbage"]
+
+
+class Bias(_SensorFault):
+    """A bias step of *value* on the sensor."""
+
+    kind: Literal["bias"]
+    value: float
+
+
+class Noise(_SensorFault):
+    """A burst of Gaussian noise with standard deviation *std*."""
+
+    kind: Literal["noise"]
+    std: float = Field(gt=0.0)
+
+
+class _ServoFault(_Fault):
+    target: Literal["servo"] = "servo"
+
+
+class ServoStuck(_ServoFault):
+    """The servo stays where it was when the fault began."""
+
+    kind: Literal["servo_stuck"]
+
+
+class ServoSaturated(_ServoFault):
+    """The servo's travel is cut to *limits*."""
+
+    kind: Literal["servo_saturated"]
+    limits: tuple[float, float]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ServoSaturated:
+        if not self.limits[0] < self.limits[1]:
+            raise ValueError(f"limits must be [low, high] with low < high, got {list(self.limits)}")
+        return self
+
+
+class ServoSlowed(_ServoFault):
+    """The servo slews at no more than *rate_limit* deg/s."""
+
+    kind: Literal["servo_slowed"]
+    rate_limit: float = Field(gt=0.0)
+
+
+class ServoReversed(_ServoFault):
+    """The servo moves the wrong way about *about* (a wiring fault)."""
+
+    kind: Literal["servo_reversed"]
+    about: float = 0.0
+
+
+FaultSpec = Annotated[
+    Drop
+    | Slow
+    | Corrupt
+    | CounterFreeze
+    | CounterSkip
+    | Replay
+    | Duplicate
+    | WrongDlc
+    | Stuck
+    | OutOfRange
+    | Garbage
+    | Bias
+    | Noise
+    | ServoStuck
+    | ServoSaturated
+    | ServoSlowed
+    | ServoReversed,
+    Field(discriminator="kind"),
+]
+
+MESSAGE_KINDS = ("drop", "slow", "corrupt", "counter_freeze", "counter_skip", "replay", "duplicate", "wrong_dlc")

@@ -1,0 +1,115 @@
+"""The faults section of metrics.json, and the checks of each fault's expectation.
+
+For every fault the scenario injected: its kind and target, when it started, whether and
+when it was detected and by whom (the controller's input guard, or the platform's servo
+watchdog), the reaction, the recovery, and the worst tracking error during the fault
+and after it. Read from the owning node's injection log, the controller's guard changes,
+the platform's failsafe rows and the truth in the trace: what the nodes saw, not what
+the scenario asked for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hilrig.faults.inject import Injected, span_of
+from hilrig.faults.spec import FaultSpec, Owner, Reaction
+from hilrig.nodes.reports import ControllerReport, GuardChange, PlantReport
+from hilrig.observe.trace import Trace
+from hilrig.run.checks import Check
+from hilrig.run.results import FaultRecord
+from hilrig.scenario import Scenario
+
+#: After the fault ends, the tracking error is judged from this long on: the loop needs time to settle.
+SETTLE_S = 1.0
+
+
+def _injection(spec: FaultSpec, index: int, plant: PlantReport, ctl: ControllerReport) -> Injected | None:
+    log = plant.faults if spec.owner is Owner.PLANT else ctl.faults
+    return next((i for i in log if i.index == index), None)
+
+
+def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None:
+    sel = (t >= lo) & (t < hi) & np.isfinite(err)
+    return float(np.max(np.abs(err[sel]))) if sel.any() else None
+
+
+def fault_records(sc: Scenario, plant: PlantReport, ctl: ControllerReport, trace: Trace | None) -> list[FaultRecord]:
+    dt = sc.sample_time
+    records = []
+    for i, spec in enumerate(sc.faults):
+        first, steps = span_of(spec, dt)
+        last = None if steps is None else first + steps  # the first step after the fault
+        inj = _injection(spec, i, plant, ctl)
+        rec = FaultRecord(
+            index=i,
+            kind=spec.kind,
+            target=spec.target,
+            owner=spec.owner.value,
+            start_s=first * dt,
+            end_s=None if last is None else last * dt,
+            injected=0 if inj is None else inj.count,
+            detected=False,
+        )
+        # The guard's changes from the fault's start until it has had time to show the end.
+        horizon = None if last is None else last + round(sc.guard.hold_s / dt) + 2
+        changes = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
+        bad = next((g for g in changes if g.state != "ok"), None)
+        if bad is not None:
+            rec.detected, rec.detected_by, rec.detection_s = True, "controller", (bad.step - first) * dt
+            rec.reaction = Reaction.FAILSAFE if any(g.state == "latched" for g in changes) else Reaction.HOLD
+            back: GuardChange | None = next((g for g in changes if g.state == "ok" and g.step > bad.step), None)
+            if back is not None and last is not None:
+                rec.recovery_s = max(0.0, (back.step - last) * dt)
+                rec.release_step_deg = abs(back.command - back.held)
+        if trace is not None and len(trace["t"]):
+            t = trace["t"]
+            err = trace["true_angle"] - trace["ref_angle"]
+            end = np.inf if last is None else last * dt
+            rec.worst_error_during_deg = _worst(err, t, first * dt, end)
+            if last is not None:
+                rec.worst_error_after_deg = _worst(err, t, end + SETTLE_S, np.inf)
+            failsafe = (trace["failsafe"] > 0) & (t >= first * dt) & (t < end + sc.timing.watchdog_s + 2 * dt)
+            if failsafe.any() and not rec.detected:
+                rec.detected, rec.detected_by = True, "platform"
+                rec.detection_s = float(t[failsafe][0]) - first * dt
+                rec.reaction = Reaction.PLATFORM_FAILSAFE
+        records.append(rec)
+    return records
+
+
+def fault_checks(sc: Scenario, records: list[FaultRecord]) -> list[Check]:
+    """One check per fault: injected, detected (or not) within its bound, the reaction and recovery it expects."""
+    checks = []
+    dt = sc.sample_time
+    for rec, spec in zip(records, sc.faults, strict=True):
+        ex = spec.expect
+        name = f"fault_{rec.index}_{rec.kind}_{rec.target}"
+        problems = []
+        if rec.injected == 0:
+            problems.append(f"never injected by the {rec.owner}")
+        if rec.detected != ex.detected:
+            problems.append("detected, though it should not be" if rec.detected else "not detected")
+        bound = ex.within_periods * dt
+        if rec.detected and ex.detected and rec.detection_s is not None and rec.detection_s > bound + 1e-9:
+            problems.append(f"detected after {rec.detection_s * 1000:.0f} ms (bound {bound * 1000:.0f} ms)")
+        if rec.reaction is not ex.reaction:
+            problems.append(f"reaction {rec.reaction.value} (expected {ex.reaction.value})")
+        if ex.max_release_step_deg is not None:
+            if rec.release_step_deg is None:
+                problems.append("no release seen")
+            elif rec.release_step_deg > ex.max_release_step_deg:
+                problems.append(f"release step {rec.release_step_deg:.4f} deg (bound {ex.max_release_step_deg:g})")
+        if ex.max_error_after_deg is not None:
+            w = rec.worst_error_after_deg
+            if w is None or w > ex.max_error_after_deg:
+                problems.append(f"worst error after {w} deg (bound {ex.max_error_after_deg:g})")
+        detail = (
+            f"{rec.kind} on {rec.target} at {rec.start_s:g} s: injected {rec.injected}x,"
+            f" {'detected by the ' + str(rec.detected_by) if rec.detected else 'not detected'}"
+            + (f" after {rec.detection_s * 1000:.0f} ms" if rec.detection_s is not None else "")
+            + f", reaction {rec.reaction.value}"
+            + (f", release step {rec.release_step_deg:.4f} deg" if rec.release_step_deg is not None else "")
+        )
+        checks.append(Check.of(name, not problems, detail + "".join(f"; {p}" for p in problems)))
+    return checks

@@ -1,0 +1,148 @@
+"""Faults: the loss rule, the injectors, and one fault carried through the real rig.
+
+The fault matrix (tools/fault_matrix.py, docs/faults.md) runs every scenario of
+configs/scenarios/faults/ through the rig; its staleness test is the full check.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from firmware_model.failsafe import FailsafeConfig, InputGuard, LossLatch, LossState
+from hilrig.faults.inject import FaultBook, FrameFaults
+from hilrig.faults.spec import Owner
+from hilrig.offline.simulation import simulate
+from hilrig.protocol import Codec
+from hilrig.protocol.vocabulary import ControllerTelemetryGuard
+from hilrig.scenario import build_controller, load_scenario
+
+
+def test_the_loss_rule_holds_up_to_its_time_then_latches_until_rearmed():
+    r = LossLatch(0.03)
+    assert r.state(0.0) is LossState.LATCHED, "never armed: latched"
+    r.rearm(0.0)
+    assert r.feed(0.01) is LossState.OK
+    assert r.state(0.02) is LossState.HOLD
+    assert r.state(0.04) is LossState.HOLD, "30 ms after the last good input: still held"
+    assert r.state(0.0401) is LossState.LATCHED
+    assert r.feed(0.05) is LossState.LATCHED, "good input does not release a latch"
+    r.rearm(1.0)
+    assert r.feed(1.01) is LossState.OK
+
+
+def test_the_guard_states_are_the_dbcs():
+    assert {s.name: int(s) for s in LossState} == {s.name: int(s) for s in ControllerTelemetryGuard}
+
+
+def _guard() -> InputGuard:
+    sc = load_scenario("paper_fig4")
+    g = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03, ramp_rate_deg_s=20.0))
+    g.rearm()
+    return g
+
+
+def test_a_short_loss_is_held_with_the_law_frozen_and_released_without_a_bump():
+    g = _guard()
+    ref = (10.0, 0.0)
+    for _ in range(50):
+        u = g.step((5.0, 0.0), ref)
+    ppd = g.ctl.internals["ppd"]
+    held = [g.step(None, ref) for _ in range(3)]
+    assert held == [u] * 3, "the last good command is held"
+    assert g.state is LossState.HOLD
+    assert g.ctl.internals["ppd"] == ppd, "the adaptive state is frozen while the input is bad"
+    released = g.step((5.0, 0.0), ref)
+    assert g.state is LossState.OK
+    assert abs(released - u) < 0.5, "release: one ordinary step of the law from the held command"
+
+
+def test_a_long_loss_ramps_to_trim_and_stays_latched_until_rearmed():
+    g = _guard()
+    ref = (10.0, 0.0)
+    for _ in range(50):
+        g.step((5.0, 0.0), ref)
+    u0 = g.u
+    out = [g.step(None, ref) for _ in range(40)]
+    assert g.state is LossState.LATCHED
+    steps = [abs(b - a) for a, b in zip([u0, *out], out, strict=False)]
+    assert max(steps) <= 20.0 * g.dt + 1e-12, "the ramp to trim is rate-limited"
+    assert out[-1] == pytest.approx(g.trim), "it reaches trim"
+    assert g.step((5.0, 0.0), ref) == pytest.approx(g.trim), "good samples do not release the latch"
+    g.rearm()
+    assert g.state is LossState.OK
+
+
+def test_an_implausible_sample_is_not_fed_to_the_law():
+    g = _guard()
+    for _ in range(10):
+        u = g.step((5.0, 0.0), (10.0, 0.0))
+    assert g.step((5.0, 400.0), (10.0, 0.0)) == u
+    assert g.step((math.nan, 0.0), (10.0, 0.0)) == u
+    assert g.bad_samples == 2
+    assert [e.cause.value for e in g.events if e.cause] == ["implausible"]
+
+
+@pytest.mark.parametrize(
+    ("fault", "intact", "status"),
+    [
+        ({"kind": "drop"}, False, None),
+        ({"kind": "corrupt"}, False, "WRONGCRC"),
+        ({"kind": "counter_freeze"}, False, "REPEATED"),
+        ({"kind": "counter_skip", "by": 5}, False, "WRONGSEQUENCE"),
+        ({"kind": "replay", "age": 8}, False, "WRONGSEQUENCE"),
+        ({"kind": "duplicate"}, True, "REPEATED"),
+        ({"kind": "wrong_dlc", "dlc": 4}, False, "undecodable"),
+    ],
+)
+def test_each_frame_fault_breaks_the_frame_as_the_receivers_e2e_check_sees_it(fault, intact, status):
+    """The injected frame goes through a real codec on each side, as on the bus."""
+    sc = load_scenario("paper_fig4", {"faults": [{**fault, "target": "Sensor", "start": 0.1, "duration": 0.01}]})
+    book = FaultBook(Owner.PLANT, sc.faults)
+    book.schedule_all(sc.sample_time)
+    tx, rx = Codec(), Codec()
+    faults = FrameFaults(book, tx)
+    seen = []
+    for k in range(12):
+        msg = tx.encode("Sensor", {"Status": 0, "Step": k, "YawAngle": 1.0, "YawRate": 0.0})
+        out = faults.outgoing(k, "Sensor", msg)
+        if k == 10:
+            assert out.intact is intact
+            for m in out.frames:
+                try:
+                    seen.append(rx.decode(m).status.value)
+                except Exception:
+                    seen.append("undecodable")
+        else:
+            assert out.intact
+            for m in out.frames:
+                rx.decode(m)
+    assert book.injected[0].count == 1 and book.injected[0].first_step == 10
+    if status is None:
+        assert seen == []
+    else:
+        assert seen[-1] == status
+
+
+def test_sensor_and_servo_faults_act_offline_as_on_the_rig():
+    """hilrig sim injects the same faults: a reversed servo costs tracking, a short drop does not."""
+    base = load_scenario("faults/servo_reversed")
+    nominal = simulate(base.model_copy(update={"faults": []}), build_controller(base))
+    faulted = simulate(base, build_controller(base))
+    sel = (nominal["t"] >= 3.0) & (nominal["t"] < 3.5)
+    err = lambda tr: abs(tr["true_angle"][sel] - tr["ref_angle"][sel]).max()  # noqa: E731
+    assert err(faulted) > 3 * err(nominal)
+
+
+def test_a_fault_scenario_names_a_bad_key_and_a_start_past_the_end():
+    from firmware_model import ConfigError
+
+    with pytest.raises(ConfigError, match="faults"):
+        load_scenario("paper_fig4", {"faults": [{"kind": "drop", "target": "Sensor", "start": 1, "bogus": 2}]})
+    with pytest.raises(ConfigError, match="after the run's end"):
+        load_scenario(
+            "paper_fig4", {"duration": 5.0, "faults": [{"kind": "bias", "target": "yaw_angle", "start": 9, "value": 1}]}
+        )
+    with pytest.raises(ConfigError, match=r"timing\.watchdog_s"):
+        load_scenario("paper_fig4", {"failsafe": {"hold_s": 0.1}})

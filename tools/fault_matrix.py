@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""Write docs/faults.md, the fault matrix, from real rig runs of configs/scenarios/faults/.
+
+    .venv/bin/python tools/fault_matrix.py [--check] [--keep DIR]
+
+Each scenario runs through `hilrig run --mode lockstep` (processes on a bus of their
+own, the conductor scheduling the fault, the owning node injecting it) and the table is
+read from each run's metrics.json `faults` section. Lockstep is deterministic, so the
+table is too: with --check it writes nothing and exits 1 when docs/faults.md is not what
+the runs give now, or when a run did not pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "faults.md"
+SCENARIOS = ROOT / "hilrig" / "configs" / "scenarios" / "faults"
+
+HEAD = """# Fault matrix
+
+Written by `tools/fault_matrix.py` from real lockstep runs of `configs/scenarios/faults/`
+(one fault each, at t = 3 s of a 6 s run of the paper's plant at 100 Hz); a test fails
+when it is stale. Each fault is scheduled by the conductor and injected by the node that
+owns what it faults. Times are from the fault's start (detection) or end (recovery); the
+errors are |true yaw - reference|, during the fault and from 1 s after its end.
+
+The controller's rule (firmware_model/failsafe.py), the same as the platform's watchdog:
+a loss of up to 30 ms (the watchdog time) is held, the law frozen, and released without a
+bump; a longer loss latches the failsafe, a ramp to trim at 20 deg/s, until re-armed.
+
+"""
+COLUMNS = (
+    "scenario",
+    "fault",
+    "target",
+    "injected by",
+    "detected by",
+    "detection, ms",
+    "reaction",
+    "recovery, ms",
+    "release step, deg",
+    "worst error during, deg",
+    "worst error after, deg",
+    "run",
+)
+HEAD += "| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n"
+
+TAIL = """
+**What is not detected, and why.** A stuck, biased or noisy sensor whose values stay
+plausible is invisible to a controller with one sensor per axis: the table shows what it
+costs. A frame duplicated with its counter repeated is ignored by E2E, so there is nothing
+to react to. A short loss of commands is held by the platform's watchdog without a
+failsafe; a loss past 30 ms latches it (`command_drop_long`).
+
+**What needs a real bus.** vcan and udp_multicast have no bitrate and no arbitration: a
+babbling node or a bus-load step costs nothing there, and error frames and bus-off are
+states only a real adapter has. Those faults are not in this matrix.
+"""
+
+
+def _cell(v: object, spec: str = ".1f", scale: float = 1.0) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return format(v * scale, spec)
+    return str(v)
+
+
+def run_all(keep: Path) -> tuple[list[str], list[str]]:
+    rows, failures = [], []
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        out = keep / path.stem
+        r = subprocess.run(
+            [sys.executable, "-m", "hilrig", "run", str(path), "--mode", "lockstep", "--out", str(out)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        metrics = out / "metrics.json"
+        if not metrics.exists():
+            failures.append(f"{path.stem}: no metrics.json (exit {r.returncode}): {r.stderr[-400:]}")
+            continue
+        m = json.loads(metrics.read_text())
+        if r.returncode != 0:
+            failures.append(f"{path.stem}: exit {r.returncode}: {'; '.join(m.get('verdict_reasons', []))}")
+        for f in m["faults"]:
+            rows.append(
+                "| "
+                + " | ".join(
+                    [
+                        f"`{path.stem}`",
+                        f["kind"],
+                        f["target"],
+                        f["owner"],
+                        _cell(f["detected_by"]) if f["detected"] else "not detected",
+                        _cell(f["detection_s"], ".0f", 1000),
+                        f["reaction"],
+                        _cell(f["recovery_s"], ".0f", 1000),
+                        _cell(f["release_step_deg"], ".4f"),
+                        _cell(f["worst_error_during_deg"], ".3f"),
+                        _cell(f["worst_error_after_deg"], ".3f"),
+                        m["verdict"],
+                    ]
+                )
+                + " |"
+            )
+    return rows, failures
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--keep", type=Path, help="keep the run directories here")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows, failures = run_all(args.keep or Path(tmp))
+    text = HEAD + "\n".join(rows) + "\n" + TAIL
+    for f in failures:
+        print(f"fault run failed: {f}", file=sys.stderr)
+    if args.check:
+        if not OUT.exists() or OUT.read_text() != text:
+            print(f"{OUT} is stale: run tools/fault_matrix.py", file=sys.stderr)
+            return 1
+        return 1 if failures else 0
+    OUT.write_text(text)
+    print(f"wrote {OUT} ({len(rows)} faults)")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
