@@ -37,7 +37,7 @@ from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outc
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.e2e import E2EStatus
-from hilrig.protocol.steps import StepClock, nearest
+from hilrig.protocol.steps import STEP_MODULO, StepClock, nearest
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
     MessageId,
@@ -181,8 +181,17 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 if self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
                     self._missed((self._last_step + 1) & 0xFF)
             elif self.arming.armed:
+                raw = int(f["Step"])
+                last = self._last_step
+                if last is not None and not 0 < (raw - last) % STEP_MODULO <= STEP_MODULO // 2:
+                    # Not newer than the sample last taken: a replayed or delayed frame.
+                    # E2E alone passes a replayed run of consecutive counters; the step does not.
+                    self.port.health.stale += 1
+                    if self.mode == RunControlMode.LOCKSTEP:
+                        self._missed((last + 1) & 0xFF)
+                    return None
                 self.sensors += 1
-                self.sample(int(f["Step"]), (f["YawAngle"], f["YawRate"]))
+                self.sample(raw, (f["YawAngle"], f["YawRate"]))
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -229,6 +238,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             return
         self.mode = mode
         self.guard.rearm()
+        self._last_step = None
         self.run_steps = StepClock()
         self.run_origin = 0
         self.hb.state = HeartbeatState.OPERATIONAL
