@@ -117,17 +117,28 @@ def test_the_emulator_streams_from_start_up_with_its_servo_in_failsafe_when_no_o
     assert report["failsafe_steps"] >= 20 and report["deadline_misses"] == 0, "no run: nothing to miss"
 
 
-def test_killing_the_plant_is_detected_by_the_controller_within_three_periods(tmp_path, udp_bus, nodes):
+def test_killing_the_plant_is_detected_by_the_controller_within_three_periods_and_latches_its_failsafe(
+    tmp_path, udp_bus, nodes
+):
     rig = start_rig(nodes)
     wait_for_frame(udp_bus, "ServoCommand")
     rig["plant"].send_signal(signal.SIGKILL)
-    _, err = rig["controller"].communicate(timeout=30)
+    out, err = rig["controller"].communicate(timeout=30)
+    # The controller does not end the run: it runs on in failsafe, and the conductor, which
+    # owns the verdict, ends it; the controller then says the platform was lost.
     assert rig["controller"].returncode == 3, err
-    m = re.search(r"plant lost: no sensor frame for (\d+) ms", err)
-    assert m, err
-    gap = int(m.group(1))
-    # Declared at 3 missed periods; the remainder is the poll step (a quarter period) and wake-up.
-    assert 3 * PERIOD_MS <= gap <= 4 * PERIOD_MS, err
+    assert rig["conductor"].wait(timeout=30) == 3
+    report = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert report["outcome"] == "plant_lost"
+    missing = [g for g in report["guard"] if g["cause"] == "missing"]
+    assert missing and missing[0]["state"] == "hold", report["guard"]
+    # Detected at the first period with no sample: half a period after it was due.
+    assert missing[0]["silence_ms"] <= 3 * PERIOD_MS, report["guard"]
+    assert any(g["state"] == "latched" for g in report["guard"]), "past the 30 ms hold, the failsafe latches"
+    m = re.search(r"plant lost: no sensor frame for (\d+) ms; failsafe latched", out)
+    assert m, out
+    # The hold is the 30 ms watchdog time; it latches at the next period, seen half a period late.
+    assert 3 * PERIOD_MS < int(m.group(1)) <= 6 * PERIOD_MS, out
 
 
 def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_every_node(tmp_path, udp_bus, nodes):

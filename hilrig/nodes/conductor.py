@@ -268,7 +268,9 @@ class ConductorNode(ReportingNode[ConductorReport]):
         while True:
             f = self._recv(self.platform.timeout)
             t = now()
-            if f is None:
+            # The platform is judged by its sensor frames only: a controller in failsafe goes
+            # on commanding at its own rate when the platform has gone silent.
+            if f is None or (f.name != "Sensor" and self.platform.lost(t)):
                 self.outcome = Outcome.PLANT_LOST
                 raise PeerLostError(
                     f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"

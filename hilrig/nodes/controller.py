@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from firmware_model import Controller
-from firmware_model.failsafe import InputGuard
+from firmware_model.failsafe import InputGuard, LossState
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
 from hilrig.faults.inject import FaultBook, FrameFaults
@@ -25,6 +25,7 @@ from hilrig.faults.spec import Owner
 from hilrig.nodes.common import (
     EXIT_ESTOP,
     EXIT_OK,
+    EXIT_PEER_LOST,
     Heartbeat,
     HeartbeatState,
     ReportingNode,
@@ -112,6 +113,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.frame_faults = FrameFaults(self.faults, self.codec)
         self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
         self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
+        self._start_raw: int | None = None
         self.refs = ReferenceBook()
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
@@ -126,6 +128,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._pending: tuple[int, tuple[float, float] | None] | None = None
         self._pending_at = 0.0
         self._last_step: int | None = None  # the 8-bit step of the last sample period taken
+        #: Real time: when the next sensor frame is expected (None until the first one).
+        self._expected: float | None = None
+        #: Real time: the silence, ms, at which a loss of sensor frames latched the failsafe.
+        self.plant_lost_at: float | None = None
 
     def close(self) -> None:
         self.hb.stop()
@@ -149,16 +155,22 @@ class ControllerNode(ReportingNode[ControllerReport]):
             t = now()
             self.hb.poll(t)
             timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
-            if self.mode == RunControlMode.REALTIME and self.plant.last is not None:
-                # Sleep until shortly before the next sensor frame is due, then poll for it.
-                to_spin = self.plant.last + self.sc.sample_time - tm.spin_s - t
-                timeout = min(timeout, to_spin) if to_spin > 0 else 0.0
+            expected = self._expected
+            if self.mode == RunControlMode.REALTIME and expected is not None:
+                # Sleep until shortly before the next sensor frame is due, then poll for it;
+                # half a period after it was due, the period is taken with no sample.
+                dt = self.sc.sample_time
+                to_spin = expected - tm.spin_s - t
+                timeout = min(timeout, to_spin) if to_spin > 0 else min(timeout, max(expected + 0.5 * dt - t, 0.0))
             f = self.port.recv(timeout)
             if f is None:
                 # Checked only when nothing is queued: if this process stalled, the frames
                 # that arrived meanwhile are read first and the plant is not blamed.
                 t = now()
-                if self.arming.armed and self._expects_sensors() and self.plant.lost(t):
+                if self.mode == RunControlMode.REALTIME:
+                    if expected is not None and self.arming.armed and t >= expected + 0.5 * self.sc.sample_time:
+                        self._missed_realtime(t)
+                elif self.arming.armed and self._expects_sensors() and self.plant.lost(t):
                     self.outcome = Outcome.PLANT_LOST
                     raise PeerLostError(f"plant lost: no sensor frame for {self.plant.silence(t) * 1000:.0f} ms")
                 if self.arming.armed and self.plant.last is None and t - start > tm.startup_timeout_s:
@@ -212,11 +224,17 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self.arm("conductor", RunControlMode(int(f["Mode"])))
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
             elif cmd == RunControlCommand.START and self.mode == RunControlMode.REALTIME:
-                self.run_origin = nearest(int(f["Arg"]), max(self.run_steps.current, 0))
+                # The platform step of the run's step 0 (mod 256): placed on this node's count
+                # at its next step, when that count is surely running.
+                self._start_raw = int(f["Arg"])
             elif cmd == RunControlCommand.DISARM:
                 self.disarm("conductor")
             elif cmd == RunControlCommand.STOP:
                 self.disarm("conductor (end of run)")
+                silent = self.plant.silence(now()) > self.sc.guard.hold_s
+                if self.plant_lost_at is not None and self.guard.state is LossState.LATCHED and silent:
+                    self.outcome = Outcome.PLANT_LOST  # the run ended with the platform silent
+                    return EXIT_PEER_LOST
                 self.outcome = Outcome.COMPLETED
                 return EXIT_OK
         elif name == "OperatorControl":
@@ -238,9 +256,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
             return
         self.mode = mode
         self.guard.rearm()
-        self._last_step = None
+        self._last_step = self._expected = self.plant_lost_at = None
         self.run_steps = StepClock()
         self.run_origin = 0
+        self._start_raw = None
         self.hb.state = HeartbeatState.OPERATIONAL
         self.plant.last = None
         if mode == RunControlMode.REALTIME:
@@ -258,6 +277,22 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """In lockstep, after the steps it was armed for, the platform holds: silence is no loss."""
         return self.steps_armed is None or self.sensors < self.steps_armed
 
+    def _missed_realtime(self, t: float) -> None:
+        """Real time: the sample due half a period ago has not come; the period is run without it.
+
+        The controller keeps its own rate, as an ECU's timer does: it holds the last good
+        command through a short loss and ramps to trim once the loss latches its failsafe.
+        It does not end the run: whether the platform is lost is the conductor's verdict.
+        """
+        assert self._last_step is not None and self._expected is not None
+        latched_before = self.guard.state is LossState.LATCHED
+        self._expected += self.sc.sample_time
+        self.step((self._last_step + 1) & 0xFF, None, received=t)
+        if self.guard.state is LossState.LATCHED and not latched_before:
+            silence = self.plant.silence(t) * 1000
+            self.plant_lost_at = silence
+            print(f"hilrig controller: plant lost: no sensor frame for {silence:.0f} ms; failsafe latched", flush=True)
+
     def _missed(self, step: int) -> None:
         """Lockstep: the cycle of *step* had no usable sample; run it once, however often that is said."""
         if step == self._last_step or (self._pending is not None and self._pending[0] == step):
@@ -271,6 +306,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self.plant.last is not None:
             self.interval.add(t_rx - self.plant.last)
         self.plant.heard(t_rx)
+        self._expected = t_rx + self.sc.sample_time
         self.step(step, sample, received=t_rx)
 
     def step(self, step: int, sample: tuple[float, float] | None, received: float) -> None:
@@ -287,14 +323,24 @@ class ControllerNode(ReportingNode[ControllerReport]):
             return  # no reference at all yet: nothing to track
         if self.slow_s:
             time.sleep(self.slow_s)  # fault injection: an artificially slow controller
-        j = self.run_steps.advance(step) - self.run_origin
+        k = self.run_steps.advance(step)
+        if self._start_raw is not None:
+            self.run_origin, self._start_raw = nearest(self._start_raw, k), None
+        j = k - self.run_origin
         guard = self.guard
         changes = len(guard.events)
         u = guard.step(sample, ref)
         if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
             e = guard.events[-1]
             cause = e.cause.value if e.cause is not None else None
-            change = GuardChange(step=j, state=e.state.name.lower(), cause=cause, command=e.command, held=e.held)
+            change = GuardChange(
+                step=j,
+                state=e.state.name.lower(),
+                cause=cause,
+                command=e.command,
+                held=e.held,
+                silence_ms=self.plant.silence(t_rx) * 1000,
+            )
             self.report.guard.append(change)
         port = self.port
         msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})

@@ -120,6 +120,7 @@ class GuardChange(BaseModel):
     cause: str | None  # missing, implausible; None on recovery
     command: float
     held: float
+    silence_ms: float = 0.0  # since the last good sensor frame was read
 
 
 class PlantReport(NodeReport):

@@ -56,7 +56,10 @@ def fault_records(sc: Scenario, plant: PlantReport, ctl: ControllerReport, trace
         changes = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
         bad = next((g for g in changes if g.state != "ok"), None)
         if bad is not None:
-            rec.detected, rec.detected_by, rec.detection_s = True, "controller", (bad.step - first) * dt
+            # In steps, plus, in real time, how long after it was due the missing sample was
+            # given up on (half a period by the controller's timer; 0 in lockstep).
+            late = max(0.0, bad.silence_ms / 1000 - dt) if bad.cause == "missing" else 0.0
+            rec.detected, rec.detected_by, rec.detection_s = True, "controller", (bad.step - first) * dt + late
             rec.reaction = Reaction.FAILSAFE if any(g.state == "latched" for g in changes) else Reaction.HOLD
             back: GuardChange | None = next((g for g in changes if g.state == "ok" and g.step > bad.step), None)
             if back is not None and last is not None:
