@@ -25,6 +25,24 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
+def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """*data* with *overrides* set over it; a dotted key ("plant.k3") sets a nested one.
+
+    The mapping on the way down is copied, never changed in place; a key that does not
+    exist is set anyway, so that validation names it.
+    """
+    out = dict(data)
+    for key, value in overrides.items():
+        *parents, leaf = key.split(".")
+        node = out
+        for part in parents:
+            child = node.get(part)
+            node[part] = dict(child) if isinstance(child, Mapping) else {}
+            node = node[part]
+        node[leaf] = value
+    return out
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML mapping from *path*, with a clear error for a missing or bad file."""
     p = Path(path)

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from firmware_model.config import load_yaml, validate
+from firmware_model.config import apply_overrides, load_yaml, validate
 from firmware_model.controller import Controller
 from firmware_model.errors import ConfigError
 
@@ -36,8 +36,8 @@ def controller_class(name: str) -> type[Controller]:
 def load_controller(config: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | None = None) -> Controller:
     """Build a controller from a YAML file path or a mapping with a ``type`` key.
 
-    *overrides* are merged over the top-level keys first (for example a scenario's
-    ``sample_time``).
+    *overrides* are set over the keys first (for example a scenario's ``sample_time``);
+    a dotted key sets a nested one (``output.c``).
     """
     source: str | Path | None = None
     if isinstance(config, (str, Path)):
@@ -48,7 +48,7 @@ def load_controller(config: str | Path | Mapping[str, Any], overrides: Mapping[s
     else:
         raise ConfigError(f"load_controller takes a path or a mapping, got {type(config).__name__}")
     if overrides:
-        data.update(overrides)
+        data = apply_overrides(data, overrides)
     where = f"{source}: " if source is not None else ""
     if "type" not in data:
         raise ConfigError(f"{where}missing required key 'type'; known types: {', '.join(sorted(CONTROLLERS))}")

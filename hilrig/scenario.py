@@ -8,7 +8,7 @@ from typing import Any
 from pydantic import Field, model_validator
 
 from firmware_model import ConfigError, Controller, load_controller
-from firmware_model.config import StrictModel, load_yaml, validate
+from firmware_model.config import StrictModel, apply_overrides, load_yaml, validate
 from firmware_model.failsafe import FailsafeConfig
 from hilrig.faults.spec import FaultSpec
 from hilrig.model.disturbance import DisturbanceComponent
@@ -103,7 +103,7 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     data = load_yaml(path)
     data.setdefault("base_dir", str(Path(path).resolve().parent))
     if overrides:
-        data.update(overrides)
+        data = apply_overrides(data, overrides)  # a dotted key sets a nested one: "plant.k3"
     return validate(Scenario, data, path)
 
 

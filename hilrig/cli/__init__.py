@@ -13,6 +13,7 @@ from hilrig.nodes.common import EXIT_CONFIG, EXIT_INTERRUPTED, EXIT_PEER_LOST
 #: Subcommand name -> module; each module has `register(subparsers)` and `run(args) -> int`.
 SUBCOMMANDS: dict[str, str] = {
     "sim": "hilrig.cli.sim",
+    "campaign": "hilrig.cli.campaign",
     "run": "hilrig.cli.run",
     "plant": "hilrig.cli.plant",
     "controller": "hilrig.cli.controller",

@@ -1,0 +1,1 @@
+"""Campaigns: many offline runs of one scenario, over controllers and drawn or gridded inputs."""
