@@ -81,6 +81,16 @@ def test_the_table_is_the_same_on_one_worker_or_two_and_a_campaign_resumes(tmp_p
     assert _rows(again.table) == rows
 
 
+def test_dask_gives_the_same_table_as_the_local_pool(tmp_path):
+    """A real Dask LocalCluster of two worker processes (distributed, from hilrig[cluster])."""
+    c = _campaign(tmp_path)
+    local = run_campaign(c, tmp_path / "local", workers=2)
+    dashboards = []
+    dask = run_campaign(c, tmp_path / "dask", workers=2, scheduler="local", on_cluster=dashboards.append)
+    assert _rows(dask.table) == _rows(local.table)
+    assert dashboards and dashboards[0].startswith("http")
+
+
 def test_a_failed_case_is_a_row_with_its_error_not_a_dead_campaign(tmp_path):
     c = _campaign(tmp_path, vary={"scenario.sample_time": {"dist": "choice", "values": [0.01, -1.0]}})
     r = run_campaign(c, tmp_path / "out", workers=1)

@@ -23,7 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hilrig.campaign.spec import Campaign, Case, expand
-from hilrig.errors import HilrigError
+from hilrig.errors import ConfigError, HilrigError
 from hilrig.run.provenance import code_version, sha256
 from hilrig.scenario import resolve_controller_path, resolve_scenario_path
 
@@ -112,7 +112,15 @@ def run_campaign(
     out: Path,
     workers: int = 1,
     progress: Callable[[int, int, float], None] | None = None,
+    scheduler: str | None = None,
+    on_cluster: Callable[[str], None] | None = None,
 ) -> CampaignResult:
+    """Run *c*'s cases not yet in *out*: on *workers* local processes, or on Dask.
+
+    *scheduler*: None for the local pool; "local" for an in-process Dask LocalCluster of
+    *workers* processes; or a scheduler's address (tcp://HOST:8786), whose workers must
+    have hilrig installed. *on_cluster* is told the Dask dashboard's address.
+    """
     parts = out / "parts"
     parts.mkdir(parents=True, exist_ok=True)
     fp = fingerprint(c)
@@ -122,7 +130,8 @@ def run_campaign(
     todo = [j for j in jobs if not (parts / f"{j.key}.parquet").exists()]
     t0 = time.perf_counter()
     done = len(jobs) - len(todo)
-    for row in _execute(todo, workers):
+    rows = _execute(todo, workers) if scheduler is None else _execute_dask(todo, workers, scheduler, on_cluster)
+    for row in rows:
         _write_part(parts, row)
         done += 1
         if progress is not None:
@@ -141,6 +150,37 @@ def _execute(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for fut in as_completed([pool.submit(run_job, j) for j in jobs]):
             yield fut.result()
+
+
+def _execute_dask(
+    jobs: list[Job], workers: int, scheduler: str, on_cluster: Callable[[str], None] | None
+) -> Iterable[dict[str, Any]]:
+    try:
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise ConfigError(
+            "--scheduler needs Dask distributed, which is not installed: pip install 'hilrig[cluster]'"
+        ) from None
+    cluster = None
+    try:
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout="10s")
+    except OSError as exc:
+        raise ConfigError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
+    try:
+        if on_cluster is not None:
+            on_cluster(str(client.dashboard_link))
+        futures = client.map(run_job, jobs, pure=False)
+        for fut in dask_completed(futures):
+            yield fut.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def gather(parts: Path, keys: list[str]) -> pa.Table:

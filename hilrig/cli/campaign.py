@@ -12,6 +12,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("campaign", help="campaign YAML")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", help="campaign directory (default: runs/campaign-<name>)")
+    p.add_argument(
+        "--scheduler",
+        help="run on Dask: 'local' (a LocalCluster of --workers processes) or a scheduler address, tcp://HOST:8786"
+        " (needs hilrig[cluster])",
+    )
     p.set_defaults(func=run)
 
 
@@ -34,7 +39,10 @@ def run(args: argparse.Namespace) -> int:
         eta = (total - done) / rate if rate > 0 else float("nan")
         print(f"hilrig campaign: {done}/{total} cases, {rate:.1f}/s, ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
-    r = run_campaign(c, out, args.workers, progress)
+    def on_cluster(dashboard: str) -> None:
+        print(f"hilrig campaign: Dask dashboard at {dashboard}", file=sys.stderr, flush=True)
+
+    r = run_campaign(c, out, args.workers, progress, scheduler=args.scheduler, on_cluster=on_cluster)
     print(
         f"hilrig campaign: {c.name}: {r.cases} cases ({r.ran} run, {r.resumed} already done), {r.failed} failed;"
         f" table {r.table}"
