@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -106,3 +107,19 @@ def test_a_bad_campaign_names_the_key(tmp_path):
         _campaign(tmp_path, vary={"plant.k3": {"dist": "choice", "values": [1.0]}})
     with pytest.raises(ConfigError, match="a grid needs"):
         _campaign(tmp_path, vary={"scenario.plant.k3": {"dist": "uniform", "low": 1.0, "high": 2.0}})
+
+
+def test_the_campaign_report_gives_each_controllers_distribution_worst_cases_and_failures(tmp_path):
+    from hilrig.campaign.report import write_campaign_report
+
+    c = _campaign(tmp_path, vary={"scenario.plant.k3": {"dist": "choice", "values": [55.0, 63.09, -1.0e9]}})
+    r = run_campaign(c, tmp_path / "c", workers=1)
+    rows = json.loads(_rows(r.table))
+    path = write_campaign_report(tmp_path / "c", tmp_path / "report")
+    text = path.read_text()
+    for ctl in ("enhanced_mfac", "pid"):
+        errors = sorted(x["rmse_deg"] for x in rows if x["controller"] == ctl and x["error"] is None)
+        assert f"| {ctl} | {len(errors)} | {float(np.median(errors)):.4f} |" in text, text
+        worst = max(errors)
+        assert f"{worst:.4f} |" in text, "the worst case is listed"
+    assert (tmp_path / "report" / "distribution.png").stat().st_size > 1000
