@@ -41,6 +41,17 @@ class Uniform(StrictModel):
         return float(rng.uniform(self.low, self.high))
 
 
+class LogUniform(StrictModel):
+    """Uniform in log(x): a positive gain searched over decades."""
+
+    dist: Literal["loguniform"]
+    low: float = Field(gt=0.0)
+    high: float = Field(gt=0.0)
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(np.exp(rng.uniform(np.log(self.low), np.log(self.high))))
+
+
 class Normal(StrictModel):
     dist: Literal["normal"]
     mean: float
@@ -80,7 +91,7 @@ class Choice(StrictModel):
         return self.values[int(rng.integers(len(self.values)))]
 
 
-Dimension = Annotated[Uniform | Normal | LogNormal | IntRange | Choice, Field(discriminator="dist")]
+Dimension = Annotated[Uniform | LogUniform | Normal | LogNormal | IntRange | Choice, Field(discriminator="dist")]
 
 
 class Campaign(StrictModel):

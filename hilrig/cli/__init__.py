@@ -14,6 +14,7 @@ from hilrig.nodes.common import EXIT_CONFIG, EXIT_INTERRUPTED, EXIT_PEER_LOST
 SUBCOMMANDS: dict[str, str] = {
     "sim": "hilrig.cli.sim",
     "campaign": "hilrig.cli.campaign",
+    "tune": "hilrig.cli.tune",
     "run": "hilrig.cli.run",
     "plant": "hilrig.cli.plant",
     "controller": "hilrig.cli.controller",
