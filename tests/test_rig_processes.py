@@ -176,7 +176,7 @@ def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bu
     assert processes_in_group(run.pid) == [], "a node outlived hilrig run"
     m = json.loads((out / "metrics.json").read_text())
     assert m["interrupted"] is True and m["passed"] is False
-    assert m["timing"]["cycles"] > 0
+    assert m["timing"]["cycles"] > 0, err
     frames = list(can.LogReader(str(out / "frames.log")))
     assert len(frames) > 0, "the frame log was flushed"
     assert (out / "trace.csv").exists()

@@ -13,6 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="frame log; the suffix picks the format (.log, .asc, .blf)")
     add_bus_args(p)
     p.add_argument("--forever", action="store_true", help="do not stop at the plant's end-of-run frame")
+    p.add_argument("--append", action="store_true", help="add to an existing log instead of replacing it")
     add_background_arg(p)
     p.set_defaults(func=run)
 
@@ -23,4 +24,10 @@ def run(args: argparse.Namespace) -> int:
 
     install_signal_handlers()
     batch_s = apply_background(args)
-    return run_logger(resolve_bus(args).config, Path(args.file), stop_on_rig_stop=not args.forever, batch_s=batch_s)
+    return run_logger(
+        resolve_bus(args).config,
+        Path(args.file),
+        stop_on_rig_stop=not args.forever,
+        batch_s=batch_s,
+        append=args.append,
+    )

@@ -34,10 +34,19 @@ class Interrupted(KeyboardInterrupt):
 
 def install_signal_handlers() -> None:
     def handler(signum: int, frame: FrameType | None) -> None:
+        # The first one stops the node; a second (a Ctrl-C reaches the whole group, and the
+        # supervisor's SIGTERM follows) must not cut its flush and report short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise Interrupted(signal.Signals(signum).name)
 
     signal.signal(signal.SIGTERM, handler)
     signal.signal(signal.SIGINT, handler)
+
+
+#: Signals with which `hilrig run` tells the conductor that a node's process died: it sees
+#: the exit at once, where the conductor would need its silence timeout to be sure.
+PEER_DIED_SIGNALS = {"plant": signal.SIGUSR1, "controller": signal.SIGUSR2}
 
 
 def announce_ready(name: str) -> None:
@@ -83,6 +92,10 @@ def run_node(node: Node, name: str) -> int:
         node.outcome = Outcome.INTERRUPTED
         raise
     finally:
+        # A second signal (a Ctrl-C reaches the whole group, then the supervisor's SIGTERM
+        # follows) must not cut the report and the flush short: closing takes milliseconds.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         node.close()
 
 

@@ -21,6 +21,7 @@ conductor ends the run. The emulator's own watchdog has already put the servo in
 from __future__ import annotations
 
 import math
+import signal
 from pathlib import Path
 
 import can
@@ -33,6 +34,7 @@ from hilrig.nodes.common import (
     EXIT_ESTOP,
     EXIT_OK,
     MODES,
+    PEER_DIED_SIGNALS,
     HeartbeatState,
     ReportingNode,
     now,
@@ -105,6 +107,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
         return self.report.events
 
     def close(self) -> None:
+        for sig in PEER_DIED_SIGNALS.values():
+            signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
         try:
             self._send_control(RunControlCommand.STOP, 0)
@@ -169,7 +173,16 @@ class ConductorNode(ReportingNode[ConductorReport]):
             if controller and platform and (not self.realtime or f.name == "Sensor"):
                 return f
 
+    def _peer_died(self, signum: int, frame: object) -> None:
+        """`hilrig run` saw a node's process exit: end the run now, as if its silence had timed out."""
+        name = next(n for n, sig in PEER_DIED_SIGNALS.items() if sig == signum)
+        self.outcome = Outcome.PLANT_LOST if name == "plant" else Outcome.CONTROLLER_LOST
+        self.events.append(f"{name} lost: its process died (said the supervisor) at step {self.report.steps}")
+        raise PeerLostError(f"{name} lost: its process died at run step {self.report.steps}")
+
     def run(self) -> int:
+        for sig in PEER_DIED_SIGNALS.values():
+            signal.signal(sig, self._peer_died)
         first = self.wait_for_peers()
         if first is not None and first.name == "EmergencyStop":
             return self._estop(first)

@@ -115,6 +115,10 @@ class RunMetrics(BaseModel):
     wall_time_s: float
     interrupted: bool
     faults: list[FaultRecord] = Field(default_factory=list)
+    #: What the supervisor saw and did during the run: nodes that died, restarts.
+    events: list[str] = Field(default_factory=list)
+    #: From the first node's death to the end of the run (every node stopped), s.
+    crash_to_end_s: float | None = None
     checks: list[CheckResult] = Field(default_factory=list)
     #: pass, fail or inconclusive (the host stalled where the run was to be judged).
     verdict: str = "fail"

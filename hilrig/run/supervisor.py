@@ -22,7 +22,7 @@ from typing import IO, Any
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
-from hilrig.nodes.common import EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK
+from hilrig.nodes.common import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, PEER_DIED_SIGNALS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
@@ -50,6 +50,10 @@ CHECK_MARK = {
 FRAMES_PER_SAMPLE = 7
 FRAME_LOG = "frames.log"  # candump -L format: python-can, can-utils and cantools all read it
 LISTENER_BATCH_MS = 20
+#: Exits that are no crash: done, an emergency stop, a Ctrl-C or SIGTERM that reached the node too.
+ORDERLY_EXITS = (EXIT_OK, EXIT_ESTOP, EXIT_INTERRUPTED)
+#: How often the supervisor looks at its children while the run goes on.
+WATCH_S = 0.02
 
 
 @dataclass
@@ -119,6 +123,10 @@ class Orchestrator:
             )
         self.out = rundir.prepare(opts.out)
         self.nodes: list[ChildProcess] = []
+        self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
+        self.t0 = time.monotonic()
+        self.crashed_at: float | None = None
+        self.ended_at = 0.0
 
     def _spawn(self, name: str, args: list[str], on_bus: bool = True) -> ChildProcess:
         cmd = [sys.executable, "-m", "hilrig", *args]
@@ -131,6 +139,41 @@ class Orchestrator:
         threading.Thread(target=node.pump, args=(echo,), daemon=True).start()
         self.nodes.append(node)
         return node
+
+    def watch(self, conductor: ChildProcess) -> int:
+        """Until the conductor ends the run; a node that dies meanwhile is dealt with at once.
+
+        The plant or the controller: the conductor is told (PEER_DIED_SIGNALS) and ends the
+        run within a poll, where its silence timeout would take up to lockstep_timeout_s.
+        The logger: restarted, appending to the frame log; the gap is the audit's to find.
+        The monitor: its recording is kept as it is; the run goes on without live traces.
+        """
+        seen: set[int] = set()
+        while (code := conductor.proc.poll()) is None:
+            for n in list(self.nodes):
+                rc = n.proc.poll()
+                if n is conductor or rc is None or id(n) in seen or rc in ORDERLY_EXITS:
+                    continue
+                seen.add(id(n))
+                self.events.append(f"{n.name} died (exit code {rc}) {time.monotonic() - self.t0:.2f} s into the run")
+                self.crashed_at = self.crashed_at or time.monotonic()
+                if n.name in PEER_DIED_SIGNALS:
+                    conductor.proc.send_signal(PEER_DIED_SIGNALS[n.name])
+                elif n.name == "logger":
+                    self._restart_logger()
+            time.sleep(WATCH_S)
+        return code
+
+    def _restart_logger(self) -> None:
+        log = self._spawn("logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args()])
+        log.wait_ready(self.sc.timing.startup_timeout_s)
+        self.events.append("logger restarted, appending to the frame log: frames meanwhile are missing from it")
+
+    def _listener_args(self) -> list[str]:
+        # Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
+        # not wake at each of the rig's frames on the cores the loop needs; in real time
+        # they also run at lower priority.
+        return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if self.opts.mode == "realtime" else [])]
 
     def stop_all(self, grace: float = 5.0) -> None:
         for n in self.nodes:
@@ -160,15 +203,12 @@ class Orchestrator:
                 sc, self.controller, mode=o.mode, bus=o.bus.config.model_dump(mode="json"), bus_reason=o.bus.reason
             ),
         )
-        t0 = time.monotonic()
+        t0 = self.t0 = time.monotonic()
         codes: dict[str, int | None] = {}
         try:
             # Listen-only nodes and the controller first, then the platform (which streams at
             # once in real time), then the conductor, which waits for both and runs the timeline.
-            # Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
-            # not wake at each of the rig's frames on the cores the loop needs; in real time
-            # they also run at lower priority.
-            background = ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if o.mode == "realtime" else [])]
+            background = self._listener_args()
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.mode == "realtime":
                 # Watches the host for stalls, so that a miss it caused is not blamed on the controller.
@@ -193,7 +233,7 @@ class Orchestrator:
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
             conductor = self._spawn("conductor", cond_args)
-            codes["conductor"] = conductor.proc.wait()
+            codes["conductor"] = self.watch(conductor)
             # The conductor's STOP ends every other node; give them a moment to flush. The
             # sentinel is not on the bus: it is told to stop, and writes what it saw.
             for n in self.nodes:
@@ -208,10 +248,12 @@ class Orchestrator:
         except KeyboardInterrupt:
             print("hilrig run: interrupted: stopping the nodes", file=sys.stderr)
             self.stop_all()
+            self.ended_at = time.monotonic()
             self.report(time.monotonic() - t0, codes, interrupted=True)
             return EXIT_INTERRUPTED
         finally:
             self.stop_all()
+            self.ended_at = time.monotonic()
         return self.report(time.monotonic() - t0, codes)
 
     def _reports(self, codes: dict[str, int | None]) -> tuple[ConductorReport, PlantReport, ControllerReport]:
@@ -294,6 +336,8 @@ class Orchestrator:
             exit_codes=codes,
             wall_time_s=elapsed,
             interrupted=interrupted,
+            events=self.events,
+            crash_to_end_s=None if self.crashed_at is None else self.ended_at - self.crashed_at,
         )
         attribution = None
         if o.mode == "realtime":

@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import re
 import statistics
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cantools
 import e2e.p01
@@ -42,6 +42,8 @@ class CaptureReport:
     counter_breaks: int
     out_of_range: list[str]
     unknown_ids: set[int]
+    #: Each message's intervals at the 10th, 50th and 90th percentile: what a failed median looked like.
+    interval_spread_s: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
 
 def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
@@ -76,8 +78,13 @@ def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
     intervals = {
         n: statistics.median([b - a for a, b in itertools.pairwise(ts)]) for n, ts in times.items() if len(ts) > 2
     }
+    spread = {
+        n: tuple(statistics.quantiles([b - a for a, b in itertools.pairwise(ts)], n=10)[i] for i in (0, 4, 8))
+        for n, ts in times.items()
+        if len(ts) > 10
+    }
     return CaptureReport(
-        {n: len(ts) for n, ts in times.items()}, intervals, crc_failures, counter_breaks, out_of_range, unknown
+        {n: len(ts) for n, ts in times.items()}, intervals, crc_failures, counter_breaks, out_of_range, unknown, spread
     )
 
 

@@ -114,7 +114,7 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     assert m["timing"]["cycles"] == 200
     assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
     for name in ("Sensor", "ServoCommand", "PlantTelemetry"):
-        assert rep.median_interval_s[name] == pytest.approx(0.05, rel=0.2), name
+        assert rep.median_interval_s[name] == pytest.approx(0.05, rel=0.2), (name, rep.interval_spread_s, rep.counts)
     # Heartbeats at their own 10 Hz.
     assert rep.median_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
 

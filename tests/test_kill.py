@@ -1,0 +1,134 @@
+"""A kill -9 of each process mid-run: the run ends within a second, and says what happened; nothing flushed is lost.
+
+Lockstep runs of the paper scenario, each killed once the listener here has seen a few
+hundred steps go by on the run's own bus.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import pytest
+import yaml
+from rrd import scalars, verify
+from test_rig_processes import node_pid, start
+
+from hilrig.bus import BusConfig, open_bus
+from hilrig.observe.frame_log import audit_frame_log, read_frame_log
+from hilrig.protocol import Codec
+from hilrig.protocol.e2e import CounterCheck, E2EStatus
+
+STEPS_BEFORE_KILL = 400
+
+
+def _run_and_kill(tmp_path, udp_bus, role: str, *extra: str) -> dict:
+    out = tmp_path / "run"
+    run = start(
+        ["run", "paper_fig4", "--mode", "lockstep", "--bus", str(udp_bus), "--out", str(out), "--quiet", *extra]
+    )
+    codec = Codec()
+    feedback = codec.frame_id("ServoFeedback")
+    with open_bus(BusConfig.model_validate(yaml.safe_load(udp_bus.read_text()))) as bus:
+        seen = 0
+        while seen < STEPS_BEFORE_KILL:
+            msg = bus.recv(30.0)
+            assert msg is not None, "the run did not start"
+            seen += msg.arbitration_id == feedback
+    # The logger is `hilrig log OUT/frames.log`; the other nodes are `hilrig ROLE ... --out OUT`.
+    pid = node_pid("log", out / "frames.log") if role == "logger" else node_pid(role, out)
+    os.kill(pid, signal.SIGKILL)
+    run.communicate(timeout=120)
+    m = json.loads((out / "metrics.json").read_text())
+    m["_returncode"] = run.returncode
+    m["_out"] = out
+    return m
+
+
+def _log_counters_consecutive(path, name: str, upto: int | None = None) -> int:
+    """How many frames *name* the log holds, checking that their E2E counters never skip."""
+    codec = Codec()
+    fid = codec.frame_id(name)
+    chk = CounterCheck()
+    n = 0
+    for msg in read_frame_log(path):
+        if msg.arbitration_id != fid:
+            continue
+        status = chk.check(codec.counter_of(msg)).status
+        assert status in (E2EStatus.INITIAL, E2EStatus.OK), f"{name} frame {n}: {status}"
+        n += 1
+        if upto is not None and n >= upto:
+            break
+    return n
+
+
+@pytest.mark.parametrize(("role", "outcome"), [("plant", "plant_lost"), ("controller", "controller_lost")])
+def test_a_killed_plant_or_controller_ends_the_run_within_a_second_and_the_log_is_whole(
+    tmp_path, udp_bus, role, outcome
+):
+    m = _run_and_kill(tmp_path, udp_bus, role, "--no-monitor")
+    assert m["_returncode"] == 1
+    assert m["conductor"]["outcome"] == outcome, m["conductor"]["events"]
+    node = "plant" if role == "plant" else "controller_node"
+    assert m[node]["outcome"] == "died"
+    assert any(e.startswith(f"{role} died (exit code -9)") for e in m["events"]), m["events"]
+    assert m["crash_to_end_s"] is not None and m["crash_to_end_s"] < 1.0, m["crash_to_end_s"]
+    # The frame log is whole up to the end: every Sensor and ServoCommand counter follows
+    # the one before, and the log holds at least as many as the surviving peer received.
+    log = m["_out"] / "frames.log"
+    sensors = _log_counters_consecutive(log, "Sensor")
+    commands = _log_counters_consecutive(log, "ServoCommand")
+    assert sensors >= STEPS_BEFORE_KILL and commands >= STEPS_BEFORE_KILL
+    if role == "plant":
+        assert sensors >= m["controller_node"]["frames"]["by_name"]["Sensor"]
+    else:
+        assert commands >= m["plant"]["frames"]["by_name"]["ServoCommand"]
+    assert audit_frame_log(log)["log_errors"] == 0
+
+
+def test_a_killed_logger_is_restarted_and_its_log_is_whole_up_to_the_kill(tmp_path, udp_bus):
+    m = _run_and_kill(tmp_path, udp_bus, "logger", "--no-monitor")
+    assert m["timing"]["cycles"] == m["timing"]["cycles_planned"], "the run went on"
+    assert any(e.startswith("logger died (exit code -9)") for e in m["events"]), m["events"]
+    assert any(e.startswith("logger restarted") for e in m["events"]), m["events"]
+    log = m["_out"] / "frames.log"
+    # Up to the kill (the last flush), the log is whole; the frames while no logger ran are
+    # missing, and the frame-log check says so: the run's evidence is not complete.
+    assert _log_counters_consecutive(log, "Sensor", upto=STEPS_BEFORE_KILL - 100) == STEPS_BEFORE_KILL - 100
+    check = next(c for c in m["checks"] if c["name"] == "frame_log")
+    assert check["verdict"] == "fail" and m["_returncode"] == 1
+    assert m["frames"]["log_gaps"] > 0
+    # Frames after the restart are there: the log reaches the end of the run.
+    assert (
+        _count(log, "ServoFeedback") < m["timing"]["cycles"] and _last_step(log) == (m["timing"]["cycles"] - 1) & 0xFF
+    )
+
+
+def _count(path, name: str) -> int:
+    fid = Codec().frame_id(name)
+    return sum(msg.arbitration_id == fid for msg in read_frame_log(path))
+
+
+def _last_step(path) -> int:
+    codec = Codec()
+    fid = codec.frame_id("ServoFeedback")
+    last = None
+    for msg in read_frame_log(path):
+        if msg.arbitration_id == fid:
+            last = int(codec.decode(msg, check_sequence=False)["Step"])
+    assert last is not None
+    return last
+
+
+def test_a_killed_monitor_leaves_a_readable_recording_and_the_run_passes(tmp_path, udp_bus):
+    m = _run_and_kill(tmp_path, udp_bus, "monitor")
+    assert any(e.startswith("monitor died (exit code -9)") for e in m["events"]), m["events"]
+    assert m["_returncode"] == 0 and m["verdict"] == "pass", m["verdict_reasons"]
+    # Killed, the monitor could not write the recording's footer (`rerun rrd verify` says
+    # so), but every chunk it flushed reads back with the rerun CLI.
+    path = m["_out"] / "recording.rrd"
+    r = verify(path)
+    assert r.returncode == 0 or "footer" in r.stdout + r.stderr, r.stdout + r.stderr
+    values = scalars(path)
+    assert len(values.get("/tracking/reference", [])) > 0, sorted(values)
