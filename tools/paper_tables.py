@@ -109,7 +109,33 @@ def robustness() -> str:
     return robustness_sweep.table({c: robustness_sweep.sweep(c) for c in ("enhanced_mfac", "baseline_mfac", "pid")})
 
 
+def fair_tuning() -> str:
+    """Each law tuned on its own (hilrig tune, configs/tuning/paper_fair.yaml), then compared."""
+    import tempfile
+    from pathlib import Path
+
+    from hilrig.campaign.tune import load_tuning, tune
+
+    t = load_tuning(CONFIG_DIR / "tuning" / "paper_fair.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        results = {r.controller: r for r in tune(t, Path(tmp))}
+    rows = [
+        f"| controller | default: RMS after 10 s | tuned ({t.trials} trials): RMS after 10 s | tuned parameters |",
+        "|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        params = ", ".join(f"{k} {v:.3g}" for k, v in r.best_params.items())
+        rows.append(f"| {name} | {fmt(r.default_value)} | {fmt(r.best_value)} | {params} |")
+    enh, base = results["enhanced_mfac"], results["baseline_mfac"]
+    rows.append(
+        f"| baseline / enhanced | {base.default_value / enh.default_value:.2f}x | "
+        f"{base.best_value / enh.best_value:.2f}x | |"
+    )
+    return "\n".join(rows)
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "fair-tuning": fair_tuning,
     "robustness": robustness,
     "comparison": comparison,
     "literal-vs-default": literal_vs_default,
