@@ -25,6 +25,7 @@ SUBCOMMANDS: dict[str, str] = {
     "vcan": "hilrig.cli.vcan",
     "decode": "hilrig.cli.decode",
     "doctor": "hilrig.cli.doctor",
+    "probe": "hilrig.cli.probe",
     "monitor": "hilrig.cli.monitor",
     "view": "hilrig.cli.view",
     "report": "hilrig.cli.report",
