@@ -12,6 +12,8 @@ from helpers import hilrig_argv
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
+from hilrig.nodes.common import HeartbeatState
+from hilrig.protocol import Codec
 
 
 def probe(udp_bus, *extra: str) -> subprocess.Popen[str]:
@@ -92,3 +94,27 @@ def test_an_empty_bus_and_error_frames_are_named_with_their_fix(udp_bus):
     marks = findings(out)
     assert marks["sensor frames"] is False and "is the platform powered" in out
     assert marks["adapter state"] is False and "check termination" in out, out
+
+
+def test_hilrig_arm_probes_first_and_arms_only_a_bus_that_is_as_expected(tmp_path, udp_bus, nodes):  # noqa: F811
+    arm = hilrig_argv("arm", "--bus", str(udp_bus), "--yes")
+    refused = subprocess.run(arm, capture_output=True, text=True, timeout=60)
+    assert refused.returncode != 0 and "not arming: the probe of the bus failed: sensor frames" in refused.stderr
+    assert "Traceback" not in refused.stderr
+    nodes("controller")
+    nodes("plant", "--mode", "realtime")
+    wait_for_frame(udp_bus, "Sensor", count=5)
+    armed = subprocess.run(arm, capture_output=True, text=True, timeout=60)
+    assert armed.returncode == 0, armed.stderr
+    # Armed by the operator: the controller's heartbeat says OPERATIONAL (it commands once a
+    # conductor sends it a reference; none runs here).
+    codec = Codec()
+    hb = codec.frame_id("ControllerHeartbeat")
+    states = []
+    with open_bus(BusConfig.model_validate(yaml.safe_load(udp_bus.read_text()))) as bus:
+        while HeartbeatState.OPERATIONAL not in states:
+            assert len(states) < 30, f"not armed after 3 s of heartbeats: {states}"
+            msg = bus.recv(5.0)
+            assert msg is not None, f"no heartbeat after arming: {states}"
+            if msg.arbitration_id == hb:
+                states.append(int(codec.decode(msg, check_sequence=False)["State"]))

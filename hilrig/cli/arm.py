@@ -13,6 +13,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime")
     p.add_argument("--disarm", action="store_true", help="disarm instead: the controller stops commanding")
     p.add_argument("--yes", action="store_true", help="confirm: the servo may move once armed")
+    p.add_argument("--scenario", default="paper_fig4", help="the run's scenario: the probe's period and limits")
+    p.add_argument(
+        "--no-probe", action="store_true", help="skip the listen-only probe that must pass before ARM is sent"
+    )
     p.set_defaults(func=run)
 
 
@@ -25,6 +29,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.disarm and not args.yes:
         raise HilrigError("arming lets the controller move the servo: repeat with --yes to confirm")
     command = OperatorControlCommand.DISARM if args.disarm else OperatorControlCommand.ARM
+    if command is OperatorControlCommand.ARM and not args.no_probe:
+        # Nothing moves a servo by surprise: listen first, and arm only a bus that is as expected.
+        from hilrig.rig.probe import probe_bus
+        from hilrig.scenario import load_scenario
+
+        sc = load_scenario(args.scenario)
+        failed = [f for f in probe_bus(choice.config, sc.sample_time, sc.guard, 2.0) if not f.ok]
+        if failed:
+            lines = "; ".join(f"{f.name}: {f.detail} (fix: {f.fix})" for f in failed)
+            raise HilrigError(f"not arming: the probe of the bus failed: {lines}")
     send_operator_command(choice.config, command, args.mode)
     print(f"hilrig arm: {'disarm' if args.disarm else 'arm'} sent on {choice.config.interface}")
     return 0

@@ -16,19 +16,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.bus import open_bus
     from hilrig.errors import ConfigError
-    from hilrig.protocol import Codec
-    from hilrig.rig.probe import bus_state, judge, listen
+    from hilrig.rig.probe import probe_bus
     from hilrig.scenario import load_scenario
 
     if not args.seconds > 0:
         raise ConfigError(f"--seconds {args.seconds:g}: give a positive time")
     sc = load_scenario(args.scenario)
     choice = resolve_bus(args)
-    with open_bus(choice.config) as bus:
-        seen = listen(bus, args.seconds, Codec(), sc.guard)
-        findings = judge(seen, sc.sample_time, choice.config.bitrate, bus_state(bus))
+    findings = probe_bus(choice.config, sc.sample_time, sc.guard, args.seconds)
     print(f"hilrig probe: {choice.config.interface} {choice.config.channel or ''}, {args.seconds:g} s, sent nothing")
     for f in findings:
         print(f"  [{'ok' if f.ok else 'NO'}] {f.name:14s} {f.detail}" + (f"\n        fix: {f.fix}" if f.fix else ""))

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import can
 
 from firmware_model.failsafe import FailsafeConfig
+from hilrig.bus import BusConfig, open_bus
 from hilrig.doctor import Finding
 from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec
@@ -156,3 +157,10 @@ def bus_state(bus: can.BusABC) -> can.BusState | None:
         return None
     # BusABC's default answers ACTIVE without asking anything: that is not a report.
     return state if type(bus).state is not can.BusABC.state else None
+
+
+def probe_bus(bus_cfg: BusConfig, sample_time: float, guard: FailsafeConfig, seconds: float) -> list[Finding]:
+    """Open *bus_cfg*, listen for *seconds*, and judge what was heard."""
+    with open_bus(bus_cfg) as bus:
+        seen = listen(bus, seconds, Codec(), guard)
+        return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus))
