@@ -3,6 +3,10 @@
 import pytest
 
 from firmware_model import ConfigError, load_controller
+from hilrig.bus import load_bus_config
+from hilrig.campaign.spec import load_campaign
+from hilrig.campaign.tune import load_tuning
+from hilrig.paths import CONFIG_DIR
 from hilrig.scenario import load_scenario
 
 
@@ -73,3 +77,21 @@ def test_scenario_nested_key_is_named_in_full(tmp_path):
     p = write(tmp_path, "disturbance: [{type: wind}]\n", "s2.yaml")
     with pytest.raises(ConfigError, match=r"disturbance.0.*'wind'.*paper_eq25"):
         load_scenario(p)
+
+
+BUNDLED = sorted((CONFIG_DIR).glob("**/*.yaml"))
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
+def test_every_bundled_config_loads(path):
+    """Each YAML that ships with hilrig, and each the docs tell users to copy, is valid."""
+    kind = path.relative_to(CONFIG_DIR).parts[0]
+    loaders = {
+        "scenarios": load_scenario,
+        "controllers": load_controller,
+        "buses": load_bus_config,
+        "campaigns": load_campaign,
+        "tuning": load_tuning,
+    }
+    assert kind in loaders, f"no loader for configs/{kind}/: add one here"
+    loaders[kind](path)
