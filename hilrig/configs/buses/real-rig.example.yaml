@@ -1,0 +1,33 @@
+# A real rig's bus, through any python-can interface. Copy it, set what your adapter needs,
+# then `hilrig probe --bus real-rig.yaml` (listen-only) before anything is armed.
+#
+# interface / channel: python-can's names. SocketCAN `socketcan` + `can0`; PEAK `pcan` +
+#   `PCAN_USBBUS1`; Kvaser `kvaser` + `0`; slcan `slcan` + `/dev/ttyACM0`; IXXAT `ixxat` + `0`.
+#   A missing vendor driver gets its fix in hilrig's error message.
+# bitrate: the nominal (arbitration) bitrate. It must match every node on the bus: a wrong
+#   one shows up as error frames in the probe, or as silence. The bus-load figures use it.
+interface: socketcan
+channel: can0
+bitrate: 500000
+options:
+  # CAN FD only: `fd: true` and the data-phase bitrate. hilrig's own DBC is classic CAN
+  # (8-byte frames); FD matters when a rig's own DBC has longer frames.
+  # fd: true
+  # data_bitrate: 2000000
+  #
+  # receive_own_messages: keep it false (the default). A node that heard its own commands
+  # back would count them in the probe's "servo free" check, and a logger on the same
+  # handle would log them twice.
+  receive_own_messages: false
+  #
+  # Hardware filters: hilrig's nodes set python-can `can_filters` to the IDs they listen to
+  # on SocketCAN (the kernel drops the rest). On other interfaces they filter in user space,
+  # because python-can's recv(0) then returns None for a filtered frame and the node could not
+  # tell "nothing queued" from "something filtered"; a vendor adapter that filters in hardware
+  # can be given its own filters here.
+  # can_filters: [{can_id: 0x100, can_mask: 0x7FF}]
+  #
+  # Timestamps: SocketCAN stamps frames in the kernel; PCAN and Kvaser stamp them in the
+  # adapter, on their own clock. hilrig times its loop on the host's monotonic clock and uses
+  # frame timestamps only in logs, so either works; compare logs from two adapters by their
+  # frames' order, not their timestamps.
