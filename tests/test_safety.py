@@ -162,3 +162,23 @@ def test_in_process_link_is_the_offline_loop():
     emu = PlantEmulator(sc)
     u0 = link.exchange(0, emu.sample()).command
     assert u0 == pytest.approx(trace["command"][0])
+
+
+def test_stats_memory_stays_flat_and_its_percentiles_are_good_to_half_a_percent():
+    import numpy as np
+
+    from hilrig.nodes.reports import Stats
+
+    rng = np.random.default_rng(0)
+    values = rng.lognormal(np.log(300e-6), 0.6, 1_000_000)  # an hour-long run's latencies, roughly
+    s = Stats()
+    for v in values:
+        s.add(float(v))
+    assert len(s.bins) < 2000, "bins, not samples"
+    summary = s.summary()
+    assert summary.count == values.size and summary.max == values.max()
+    for q, got in ((50, summary.p50), (99, summary.p99)):
+        exact = float(np.percentile(values, q))
+        assert abs(got - exact) <= 0.005 * exact, (q, got, exact)
+    s.add(0.0)
+    assert Stats().summary().p50 is None

@@ -8,11 +8,11 @@ default report with outcome MISSING, not a dict of fallback values.
 from __future__ import annotations
 
 import enum
+import math
 import time
 from pathlib import Path
 from typing import Self
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hilrig.faults.inject import Injected
@@ -43,20 +43,47 @@ class Summary(BaseModel):
 
 
 class Stats:
-    """Samples of one quantity, summarised as p50/p99/max."""
+    """Samples of one quantity, summarised as p50/p99/max, in memory that does not grow with the run.
+
+    Values go into log-spaced bins 0.5 % wide (as HdrHistogram does), so an hour at 1 kHz
+    (3.6 million samples) costs a few hundred bins, not a list of every sample. The
+    percentiles are then good to 0.5 %; the maximum and the count are exact.
+    """
+
+    #: Relative width of a bin.
+    RESOLUTION = 0.005
+    _LOG = math.log1p(RESOLUTION)
 
     def __init__(self) -> None:
-        self.values: list[float] = []
+        self.bins: dict[int, int] = {}
+        self.count = 0
+        self.max = -math.inf
 
     def add(self, v: float) -> None:
-        self.values.append(v)
+        # Values <= 0 (a latency of zero) share one bin below every positive one.
+        key = math.floor(math.log(v) / self._LOG) if v > 0.0 else -(1 << 30)
+        self.bins[key] = self.bins.get(key, 0) + 1
+        self.count += 1
+        if v > self.max:
+            self.max = v
+
+    def quantile(self, q: float) -> float:
+        """The value below which a fraction *q* of the samples lie (the centre of its bin)."""
+        rank = q * (self.count - 1)
+        seen = 0
+        for key in sorted(self.bins):
+            seen += self.bins[key]
+            if seen > rank:
+                if key == -(1 << 30):
+                    return 0.0
+                return min(math.exp((key + 0.5) * self._LOG), self.max)
+        return self.max
 
     def summary(self, scale: float = 1.0) -> Summary:
-        if not self.values:
+        if not self.count:
             return Summary()
-        a = np.asarray(self.values) * scale
         return Summary(
-            p50=float(np.percentile(a, 50)), p99=float(np.percentile(a, 99)), max=float(a.max()), count=int(a.size)
+            p50=self.quantile(0.5) * scale, p99=self.quantile(0.99) * scale, max=self.max * scale, count=self.count
         )
 
 
