@@ -60,8 +60,11 @@ to react to. A short loss of commands is held by the platform's watchdog without
 failsafe; a loss past 30 ms latches it (`command_drop_long`).
 
 **What needs a real bus.** vcan and udp_multicast have no bitrate and no arbitration: a
-babbling node or a bus-load step costs nothing there, and error frames and bus-off are
-states only a real adapter has. Those faults are not in this matrix.
+babbling node (`bus_babble`) delays no frame there, so the matrix shows only that every
+node ignores what it does not listen to; starving lower-priority IDs, and a bus-load step,
+need a real bus. Error frames (`bus_error_frames`) are counted by every node, but on these
+transports they are frames like any other: error-passive and bus-off are states only a
+real adapter shows, and `hilrig probe` reads them where python-can reports them.
 """
 
 

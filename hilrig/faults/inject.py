@@ -18,7 +18,7 @@ step order, so a lockstep run and an offline run inject the same faults.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import can
@@ -26,12 +26,14 @@ import numpy as np
 from pydantic import BaseModel
 
 from hilrig.faults.spec import (
+    Babble,
     Bias,
     Corrupt,
     CounterFreeze,
     CounterSkip,
     Drop,
     Duplicate,
+    ErrorFrames,
     FaultSpec,
     Garbage,
     Noise,
@@ -293,3 +295,29 @@ class FrameFaultPair:
     def command_intact(self, k: int, u: float) -> bool:
         msg = self.codec.encode("ServoCommand", {"Mode": 1, "Step": k & 0xFF, "Command": u})
         return self._controller.outgoing(k, "ServoCommand", msg).intact
+
+
+class BusFaults:
+    """Faults on the bus itself, sent by a rig-side node: error frames and a babbling ID."""
+
+    def __init__(self, book: FaultBook, send: Callable[[can.Message], None], dt: float) -> None:
+        self.book = book
+        self.send = send
+        self.dt = dt
+        self._owed: dict[int, float] = {}
+
+    def apply(self, j: int) -> None:
+        """Run step *j*: the frames each active bus fault owes for one period."""
+        for f in self.book.active(j, (ErrorFrames, Babble)):
+            spec = f.spec
+            assert isinstance(spec, ErrorFrames | Babble)
+            owed = self._owed.get(f.index, 0.0) + spec.rate_hz * self.dt
+            n = int(owed)
+            self._owed[f.index] = owed - n
+            for _ in range(n):
+                if isinstance(spec, ErrorFrames):
+                    self.send(can.Message(arbitration_id=0, is_error_frame=True, data=bytes(8), is_extended_id=False))
+                else:
+                    self.send(can.Message(arbitration_id=spec.frame_id, data=bytes(8), is_extended_id=False))
+            if n:
+                self.book.hit(f.index, j)

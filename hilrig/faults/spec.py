@@ -27,6 +27,7 @@ SensorTarget = Literal["yaw_angle", "yaw_rate"]
 class Owner(enum.StrEnum):
     PLANT = "plant"
     CONTROLLER = "controller"
+    CONDUCTOR = "conductor"  # the bus's faults: a rig-side node injects them
 
 
 class Reaction(enum.StrEnum):
@@ -197,6 +198,38 @@ class ServoReversed(_ServoFault):
     about: float = 0.0
 
 
+class _BusFault(_Fault):
+    target: Literal["bus"] = "bus"
+
+    @property
+    def owner(self) -> Owner:
+        return Owner.CONDUCTOR
+
+
+class ErrorFrames(_BusFault):
+    """Error frames on the bus (python-can's is_error_frame), *rate_hz* of them a second.
+
+    On vcan and udp_multicast they are frames like any other: no node's error counter
+    moves, and error-passive and bus-off are states only a real adapter can show.
+    """
+
+    kind: Literal["error_frames"]
+    rate_hz: float = Field(default=100.0, gt=0.0, le=20_000.0)
+
+
+class Babble(_BusFault):
+    """A babbling node flooding the bus with a high-priority ID.
+
+    vcan and udp_multicast have no bitrate and no arbitration: the flood delays no frame
+    there, so this shows only that the nodes keep working and ignore what they do not
+    listen to. Starving lower-priority frames needs a real bus.
+    """
+
+    kind: Literal["babble"]
+    frame_id: int = Field(default=0x001, ge=0, le=0x7FF)
+    rate_hz: float = Field(default=2000.0, gt=0.0, le=20_000.0)
+
+
 FaultSpec = Annotated[
     Drop
     | Slow
@@ -214,8 +247,12 @@ FaultSpec = Annotated[
     | ServoStuck
     | ServoSaturated
     | ServoSlowed
-    | ServoReversed,
+    | ServoReversed
+    | ErrorFrames
+    | Babble,
     Field(discriminator="kind"),
 ]
 
 MESSAGE_KINDS = ("drop", "slow", "corrupt", "counter_freeze", "counter_skip", "replay", "duplicate", "wrong_dlc")
+#: Faults whose evidence is in the frames themselves: the frame-health checks do not judge them.
+FRAME_EVIDENCE_KINDS = (*MESSAGE_KINDS, "error_frames", "babble")

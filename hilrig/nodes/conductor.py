@@ -28,7 +28,8 @@ import can
 
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
-from hilrig.faults.inject import span_of
+from hilrig.faults.inject import BusFaults, FaultBook, span_of
+from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.common import (
     EXIT_ESTOP,
@@ -97,6 +98,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.s0 = 0  # platform step (unwrapped, in this node's count) of the run's time zero
         self.sent_upto = 0  # highest platform step whose reference has been sent
         self.last_answered = -1
+        # The bus's own faults are the conductor's to inject (the others it only schedules).
+        self.faults = FaultBook(Owner.CONDUCTOR, scenario.faults)
+        self.faults.schedule_all(scenario.sample_time)
+        self.bus_faults = BusFaults(self.faults, self.port.bus.send, scenario.sample_time)
         self.controller = CycleWatch(scenario.timing.peer_timeout_periods)
         self.platform = SilenceWatch(
             scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
@@ -110,6 +115,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         for sig in PEER_DIED_SIGNALS.values():
             signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
+        r.faults = list(self.faults.injected.values())
         try:
             self._send_control(RunControlCommand.STOP, 0)
         except can.CanError:
@@ -242,6 +248,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 self.platform.heard(t)
                 self._record(k)
                 self.report.steps = k + 1
+                if self.faults:
+                    self.bus_faults.apply(k)
                 if self.sent_upto < self.n and k + LOCKSTEP_LEAD // 2 >= self.sent_upto:
                     self._send_reference(min(k + LOCKSTEP_LEAD, self.n))
                 if self.report.steps == self.n and end_by is None:
@@ -299,6 +307,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     break
                 self._send_reference(k + REALTIME_LEAD)
                 self._record(j)
+                if self.faults and j >= 0:
+                    self.bus_faults.apply(j)
                 r.steps = max(r.steps, j + 1) if j >= 0 else r.steps
                 if j > 0:
                     # One cycle of ours: was the previous sensor frame answered?

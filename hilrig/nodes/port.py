@@ -54,6 +54,9 @@ class Port:
             msg = self.bus.recv(max(deadline - time.perf_counter(), 0.0))
             if msg is None:
                 return None
+            if msg.is_error_frame:
+                self.health.error_frames += 1
+                continue
             if msg.arbitration_id not in self.accept:
                 continue
             try:

@@ -191,3 +191,5 @@ class ConductorReport(NodeReport):
     references_sent: int = 0
     #: Longest stretch of the run's sensor frames that no command answered.
     max_unanswered: int = 0
+    #: The bus faults it injected (error frames, a babbling ID).
+    faults: list[Injected] = Field(default_factory=list)

@@ -37,6 +37,9 @@ class FrameDecoder:
 
     def decode(self, msg: can.Message) -> Frame | ProtocolError:
         """The decoded frame, tallied; or the error for a frame the DBC does not describe."""
+        if msg.is_error_frame:
+            self.tally.error_frames += 1
+            return ProtocolError("an error frame: the bus reported a fault, it carries no message")
         try:
             f = self.codec.decode(msg)
         except ProtocolError as exc:

@@ -26,6 +26,8 @@ class FrameHealth:
     stale: int = 0
     #: Frames queued before the node started listening, dropped unread.
     discarded_backlog: int = 0
+    #: Error frames the adapter reported (python-can's is_error_frame): a bus fault, not a message.
+    error_frames: int = 0
     by_name: dict[str, int] = field(default_factory=dict)
     #: "Message:STATUS" -> count, for every frame whose E2E status was not healthy.
     anomalies: dict[str, int] = field(default_factory=dict)

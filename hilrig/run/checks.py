@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from hilrig.faults.spec import MESSAGE_KINDS
+from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals
@@ -114,7 +114,7 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             f"{frames.logged} frames logged, {frames.log_gaps} counter gaps, {frames.log_errors} undecodable",
         ),
     ]
-    if any(f.kind in MESSAGE_KINDS for f in sc.faults):
+    if any(f.kind in FRAME_EVIDENCE_KINDS for f in sc.faults):
         # The frames a fault broke on purpose are the fault's evidence, judged by its own check.
         checks[4:8] = [
             c

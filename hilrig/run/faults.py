@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from hilrig.faults.inject import Injected, span_of
-from hilrig.faults.spec import FaultSpec, Owner, Reaction
-from hilrig.nodes.reports import ControllerReport, GuardChange, PlantReport
+from hilrig.faults.spec import ErrorFrames, FaultSpec, Owner, Reaction
+from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
 from hilrig.observe.trace import Trace
 from hilrig.run.checks import Check
 from hilrig.run.results import FaultRecord
@@ -24,8 +24,10 @@ from hilrig.scenario import Scenario
 SETTLE_S = 1.0
 
 
-def _injection(spec: FaultSpec, index: int, plant: PlantReport, ctl: ControllerReport) -> Injected | None:
-    log = plant.faults if spec.owner is Owner.PLANT else ctl.faults
+def _injection(
+    spec: FaultSpec, index: int, plant: PlantReport, ctl: ControllerReport, cond: ConductorReport
+) -> Injected | None:
+    log = {Owner.PLANT: plant.faults, Owner.CONTROLLER: ctl.faults, Owner.CONDUCTOR: cond.faults}[spec.owner]
     return next((i for i in log if i.index == index), None)
 
 
@@ -34,13 +36,15 @@ def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None
     return float(np.max(np.abs(err[sel]))) if sel.any() else None
 
 
-def fault_records(sc: Scenario, plant: PlantReport, ctl: ControllerReport, trace: Trace | None) -> list[FaultRecord]:
+def fault_records(
+    sc: Scenario, cond: ConductorReport, plant: PlantReport, ctl: ControllerReport, trace: Trace | None
+) -> list[FaultRecord]:
     dt = sc.sample_time
     records = []
     for i, spec in enumerate(sc.faults):
         first, steps = span_of(spec, dt)
         last = None if steps is None else first + steps  # the first step after the fault
-        inj = _injection(spec, i, plant, ctl)
+        inj = _injection(spec, i, plant, ctl, cond)
         rec = FaultRecord(
             index=i,
             kind=spec.kind,
@@ -65,6 +69,9 @@ def fault_records(sc: Scenario, plant: PlantReport, ctl: ControllerReport, trace
             if back is not None and last is not None:
                 rec.recovery_s = max(0.0, (back.step - last) * dt)
                 rec.release_step_deg = abs(back.command - back.held)
+        if isinstance(spec, ErrorFrames) and ctl.frames.error_frames > 0:
+            # Counted, not acted on: an error frame carries no data to hold or to distrust.
+            rec.detected, rec.detected_by = True, "controller"
         if trace is not None and len(trace["t"]):
             t = trace["t"]
             err = trace["true_angle"] - trace["ref_angle"]

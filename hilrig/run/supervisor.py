@@ -347,7 +347,7 @@ class Orchestrator:
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
         checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking, attribution))
         if sc.faults:
-            metrics.faults = fault_records(sc, plant, ctl, trace)
+            metrics.faults = fault_records(sc, cond, plant, ctl, trace)
             checks += fault_checks(sc, metrics.faults)
         metrics.checks = [CheckResult(**c.as_dict()) for c in checks]
         verdict = Verdict.FAIL if interrupted else run_verdict(checks)

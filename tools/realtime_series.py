@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""A series of real-time rig runs: how often a run passes, fails or is inconclusive here, and why.
+
+    .venv/bin/python tools/realtime_series.py [--runs 20] [--duration 20] [--rate-hz 100] [--out DIR]
+
+Each run is `hilrig run paper_fig4 --mode realtime` on a bus of its own. The script prints
+one line per run and a summary (verdicts, deadline misses by cause, host stalls, runs that
+ended early), and saves them as series.json in --out. Not a CI step: its figures go in
+the issue notes. Run it on an otherwise idle machine; the host's own stalls are part of
+what it measures, and the sentinel tells them apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+
+def _us(v: float | None) -> str:
+    return "-" if v is None else f"{v:.0f} us"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--rate-hz", type=float, default=100.0, help="sample rate (the scenario's is 100 Hz)")
+    ap.add_argument("--out", type=Path, default=Path("runs/realtime-series"))
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = Path(tmp) / "series.yaml"
+        scenario.write_text(
+            f"name: series\nduration: {args.duration}\nsample_time: {1.0 / args.rate_hz}\n"
+            "controller: enhanced_mfac\n"
+            "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
+            "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
+            "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
+            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0}\n"
+        )
+        for i in range(args.runs):
+            out = args.out / f"run-{i:02d}"
+            cmd = [sys.executable, "-m", "hilrig", "run", str(scenario), "--mode", "realtime", "--out", str(out)]
+            r = subprocess.run([*cmd, "--quiet", "--no-monitor"], capture_output=True, text=True, timeout=600)
+            if not (out / "metrics.json").exists():
+                print(f"run {i:2d}: no metrics.json (exit {r.returncode}): {r.stderr[-500:]}", flush=True)
+                continue
+            m = json.loads((out / "metrics.json").read_text())
+            t = m["timing"]
+            row = {
+                "run": i,
+                "exit": r.returncode,
+                "verdict": m["verdict"],
+                "conductor": m["conductor"]["outcome"],
+                "cycles": t["cycles"],
+                "planned": t["cycles_planned"],
+                "misses": t["deadline_misses"],
+                "by_cause": t.get("misses_by_cause") or {},
+                "host_stalls": t.get("host_stalls"),
+                "latency_p99_us": t["latency_us"]["p99"],
+                "latency_max_us": t["latency_us"]["max"],
+                "jitter_max_us": t["jitter_us"]["max"],
+                "failsafe_steps": t["failsafe_steps"],
+            }
+            rows.append(row)
+            print(
+                f"run {i:2d}: {row['verdict']:12s} {row['conductor']:15s} {row['cycles']}/{row['planned']} cycles,"
+                f" {row['misses']} misses {row['by_cause']}, {row['host_stalls']} host stalls,"
+                f" p99 {_us(row['latency_p99_us'])}, max {_us(row['latency_max_us'])},"
+                f" jitter max {_us(row['jitter_max_us'])}, {row['failsafe_steps']} failsafe steps",
+                flush=True,
+            )
+    verdicts = collections.Counter(r["verdict"] for r in rows)
+    causes: collections.Counter[str] = collections.Counter()
+    for r in rows:
+        causes.update(r["by_cause"])
+    early = sum(r["cycles"] < r["planned"] for r in rows)
+    summary = {"runs": len(rows), "verdicts": dict(verdicts), "misses_by_cause": dict(causes), "ended_early": early}
+    print(f"summary: {summary}")
+    (args.out / "series.json").write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
