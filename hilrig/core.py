@@ -188,4 +188,4 @@ class InProcessLink:
             self.on_controller(ControllerRow.from_terms(step, self.ctl.internals))
         if frames is not None and not frames.command_intact(step, u):
             return Reply(None, self.delay)
-        return Reply(u, self.delay)
+        return Reply(u, self.delay + (frames.command_delay(step) if frames is not None else 0.0))

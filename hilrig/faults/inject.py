@@ -26,11 +26,13 @@ import numpy as np
 from pydantic import BaseModel
 
 from hilrig.faults.spec import (
+    MESSAGE_KINDS,
     Babble,
     Bias,
     Corrupt,
     CounterFreeze,
     CounterSkip,
+    Delay,
     Drop,
     Duplicate,
     ErrorFrames,
@@ -64,6 +66,21 @@ class Scheduled:
 
     def active(self, k: int) -> bool:
         return k >= self.first and (self.steps is None or k < self.first + self.steps)
+
+
+def faulted_steps(specs: Sequence[FaultSpec], dt: float, target: str) -> Callable[[int], bool]:
+    """Whether run step j has one of the rig's own frame faults on message *target*.
+
+    The nodes that judge the exchange (the emulator's deadline, the conductor's count of
+    unanswered frames) do not blame a peer for a cycle the rig itself broke: the fault's
+    record says what happened there.
+    """
+    spans = [span_of(f, dt) for f in specs if f.kind in MESSAGE_KINDS and f.target == target]
+
+    def faulted(j: int) -> bool:
+        return any(first <= j and (steps is None or j < first + steps) for first, steps in spans)
+
+    return faulted
 
 
 def span_of(spec: FaultSpec, dt: float) -> tuple[int, int | None]:
@@ -219,6 +236,26 @@ class _History:
     counter: int | None = None  # the counter a freeze holds
 
 
+class DelayFaults:
+    """How late a message's frames are at run step j, from the Delay faults on it (drawn in step order)."""
+
+    def __init__(self, book: FaultBook, target: str) -> None:
+        self.book = book
+        self.target = target
+
+    def delay(self, j: int) -> float:
+        total = 0.0
+        for f in self.book.active(j, (Delay,)):
+            spec = f.spec
+            assert isinstance(spec, Delay)
+            if spec.target != self.target:
+                continue
+            jitter = float(self.book.rng(f.index).uniform(0.0, spec.jitter_s)) if spec.jitter_s else 0.0
+            total += spec.delay_s + jitter
+            self.book.hit(f.index, j)
+        return total
+
+
 class FrameFaults:
     """Faults on the frames a node sends, message by message."""
 
@@ -287,6 +324,10 @@ class FrameFaultPair:
         self.codec = codec or Codec()
         self._plant = FrameFaults(plant, self.codec)
         self._controller = FrameFaults(controller, self.codec)
+        self._delays = DelayFaults(controller, "ServoCommand")
+
+    def command_delay(self, k: int) -> float:
+        return self._delays.delay(k)
 
     def sensor_intact(self, k: int, s: SensorSample) -> bool:
         msg = self.codec.encode("Sensor", {"Status": 0, "Step": k & 0xFF, "YawAngle": s.angle, "YawRate": s.rate})

@@ -124,6 +124,20 @@ class WrongDlc(_MessageFault):
     dlc: int = Field(default=4, ge=0, le=7)
 
 
+class Delay(_MessageFault):
+    """ServoCommand frames late by *delay_s*, plus a uniform jitter of up to *jitter_s*.
+
+    In real time the controller holds each frame that long before sending it. In lockstep
+    the lockstep clock puts the delay into the physics, as timing.transport_delay_s does:
+    the servo holds the previous command until the late one lands (at most a period).
+    """
+
+    kind: Literal["delay"]
+    target: Literal["ServoCommand"] = "ServoCommand"
+    delay_s: float = Field(gt=0.0, le=1.0)
+    jitter_s: float = Field(default=0.0, ge=0.0, le=1.0)
+
+
 class _SensorFault(_Fault):
     target: SensorTarget
 
@@ -239,6 +253,7 @@ FaultSpec = Annotated[
     | Replay
     | Duplicate
     | WrongDlc
+    | Delay
     | Stuck
     | OutOfRange
     | Garbage
@@ -253,6 +268,16 @@ FaultSpec = Annotated[
     Field(discriminator="kind"),
 ]
 
-MESSAGE_KINDS = ("drop", "slow", "corrupt", "counter_freeze", "counter_skip", "replay", "duplicate", "wrong_dlc")
+MESSAGE_KINDS = (
+    "drop",
+    "slow",
+    "corrupt",
+    "counter_freeze",
+    "counter_skip",
+    "replay",
+    "duplicate",
+    "wrong_dlc",
+    "delay",
+)
 #: Faults whose evidence is in the frames themselves: the frame-health checks do not judge them.
 FRAME_EVIDENCE_KINDS = (*MESSAGE_KINDS, "error_frames", "babble")

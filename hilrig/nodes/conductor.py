@@ -28,7 +28,7 @@ import can
 
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
-from hilrig.faults.inject import BusFaults, FaultBook, span_of
+from hilrig.faults.inject import BusFaults, FaultBook, faulted_steps, span_of
 from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.common import (
@@ -102,6 +102,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.faults = FaultBook(Owner.CONDUCTOR, scenario.faults)
         self.faults.schedule_all(scenario.sample_time)
         self.bus_faults = BusFaults(self.faults, self.port.bus.send, scenario.sample_time)
+        #: Run steps whose commands the rig itself drops or breaks: not the controller's silence.
+        self.command_faulted = faulted_steps(scenario.faults, scenario.sample_time, "ServoCommand")
         self.controller = CycleWatch(scenario.timing.peer_timeout_periods)
         self.platform = SilenceWatch(
             scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
@@ -312,7 +314,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 r.steps = max(r.steps, j + 1) if j >= 0 else r.steps
                 if j > 0:
                     # One cycle of ours: was the previous sensor frame answered?
-                    lost = self.controller.cycle(self.last_answered >= k - 1)
+                    answered = self.last_answered >= k - 1 or self.command_faulted(j - 1)
+                    lost = self.controller.cycle(answered)
                     r.max_unanswered = max(r.max_unanswered, self.controller.unanswered)
                     if lost:
                         self.outcome = Outcome.CONTROLLER_LOST

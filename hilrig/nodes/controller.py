@@ -20,7 +20,7 @@ from firmware_model import Controller
 from firmware_model.failsafe import InputGuard, LossState
 from hilrig.bus import BusConfig
 from hilrig.errors import PeerLostError
-from hilrig.faults.inject import FaultBook, FrameFaults
+from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults
 from hilrig.faults.spec import Owner
 from hilrig.nodes.common import (
     EXIT_ESTOP,
@@ -111,6 +111,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.guard = InputGuard(controller, scenario.guard)
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
+        self.delays = DelayFaults(self.faults, "ServoCommand")
         self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
         self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
         self._start_raw: int | None = None
@@ -343,6 +344,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             )
             self.report.guard.append(change)
         port = self.port
+        if self.faults and self.mode == RunControlMode.REALTIME and (late := self.delays.delay(j)) > 0.0:
+            time.sleep(late)  # fault injection: the frame sits in a queue (lockstep: the plant's clock applies it)
         msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
         out = self.frame_faults.outgoing(j, "ServoCommand", msg) if self.faults else None
         if out is None:

@@ -23,7 +23,7 @@ from pathlib import Path
 from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
 from hilrig.errors import PeerLostError
-from hilrig.faults.inject import FaultBook, FrameFaults, PlatformFaults
+from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults, PlatformFaults, faulted_steps
 from hilrig.faults.spec import Owner
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.nodes.common import (
@@ -54,6 +54,8 @@ LISTENS = (
     MessageId.RunControl,
     MessageId.EmergencyStop,
 )
+#: Real time: a command this many steps late still lands on the servo (older ones are dropped).
+LATE_STEPS = 3
 #: LockstepSkip's Skipped: the low byte of the broken message's ID.
 SKIPPED_SENSOR, SKIPPED_COMMAND = MessageId.Sensor & 0xFF, MessageId.ServoCommand & 0xFF
 
@@ -83,7 +85,7 @@ class CanLink:
         node, now = self.node, self.node.now
         raw = step & 0xFF
         self.judging = self.judge_from is not None and step >= self.judge_from
-        node.send_sensor(step, sample)
+        intact = node.send_sensor(step, sample)
         t_sent = now()
         self._sent_at[raw] = t_sent
         command: float | None = None
@@ -91,6 +93,7 @@ class CanLink:
         spin_until = t_sent + self.spin
         wait = self.wait
         skipped = False
+        late: tuple[float, float] | None = None  # (command, when it landed) of a late answer
         if self.realtime and node.loop.watchdog.expired(t_sent):
             # No controller commanding (none yet, or it went silent): waiting out the whole
             # deadline every period would leave the platform no time of its own when the
@@ -128,12 +131,20 @@ class CanLink:
                 latency = now() - t_sent
                 if self.judging:
                     node.latency.add(latency)
-            elif self.judging:
-                # A late answer to an earlier step: it counts in the latency figures too,
-                # or they would describe only the commands that made their deadline.
-                node.report.frames.stale += 1
-                if sent is not None:
-                    node.latency.add(now() - sent)
+            else:
+                if self.realtime and 0 < step - nearest(answered, step) <= LATE_STEPS:
+                    # A late answer to a recent step lands now: the servo takes it, as the
+                    # platform's would, unless this step's own answer comes too.
+                    late = (float(f["Command"]), now() - t_sent)
+                if self.judging:
+                    # It counts in the latency figures too, or they would describe only the
+                    # commands that made their deadline.
+                    node.report.frames.stale += 1
+                    if sent is not None:
+                        node.latency.add(now() - sent)
+        landed = latency
+        if command is None and late is not None:
+            command, landed = late
         self.unanswered = 0 if command is not None else self.unanswered + 1
         if not self.realtime:
             if command is None and not node.stopping and not skipped:
@@ -141,10 +152,13 @@ class CanLink:
                 raise PeerLostError(
                     f"controller lost: no servo command for step {step} within {self.wait:g} s (lockstep)"
                 )
-            return Reply(command, self.delay)
+            return Reply(command, self.delay + node.lockstep_delays.delay(step))
+        if self.judging and node.rig_broke(step - (self.judge_from or 0), intact):
+            node.report.fault_cycles += 1  # the fault's record tells this cycle's story, not a miss
+            return Reply(command, landed or 0.0)
         if not self.judging or (command is None and node.stopping):
             # Outside the run: before its first step, or the step in flight when STOP came.
-            return Reply(command, latency or 0.0)
+            return Reply(command, landed or 0.0)
         missed_before = self.deadline.misses
         action = self.deadline.judge(latency)
         if self.deadline.misses > missed_before and len(node.report.misses) < MAX_EVENTS:
@@ -157,7 +171,7 @@ class CanLink:
         if action is DeadlineAction.FAILSAFE:
             return Reply(None, failsafe=True)
         # The servo holds the previous command until this one lands: the physics sees the latency.
-        return Reply(command, latency or 0.0)
+        return Reply(command, landed or 0.0)
 
 
 class PlantEmulatorNode(ReportingNode[PlantReport]):
@@ -186,6 +200,11 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self.link = CanLink(self, self.clock, self.realtime)
         self.faults = FaultBook(Owner.PLANT, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
+        # Lockstep: a late command is the lockstep clock's to apply to the physics (real time:
+        # the controller really holds the frame), so the emulator schedules those too.
+        self.lockstep_book = FaultBook(Owner.CONTROLLER, scenario.faults)
+        self.lockstep_delays = DelayFaults(self.lockstep_book, "ServoCommand")
+        self.command_faulted = faulted_steps(scenario.faults, scenario.sample_time, "ServoCommand")
         self.loop = PlantLoop(
             self.emu,
             self.link,
@@ -205,18 +224,23 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
     def send(self, name: str, signals: dict[str, float]) -> None:
         self.port.send(name, signals)
 
-    def send_sensor(self, k: int, sample: SensorSample) -> None:
-        """The Sensor frame of platform step *k*, through the frame faults scheduled for it."""
+    def send_sensor(self, k: int, sample: SensorSample) -> bool:
+        """The Sensor frame of platform step *k*, through its scheduled frame faults; whether it went out intact."""
         raw = k & 0xFF
         msg = self.codec.encode("Sensor", {"Status": 0, "Step": raw, "YawAngle": sample.angle, "YawRate": sample.rate})
         origin = self.loop.run_origin
         if not self.faults or origin is None:
             self.port.transmit("Sensor", (msg,))
-            return
+            return True
         out = self.frame_faults.outgoing(k - origin, "Sensor", msg)
         self.port.transmit("Sensor", out.frames)
         if not out.intact and not self.realtime:
             self.send("LockstepSkip", {"Step": raw, "Skipped": SKIPPED_SENSOR})
+        return out.intact
+
+    def rig_broke(self, j: int, sensor_intact: bool) -> bool:
+        """Whether the rig's own faults broke the exchange of run step *j*: no deadline to judge there."""
+        return not sensor_intact or self.command_faulted(j)
 
     @property
     def frames(self) -> FrameHealth:
@@ -237,8 +261,10 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             elif cmd == RunControlCommand.START:
                 self._start(int(f["Arg"]))
         elif f.name == "FaultSchedule":
-            steps = int(f["Steps"])
-            self.faults.schedule(int(f["Index"]), int(f["FirstStep"]), steps or None)
+            index, first, steps = int(f["Index"]), int(f["FirstStep"]), int(f["Steps"]) or None
+            self.faults.schedule(index, first, steps)
+            if not self.realtime:
+                self.lockstep_book.schedule(index, first, steps)
         return f
 
     def _start(self, arg: int) -> None:
@@ -270,7 +296,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         r.deadline_misses = self.link.deadline.misses
         r.failsafe_steps = self.loop.failsafe_steps
         r.watchdog_latches = self.loop.watchdog.latches
-        r.faults = list(self.faults.injected.values())
+        lockstep = [i for i in self.lockstep_book.injected.values() if i.count]
+        r.faults = list(self.faults.injected.values()) + lockstep
         r.write(self.out / "plant.json")
 
     def _tick(self, k: int) -> None:

@@ -161,6 +161,8 @@ class PlantReport(NodeReport):
     deadline_misses: int = 0
     misses: list[DeadlineMiss] = Field(default_factory=list)
     failsafe_steps: int = 0
+    #: Run cycles not judged against the deadline because the rig's own fault broke them.
+    fault_cycles: int = 0
     #: Times a loss of commands latched the platform's failsafe after the run began.
     watchdog_latches: int = 0
     faults: list[Injected] = Field(default_factory=list)

@@ -27,8 +27,13 @@ SETTLE_S = 1.0
 def _injection(
     spec: FaultSpec, index: int, plant: PlantReport, ctl: ControllerReport, cond: ConductorReport
 ) -> Injected | None:
-    log = {Owner.PLANT: plant.faults, Owner.CONTROLLER: ctl.faults, Owner.CONDUCTOR: cond.faults}[spec.owner]
-    return next((i for i in log if i.index == index), None)
+    logs = {Owner.PLANT: plant.faults, Owner.CONTROLLER: ctl.faults, Owner.CONDUCTOR: cond.faults}
+    # The owner's log first; in lockstep a late command is the emulator's clock's to apply.
+    for log in (logs[spec.owner], plant.faults):
+        found = next((i for i in log if i.index == index and i.count), None)
+        if found is not None:
+            return found
+    return None
 
 
 def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None:
