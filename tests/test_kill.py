@@ -9,11 +9,13 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
+from pathlib import Path
 
 import pytest
 import yaml
 from rrd import scalars, verify
-from test_rig_processes import node_pid, start
+from test_rig_processes import node_pid, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.observe.frame_log import audit_frame_log, read_frame_log
@@ -132,3 +134,47 @@ def test_a_killed_monitor_leaves_a_readable_recording_and_the_run_passes(tmp_pat
     assert r.returncode == 0 or "footer" in r.stdout + r.stderr, r.stdout + r.stderr
     values = scalars(path)
     assert len(values.get("/tracking/reference", [])) > 0, sorted(values)
+
+
+def test_a_killed_hilrig_run_leaves_no_process_behind(tmp_path, udp_bus):
+    """The bus nodes end with the run's STOP; the sentinel, on no bus, notices its parent is gone."""
+    out = tmp_path / "run"
+    run = start(
+        [
+            "run",
+            "paper_fig4",
+            "--mode",
+            "realtime",
+            "--duration",
+            "3",
+            "--bus",
+            str(udp_bus),
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-monitor",
+        ]
+    )
+    wait_for_frame(udp_bus, "ServoCommand")
+    sentinel = node_pid("sentinel", out)
+    run.kill()
+    run.communicate(timeout=60)
+    deadline = time.monotonic() + 30.0
+    while (left := _processes_of(out)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert left == [], f"processes outlived a killed hilrig run: {left}"
+    assert _processes_of(out) == [] and sentinel not in _processes_of(out)
+    assert (out / "sentinel.json").is_file(), "the sentinel still wrote what it saw"
+
+
+def _processes_of(out) -> list[int]:
+    found = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                argv = (d / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if b"hilrig" in argv and any(str(out).encode() in a for a in argv):
+                found.append(int(d.name))
+    return found

@@ -212,14 +212,17 @@ class PlatformFaults:
     """What the platform's own parts do wrong: its sensors' values and its servo's mechanics."""
 
     def __init__(self, book: FaultBook, servo: Servo, codec: Codec) -> None:
+        self.book = book
         self._sensors = SensorFaults(book, codec)
         self._servo = ServoFaults(book, servo)
 
     def sample(self, j: int, s: SensorSample) -> SensorSample:
-        return self._sensors.apply(j, s)
+        # On the loop's path every step: nothing to do, at no cost, when nothing is scheduled.
+        return self._sensors.apply(j, s) if self.book else s
 
     def servo(self, j: int) -> None:
-        self._servo.apply(j)
+        if self.book:
+            self._servo.apply(j)
 
 
 @dataclass(frozen=True, slots=True)

@@ -14,6 +14,7 @@ time on the host's monotonic clock (the same clock the nodes stamp their events 
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -22,6 +23,8 @@ from hilrig.nodes.common import announce_ready
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
 MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very bad host
+#: How often it looks whether its parent still lives.
+PARENT_CHECK_S = 0.5
 
 
 def steal_ticks() -> int | None:
@@ -35,13 +38,19 @@ def steal_ticks() -> int | None:
 def run_sentinel(out: Path, period: float = 0.001) -> int:
     stalls: list[tuple[float, float]] = []
     steal0 = steal_ticks()
-    t0 = time.perf_counter()
+    start = t0 = time.perf_counter()
     k = 0
+    parent = os.getppid()
+    checked = t0
     announce_ready("sentinel")
     try:
         while True:
             k += 1
             tick = t0 + k * period
+            if tick - checked > PARENT_CHECK_S:
+                checked = tick
+                if os.getppid() != parent:
+                    break  # `hilrig run` was killed: the sentinel, on no bus, would never hear a STOP
             while (left := tick - time.perf_counter()) > 0:
                 time.sleep(left)
             now = time.perf_counter()
@@ -57,7 +66,7 @@ def run_sentinel(out: Path, period: float = 0.001) -> int:
         report = {
             "period_s": period,
             "stall_threshold_s": STALL_S,
-            "seconds": time.perf_counter() - t0,
+            "seconds": time.perf_counter() - start,
             "stalls": stalls,
             "steal_ticks": None if steal0 is None or steal1 is None else steal1 - steal0,
         }
