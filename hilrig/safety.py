@@ -94,7 +94,13 @@ class CommandWatchdog:
     def feed(self, t: float) -> None:
         self._rule.feed(t)
 
+    @property
+    def latched(self) -> bool:
+        """Whether the failsafe is latched now, without judging any time: a question with no side effect."""
+        return self._rule.latched
+
     def expired(self, t: float) -> bool:
+        """Judge time *t* (the loop's decision point): a loss past the timeout latches here."""
         was = self._rule.latched
         latched = self._rule.state(t) is LossState.LATCHED
         self.latches += latched and not was

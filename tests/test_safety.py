@@ -182,3 +182,15 @@ def test_stats_memory_stays_flat_and_its_percentiles_are_good_to_half_a_percent(
         assert abs(got - exact) <= 0.005 * exact, (q, got, exact)
     s.add(0.0)
     assert Stats().summary().p50 is None
+
+
+def test_asking_whether_the_watchdog_is_latched_judges_no_time():
+    """Only the loop's decision point judges a loss: a question in between must not latch it early."""
+    w = CommandWatchdog(0.03)
+    w.rearm(0.0)
+    w.feed(0.0)
+    assert not w.latched, "0.05 s may have passed, but no one judged it"
+    w.feed(0.029)  # the command that keeps the loss short lands
+    assert not w.expired(0.031)
+    assert not w.latched
+    assert w.expired(0.0600) and w.latched

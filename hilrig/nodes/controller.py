@@ -328,39 +328,52 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self._start_raw is not None:
             self.run_origin, self._start_raw = nearest(self._start_raw, k), None
         j = k - self.run_origin
-        guard = self.guard
-        changes = len(guard.events)
-        u = guard.step(sample, ref)
-        if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
-            e = guard.events[-1]
-            cause = e.cause.value if e.cause is not None else None
-            change = GuardChange(
-                step=j,
-                state=e.state.name.lower(),
-                cause=cause,
-                command=e.command,
-                held=e.held,
-                silence_ms=self.plant.silence(t_rx) * 1000,
-            )
-            self.report.guard.append(change)
-        port = self.port
-        if self.faults and self.mode == RunControlMode.REALTIME and (late := self.delays.delay(j)) > 0.0:
-            time.sleep(late)  # fault injection: the frame sits in a queue (lockstep: the plant's clock applies it)
-        msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
-        out = self.frame_faults.outgoing(j, "ServoCommand", msg) if self.faults else None
-        if out is None:
-            port.transmit("ServoCommand", (msg,))
-        else:
-            port.transmit("ServoCommand", out.frames)
-            if not out.intact and self.mode == RunControlMode.LOCKSTEP:
-                port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
+        u = self._update(j, sample, ref, t_rx)
+        self._write(step, j, u)
         self.report.commands += 1
         compute = now() - t_rx
         self.compute.add(compute)
         if compute > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
             self.report.slow_steps.append(SlowStep(step=step, t_rx=t_rx, compute_s=compute))
+        self._telemetry(step, compute)
+
+    def _update(self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float) -> float:
+        """The law behind its input guard; a change of the guard's state is logged with run step *j*."""
+        guard = self.guard
+        changes = len(guard.events)
+        u = guard.step(sample, ref)
+        if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
+            e = guard.events[-1]
+            self.report.guard.append(
+                GuardChange(
+                    step=j,
+                    state=e.state.name.lower(),
+                    cause=e.cause.value if e.cause is not None else None,
+                    command=e.command,
+                    held=e.held,
+                    silence_ms=self.plant.silence(t_rx) * 1000,
+                )
+            )
+        return u
+
+    def _write(self, step: int, j: int, u: float) -> None:
+        """The ServoCommand of *step*, through the faults scheduled on it."""
+        port = self.port
+        if self.faults and self.mode == RunControlMode.REALTIME and (late := self.delays.delay(j)) > 0.0:
+            time.sleep(late)  # fault injection: the frame sits in a queue (lockstep: the plant's clock applies it)
+        msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
+        if not self.faults:
+            port.transmit("ServoCommand", (msg,))
+            return
+        out = self.frame_faults.outgoing(j, "ServoCommand", msg)
+        port.transmit("ServoCommand", out.frames)
+        if not out.intact and self.mode == RunControlMode.LOCKSTEP:
+            port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
+
+    def _telemetry(self, step: int, compute: float) -> None:
         terms = self.ctl.internals
-        port.send(
+        guard = self.guard
+        self.port.send(
             "ControllerTelemetry",
             {
                 "Mode": self.mode,
@@ -371,7 +384,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 "Step": step,
             },
         )
-        port.send(
+        self.port.send(
             "ControllerTelemetry2",
             {
                 "Flags": sum(bit for key, bit in FLAG_BITS if terms.get(key)),

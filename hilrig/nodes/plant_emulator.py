@@ -94,7 +94,10 @@ class CanLink:
         wait = self.wait
         skipped = False
         late: tuple[float, float] | None = None  # (command, when it landed) of a late answer
-        if self.realtime and node.loop.watchdog.expired(t_sent):
+        # Asked without judging: the watchdog judges the step at its decision point (PlantLoop),
+        # once this step's command has had its chance; asking at t_sent would latch it
+        # before the command that keeps a short loss short could arrive.
+        if self.realtime and node.loop.watchdog.latched:
             # No controller commanding (none yet, or it went silent): waiting out the whole
             # deadline every period would leave the platform no time of its own when the
             # deadline is most of the period. Half a period is enough to catch the first answer.
