@@ -207,6 +207,8 @@ def realtime(
         "cycles_planned": t["cycles_planned"],
         "outcome": m["conductor"]["outcome"],
         "latency_us": {k: t["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
+        # What the deadline verdict judges: the response on the conductor's socket.
+        "response_us": {k: (t.get("response_us") or {}).get(k) or math.nan for k in ("p50", "p99", "max")},
         "jitter_p99_us": t["jitter_us"].get("p99") or math.nan,
         "deadline_misses": t["deadline_misses"],
         "misses_by_cause": t.get("misses_by_cause") or {},
@@ -412,22 +414,27 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "## Real time",
         "",
-        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) | jitter p99 (us) |"
+        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) |"
+        " response on the bus p50 / p99 / max (us) | jitter p99 (us) |"
         " misses: controller / transport / host stall | p99 / floor p99 | outcome | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for rt in res.realtime:
-        lat = rt["latency_us"]
+        lat, rsp = rt["latency_us"], rt["response_us"]
         lines.append(
             f"| {rt['rate_hz']:g} Hz | {rt['controller']} | {n(rt['deadline_us'])} | {rt['cycles']} of"
             f" {rt['cycles_planned']} | {n(lat['p50'])} / {n(lat['p99'])} / {n(lat['max'])} |"
+            f" {n(rsp['p50'])} / {n(rsp['p99'])} / {n(rsp['max'])} |"
             f" {n(rt['jitter_p99_us'])} |"
             f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} | {rt['outcome']} | {rt['verdict']} |"
         )
     lines += [
         "",
-        "Each miss is attributed (hilrig.run.attribution); only the controller's and the transport's",
-        "count against a run's limit, and a run whose misses were the host's is inconclusive.",
+        "Latency is the platform's (the emulator's send to its read of the command); the deadline is",
+        "judged on the response on the bus (both frames' receive timestamps on the conductor's socket),",
+        "which an outside platform has too. Each miss is attributed (hilrig.run.attribution); only the",
+        "controller's and the transport's count against a run's limit, and a run whose misses were the",
+        "host's is inconclusive.",
         "",
         "## One step, in microseconds (median)",
         "",

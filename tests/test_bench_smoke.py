@@ -34,7 +34,14 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
         assert all(finite(v) for v in ls["cpu_share"].values())
     assert [rt["rate_hz"] for rt in b["realtime"]] == [100, 500, 1000]
     for rt in b["realtime"]:
-        assert set(rt) >= {"latency_us", "jitter_p99_us", "deadline_misses", "p99_over_floor_p99", "cpu_share"}, rt
+        assert set(rt) >= {
+            "latency_us",
+            "response_us",
+            "jitter_p99_us",
+            "deadline_misses",
+            "p99_over_floor_p99",
+            "cpu_share",
+        }, rt
         assert finite(rt["jitter_p99_us"]), rt
         if rt["rate_hz"] == 100:
             # The paper's rate completes; at 500 Hz and 1 kHz a run can die of a host stall in
@@ -43,6 +50,7 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             assert rt["outcome"] == "completed", rt
         if rt["outcome"] == "completed":
             assert all(finite(rt["latency_us"][k]) for k in ("p50", "p99", "max")), rt
+            assert all(finite(rt["response_us"][k]) for k in ("p50", "p99", "max")), rt
             assert finite(rt["p99_over_floor_p99"]), rt
         else:
             assert rt["outcome"] in ("controller_lost", "plant_lost"), rt

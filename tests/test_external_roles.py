@@ -59,6 +59,16 @@ def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
     assert m["plant"]["outcome"] == "external"
     assert m["timing"]["cycles"] == 400
     assert m["tracking"]["error_source"] == "sensor", "an outside platform's truth is unknown"
+    # With no emulator to time the loop, the conductor times it on the bus: the deadline
+    # verdict stands on an outside platform too.
+    assert m["timing"]["platform_deadline_misses"] is None
+    responses = m["conductor"]["responses"]
+    assert responses["judged"] + responses["sensor_late"] == 400
+    assert m["timing"]["response_us"]["count"] == responses["judged"] - sum(
+        x["latency_s"] is None for x in responses["misses"]
+    )
+    assert 0 < m["timing"]["response_us"]["p50"] < 2000, m["timing"]["response_us"]
+    assert m["timing"]["deadline_misses"] == responses["deadline_misses"]
     trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
     assert len(trace) == 400
     assert np.all(np.isfinite(trace["ref_angle"])), "every step had its reference"

@@ -6,7 +6,8 @@ tools/bench/rig_timing.py and reported in its output.
 
 These machines themselves stall a process for 1-10 ms a few times a minute (seen in an idle
 100 Hz sleep loop, and as a single 10 ms miss in one CI run of 300 cycles). Each miss is
-attributed (hilrig.run.attribution): only the controller's and the transport's count
+attributed (hilrig.run.attribution): the deadline is judged from the bus, on the
+conductor's socket (hilrig.nodes.responses), and only the controller's and the transport's count
 against the limit, 1 % of the cycles, and a run whose misses were the host's is
 inconclusive, not failed. A controller that is too slow misses nearly every cycle, and
 those misses are its own.
@@ -43,6 +44,15 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]
     assert 9000 < period["p50"] < 11000
+    # The verdict's figure is the conductor's, from the bus; the emulator's is the servo's.
+    # They time the same exchanges, the bus view without the emulator's own wake-up to read
+    # the answer, so it is not the larger (measured: p50 288 vs 309 us, p99 876 vs 1054 us).
+    resp, lat = m["timing"]["response_us"], m["timing"]["latency_us"]
+    seen = m["conductor"]["responses"]
+    assert seen["judged"] + seen["sensor_late"] == CYCLES, "every step judged, or the platform's frame was late"
+    assert resp["count"] == seen["judged"] - sum(x["latency_s"] is None for x in seen["misses"])
+    assert 0 < resp["p50"] <= 1.2 * lat["p50"], (resp, lat)
+    assert m["timing"]["platform_deadline_misses"] is not None
 
 
 def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
@@ -53,6 +63,8 @@ def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
     assert m["timing"]["deadline_misses"] > CYCLES * 0.9
     # ...and the misses are the controller's: its own compute took the time, not a stall.
     assert m["timing"]["misses_by_cause"]["controller"] > CYCLES * 0.9, m["timing"]["misses_by_cause"]
+    # The bus shows the 6 ms the controller spends on each step.
+    assert m["timing"]["response_us"]["p50"] > 6000, m["timing"]["response_us"]
     check = {c["name"]: c for c in m["checks"]}["deadline_misses"]
     assert check["passed"] is False
     assert "FAIL] deadline_misses" in r.stdout

@@ -43,6 +43,7 @@ from hilrig.nodes.common import (
 )
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import ConductorReport, Outcome
+from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.steps import StepClock
@@ -104,6 +105,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.bus_faults = BusFaults(self.faults, self.port.bus.send, scenario.sample_time)
         #: Run steps whose commands the rig itself drops or breaks: not the controller's silence.
         self.command_faulted = faulted_steps(scenario.faults, scenario.sample_time, "ServoCommand")
+        self.sensor_faulted = faulted_steps(scenario.faults, scenario.sample_time, "Sensor")
+        #: Real time: the deadline as the bus shows it (set when the run's first step is known).
+        self.responses: ResponseWatch | None = None
+        self.clock_offset = clock_offset()
         self.controller = CycleWatch(scenario.timing.peer_timeout_periods)
         self.platform = SilenceWatch(
             scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
@@ -118,6 +123,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
             signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
         r.faults = list(self.faults.injected.values())
+        if self.responses is not None:
+            r.responses = self.responses.finish(now())
         try:
             self._send_control(RunControlCommand.STOP, 0)
         except can.CanError:
@@ -288,6 +295,9 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self._send_control(RunControlCommand.ARM, self.n)
         self._send_control(RunControlCommand.START, self.s0 & 0xFF)
         self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")
+        responses = self.responses = ResponseWatch(
+            self.sc.timing.deadline_s, self.s0, lambda j: self.command_faulted(j) or self.sensor_faulted(j)
+        )
         while True:
             f = self._recv(self.platform.timeout)
             t = now()
@@ -301,12 +311,15 @@ class ConductorNode(ReportingNode[ConductorReport]):
             if f.name == "ServoCommand":
                 r.commands_seen += 1
                 self.last_answered = self.steps.near(int(f["Step"]))
+                responses.command(self.last_answered, host_time(f, self.clock_offset, t))
             elif f.name == "Sensor":
                 k = self.steps.advance(int(f["Step"]))
                 self.platform.heard(t)
                 j = k - self.s0
                 if j >= self.n:
                     break
+                if j >= 0:
+                    responses.sensor(k, host_time(f, self.clock_offset, t))
                 self._send_reference(k + REALTIME_LEAD)
                 self._record(j)
                 if self.faults and j >= 0:

@@ -182,6 +182,20 @@ class ControllerReport(NodeReport):
     faults: list[Injected] = Field(default_factory=list)
 
 
+class BusResponses(BaseModel):
+    """The run's response times as the conductor saw them on the bus (hilrig.nodes.responses)."""
+
+    #: Sensor frame's arrival to its first ServoCommand's, both on the conductor's socket.
+    response_us: Summary = Field(default_factory=Summary)
+    judged: int = 0  # run steps judged against the deadline
+    unjudged: int = 0  # run steps the rig's own faults broke: their fault records tell them
+    #: Run steps commanded before their Sensor frame arrived: the platform sent it late, and
+    #: the controller commanded on its own timer. Not judged: the platform's lateness.
+    sensor_late: int = 0
+    deadline_misses: int = 0
+    misses: list[DeadlineMiss] = Field(default_factory=list)
+
+
 class ConductorReport(NodeReport):
     mode: str = ""
     #: The platform's step at which the run's time zero is (0 in lockstep).
@@ -195,3 +209,5 @@ class ConductorReport(NodeReport):
     max_unanswered: int = 0
     #: The bus faults it injected (error frames, a babbling ID).
     faults: list[Injected] = Field(default_factory=list)
+    #: Real time: the loop's response times as the bus showed them, the deadline's verdict.
+    responses: BusResponses = Field(default_factory=BusResponses)

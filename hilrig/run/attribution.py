@@ -1,13 +1,15 @@
 """Whose fault a deadline miss was: the controller's, the transport's, or a stall of the host.
 
 A verdict on a controller must not fail it for the host's stalls: these machines wake an
-idle process more than 2 ms late dozens of times a minute. Each miss the emulator
-recorded is put to three signals, in this order:
+idle process more than 2 ms late dozens of times a minute. Each miss is put to three
+signals, in this order. The misses judged are the conductor's, timed on the bus
+(hilrig.nodes.responses); a platform's own misses (the emulator's) carry how late its loop
+woke, which counts as a stall too.
 
 1. **controller**, when its own compute for that step (measured from reading the Sensor
    frame to sending the command) exceeds what a stall of the host explains by half the
    deadline or more: a slow controller cannot hide behind a stall;
-2. **host stall**, when the emulator's own loop woke late for that step, or the sentinel
+2. **host stall**, when the platform's own loop woke late for that step, or the sentinel
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window;
 3. **controller** again when it was slow at all, else **transport**: the frames sat on the
    bus or in a queue. A controller process that the host did not run before it read the

@@ -10,7 +10,7 @@ from typing import Any
 from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
-from hilrig.run.results import FrameTotals
+from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.scenario import Scenario
 
 
@@ -48,6 +48,7 @@ class RunFacts:
     plant: PlantReport
     controller: ControllerReport
     frames: FrameTotals
+    timing: TimingSummary
     tracking: dict[str, Any]
     attribution: Attribution | None = None  # real time only
 
@@ -95,7 +96,7 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         ),
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
-        deadline_check(facts.attribution, plant.deadline_misses, tm.max_deadline_misses),
+        deadline_check(facts.attribution, facts.timing.deadline_misses, tm.max_deadline_misses),
         Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
             "crc_errors",
@@ -123,7 +124,8 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             for c in checks[4:8]
         ]
     if tm.max_latency_p99_us is not None:
-        p99 = plant.latency_us.p99
+        # Real time: the response on the bus, which an outside platform has too.
+        p99 = (facts.timing.response_us if cond.mode == "realtime" else plant.latency_us).p99
         checks.append(
             Check.of(
                 "latency_p99",

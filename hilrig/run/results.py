@@ -33,10 +33,18 @@ class BusSummary(BaseModel):
 class TimingSummary(BaseModel):
     cycles: int  # run steps the platform completed, as the conductor heard them
     cycles_planned: int
+    #: The platform's view (the emulator's; empty for an outside platform): its sensor
+    #: frame's send to the command's read, as the servo felt it.
     latency_us: Summary
     period_us: Summary
     jitter_us: Summary
+    #: What the deadline check judges. Real time: the conductor's bus view (responses);
+    #: lockstep has no deadline.
     deadline_misses: int
+    #: Real time: the Sensor frame's arrival to its command's, on the conductor's socket.
+    response_us: Summary = Field(default_factory=Summary)
+    #: The emulator's own count, as the servo felt it (None for an outside platform).
+    platform_deadline_misses: int | None = None
     controller_compute_us: Summary
     failsafe_steps: int
     max_unanswered: int

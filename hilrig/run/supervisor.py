@@ -321,7 +321,9 @@ class Orchestrator:
                 latency_us=plant.latency_us,
                 period_us=plant.period_us,
                 jitter_us=plant.jitter_us,
-                deadline_misses=plant.deadline_misses,
+                deadline_misses=cond.responses.deadline_misses if o.mode == "realtime" else plant.deadline_misses,
+                response_us=cond.responses.response_us,
+                platform_deadline_misses=plant.deadline_misses if o.plant == "emulator" else None,
                 controller_compute_us=ctl.compute_us,
                 failsafe_steps=plant.failsafe_steps,
                 max_unanswered=cond.max_unanswered,
@@ -342,10 +344,12 @@ class Orchestrator:
         attribution = None
         if o.mode == "realtime":
             stalls = read_stalls(self.out / "sentinel.json")
-            attribution = attribute(plant.misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
+            # The conductor's misses, as the bus showed them: the verdict does not rest on
+            # the emulator, which an outside platform does not have.
+            attribution = attribute(cond.responses.misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
-        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, tracking, attribution))
+        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution))
         if sc.faults:
             metrics.faults = fault_records(sc, cond, plant, ctl, trace)
             checks += fault_checks(sc, metrics.faults)
@@ -386,10 +390,13 @@ def print_summary(m: RunMetrics, checks: list[Check], out: Path) -> None:
             f(tr.get("max_abs_error_after_10s_deg"), ".4f"),
         )
     )
-    print(
-        f"  latency    p50 {f(lat.p50)} us   p99 {f(lat.p99)} us   max {f(lat.max)} us"
-        f"   deadline misses {tm.deadline_misses}"
-    )
+    print(f"  latency    p50 {f(lat.p50)} us   p99 {f(lat.p99)} us   max {f(lat.max)} us   (the platform's)")
+    if m.mode == "realtime":
+        rsp = tm.response_us
+        print(
+            f"  response   p50 {f(rsp.p50)} us   p99 {f(rsp.p99)} us   max {f(rsp.max)} us   (on the bus)"
+            f"   deadline misses {tm.deadline_misses}"
+        )
     print(
         f"  frames     {fr.received} received, {fr.logged} logged, {fr.lost} lost, "
         f"{fr.crc_errors} CRC errors, {fr.repeated} repeated, {fr.stale} stale"

@@ -1,0 +1,113 @@
+"""The loop's timing as the bus shows it: the conductor's view, the one the real-time verdict judges.
+
+On the real rig there is no emulator to say when it sent a sensor frame and when the
+command came back; there is the bus, and the conductor listening to it. So the deadline
+is judged where a test sequencer on that rig would judge it: for each run step, from the
+Sensor frame's arrival to the first ServoCommand answering it, both on the conductor's
+socket.
+
+**Receive timestamps, not wake-ups.** The times are the frames' own receive timestamps
+(the kernel's, on SocketCAN and udp_multicast), so the conductor reading its queue once a
+period, or the emulator being scheduled late to read the answer, does not add to the
+response. What is left is what the controller and the transport took. A real adapter's
+hardware timestamps serve as well for the response (a difference of two stamps of one
+clock); a host stall is then placed by the host clock at which the frame was read.
+
+**A command that comes before its sensor frame** answers a frame the platform sent late:
+the controller, finding no sample half a period after it was due, commanded on its own
+timer (hilrig.nodes.controller). The step is the platform's lateness, counted apart, and
+not judged: seen here when the emulator was stalled by the host.
+
+**A step the rig broke is not judged** (a fault on the Sensor or ServoCommand frames of
+that step): the fault's own record tells what happened there, as on the emulator.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from hilrig.nodes.reports import MAX_EVENTS, BusResponses, DeadlineMiss, Stats
+from hilrig.protocol import Frame
+from hilrig.safety import DeadlinePolicy
+
+#: A step still unanswered when the sensor frame this many steps later arrives was missed.
+SETTLE_STEPS = 2
+
+
+def host_time(f: Frame, offset: float, read_at: float) -> float:
+    """When *f* arrived, on the host's monotonic clock (time.perf_counter).
+
+    *offset* is time.time() - time.perf_counter(), taken once; a frame without a
+    timestamp, or one from a clock that is not the host's (beyond a second from when it
+    was read), counts from when it was read.
+    """
+    t = f.timestamp - offset
+    return t if f.timestamp > 0.0 and abs(read_at - t) < 1.0 else read_at
+
+
+def clock_offset() -> float:
+    return time.time() - time.perf_counter()
+
+
+class ResponseWatch:
+    """Each run step's response time on the bus; a miss when it exceeds the deadline or never comes.
+
+    Fed the platform step (unwrapped) and the arrival time of each Sensor frame and each
+    ServoCommand of the run; *origin* is the platform step of run step 0, *broken* says
+    whether the rig's own fault broke run step j. No I/O and no clock of its own: a unit
+    test drives it with made-up times.
+    """
+
+    def __init__(self, deadline_s: float, origin: int, broken: Callable[[int], bool]) -> None:
+        self.policy = DeadlinePolicy(deadline_s, "warn")  # one rule for what a miss is
+        self.origin = origin
+        self.broken = broken
+        self.stats = Stats()
+        self.report = BusResponses()
+        self._pending: dict[int, float] = {}  # platform step -> its Sensor frame's arrival
+        self._early: set[int] = set()  # platform steps commanded before their Sensor frame came
+        self.last_sensor = origin - 1
+
+    def sensor(self, k: int, t: float) -> None:
+        self.last_sensor = max(self.last_sensor, k)
+        for old in [old for old in self._pending if old <= k - SETTLE_STEPS]:
+            self._judge(old, self._pending.pop(old), None)
+        self._early = {e for e in self._early if e > k - SETTLE_STEPS}
+        if self.broken(k - self.origin):
+            self.report.unjudged += 1
+        elif k in self._early:
+            self.report.sensor_late += 1
+        elif k not in self._pending:
+            self._pending[k] = t
+
+    def command(self, k: int, t: float) -> None:
+        """A ServoCommand answering platform step *k* arrived at *t*: only the first one counts."""
+        t_sensor = self._pending.pop(k, None)
+        if t_sensor is None and k > self.last_sensor:
+            self._early.add(k)
+        elif t_sensor is not None:
+            latency = max(t - t_sensor, 0.0)
+            self.stats.add(latency)
+            self._judge(k, t_sensor, latency)
+
+    def finish(self, t: float) -> BusResponses:
+        """The run ended at *t*: a step unanswered for longer than the deadline was missed."""
+        for k, t_sensor in sorted(self._pending.items()):
+            if t - t_sensor > self.policy.deadline_s:
+                self._judge(k, t_sensor, None)
+        self._pending.clear()
+        self.report.response_us = self.stats.summary(1e6)
+        return self.report
+
+    def _judge(self, k: int, t_sensor: float, latency: float | None) -> None:
+        r = self.report
+        r.judged += 1
+        before = self.policy.misses
+        self.policy.judge(latency)
+        if self.policy.misses > before:
+            r.deadline_misses += 1
+            if len(r.misses) < MAX_EVENTS:
+                # wake_late_s 0: whether the platform's loop woke late does not enter a time
+                # measured from its frame's arrival.
+                r.misses.append(DeadlineMiss(step=k, t_sent=t_sensor, latency_s=latency, wake_late_s=0.0))

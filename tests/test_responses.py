@@ -1,0 +1,93 @@
+"""The conductor's view of the deadline: each run step's response as the bus shows it.
+
+No processes: ResponseWatch is fed platform steps and made-up arrival times. Its figures
+are what the real-time verdict judges, on the emulator and on an outside platform alike.
+"""
+
+import pytest
+
+from hilrig.nodes.responses import ResponseWatch, host_time
+from hilrig.protocol import Frame
+from hilrig.protocol.e2e import E2EStatus
+
+DEADLINE = 0.002
+DT = 0.01
+
+
+def watch(origin: int = 100, broken=lambda j: False) -> ResponseWatch:
+    return ResponseWatch(DEADLINE, origin, broken)
+
+
+def test_an_answer_within_the_deadline_is_timed_and_not_missed():
+    w = watch()
+    w.sensor(100, 1.000)
+    w.command(100, 1.0004)
+    r = w.finish(1.01)
+    assert (r.judged, r.deadline_misses) == (1, 0)
+    assert r.response_us.p50 == pytest.approx(400, rel=0.01)
+
+
+def test_a_late_answer_is_a_miss_with_its_latency_and_a_missing_one_a_miss_without():
+    w = watch()
+    w.sensor(100, 1.00)
+    w.command(100, 1.005)  # 5 ms: late
+    w.sensor(101, 1.01)  # never answered
+    w.sensor(102, 1.02)
+    w.command(102, 1.0201)
+    w.sensor(103, 1.03)  # step 101 is two steps behind now: missed
+    r = w.finish(1.0301)  # 103 is 0.1 ms old at the end: not judged yet, not a miss
+    assert r.judged == 3 and r.deadline_misses == 2
+    assert [(m.step, m.latency_s) for m in r.misses] == [(100, pytest.approx(0.005)), (101, None)]
+    assert r.misses[0].t_sent == 1.00, "the miss is placed at the sensor frame's arrival, for the attribution"
+
+
+def test_only_the_first_command_answers_a_step():
+    w = watch()
+    w.sensor(100, 1.0)
+    w.command(100, 1.0003)
+    w.command(100, 1.0090)  # a duplicate: no second response, no miss
+    r = w.finish(1.02)
+    assert (r.judged, r.deadline_misses, r.response_us.count) == (1, 0, 1)
+
+
+def test_a_step_the_rig_broke_on_purpose_is_not_judged():
+    w = watch(origin=100, broken=lambda j: j == 1)  # run step 1 = platform step 101
+    w.sensor(101, 1.0)  # its command was dropped by the rig's fault
+    w.sensor(102, 1.01)
+    w.sensor(103, 1.02)
+    w.command(103, 1.0201)
+    r = w.finish(1.03)
+    assert r.unjudged == 1
+    assert [m.step for m in r.misses] == [102], "102 went unanswered with no fault: a miss; 101 is the fault's"
+
+
+def test_a_step_unanswered_when_the_run_ends_is_missed_once_its_deadline_has_passed():
+    w = watch()
+    w.sensor(100, 1.0)
+    assert w.finish(1.0 + 2 * DEADLINE).deadline_misses == 1
+
+
+def frame(ts: float) -> Frame:
+    return Frame("Sensor", {}, E2EStatus.OK, 0, ts)
+
+
+def test_receive_timestamps_are_put_on_the_hosts_clock_and_a_foreign_clock_is_not_trusted():
+    offset = 1_000_000.0  # time.time() - time.perf_counter()
+    assert host_time(frame(offset + 5.0), offset, read_at=5.003) == pytest.approx(5.0)
+    # No timestamp, or an adapter's own clock (seconds since it powered up): when it was read.
+    assert host_time(frame(0.0), offset, read_at=5.003) == 5.003
+    assert host_time(frame(123.4), offset, read_at=5.003) == 5.003
+
+
+def test_a_command_before_its_sensor_frame_is_the_platforms_lateness_not_a_miss():
+    # The platform stalled before sending step 101; the controller, finding no sample half a
+    # period after it was due, commanded step 101 on its own timer.
+    w = watch()
+    w.sensor(100, 1.000)
+    w.command(100, 1.0003)
+    w.command(101, 1.015)
+    w.sensor(101, 1.018)
+    w.sensor(102, 1.020)
+    w.command(102, 1.0203)
+    r = w.finish(1.03)
+    assert (r.sensor_late, r.deadline_misses, r.judged) == (1, 0, 2)
