@@ -28,19 +28,39 @@ class StrictModel(BaseModel):
 def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
     """*data* with *overrides* set over it; a dotted key ("plant.k3") sets a nested one.
 
-    The mapping on the way down is copied, never changed in place; a key that does not
-    exist is set anyway, so that validation names it.
+    A part that is a number indexes a list ("faults.0.start": the first fault's start).
+    What is on the way down is copied, never changed in place; a key that does not exist
+    is set anyway, so that validation names it. An index past a list's end is an error
+    that names the key.
     """
     out = dict(data)
     for key, value in overrides.items():
         *parents, leaf = key.split(".")
-        node = out
+        node: Any = out
         for part in parents:
-            child = node.get(part)
-            node[part] = dict(child) if isinstance(child, Mapping) else {}
-            node = node[part]
-        node[leaf] = value
+            child = _get(node, part, key)
+            copy = dict(child) if isinstance(child, Mapping) else list(child) if isinstance(child, list) else {}
+            _set(node, part, copy, key)
+            node = copy
+        _set(node, leaf, value, key)
     return out
+
+
+def _index(node: list[Any], part: str, key: str) -> int:
+    if not part.isdigit() or int(part) >= len(node):
+        raise ConfigError(f"override {key!r}: {part!r} is not an index of a list of {len(node)}")
+    return int(part)
+
+
+def _get(node: Any, part: str, key: str) -> Any:
+    return node[_index(node, part, key)] if isinstance(node, list) else node.get(part)
+
+
+def _set(node: Any, part: str, value: Any, key: str) -> None:
+    if isinstance(node, list):
+        node[_index(node, part, key)] = value
+    else:
+        node[part] = value
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:

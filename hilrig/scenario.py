@@ -98,12 +98,18 @@ def resolve_scenario_path(spec: str | Path) -> Path:
     raise ConfigError(f"scenario {str(spec)!r} not found: give a YAML path or one of: {', '.join(known)}")
 
 
-def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+def scenario_data(path: str | Path, overrides: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
+    """The scenario's file and its YAML mapping, *overrides* set over it, not yet validated."""
     path = resolve_scenario_path(path)
     data = load_yaml(path)
     data.setdefault("base_dir", str(Path(path).resolve().parent))
     if overrides:
         data = apply_overrides(data, overrides)  # a dotted key sets a nested one: "plant.k3"
+    return path, data
+
+
+def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    path, data = scenario_data(path, overrides)
     return validate(Scenario, data, path)
 
 

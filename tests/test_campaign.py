@@ -4,6 +4,7 @@ and keep failures as rows."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -13,7 +14,10 @@ import yaml
 from firmware_model import ConfigError
 from hilrig.campaign.runner import run_campaign
 from hilrig.campaign.spec import expand, load_campaign
+from hilrig.protocol import Codec
 from hilrig.scenario import resolve_scenario_path
+
+ANGLE_SCALE = Codec().db.get_message_by_name("Sensor").get_signal_by_name("YawAngle").scale
 
 
 def _campaign(tmp_path, **extra):
@@ -123,3 +127,104 @@ def test_the_campaign_report_gives_each_controllers_distribution_worst_cases_and
         worst = max(errors)
         assert f"{worst:.4f} |" in text, "the worst case is listed"
     assert (tmp_path / "report" / "distribution.png").stat().st_size > 1000
+    # Every controller's worst cases are written out as scenarios that re-run to their figures.
+    report = tmp_path / "report"
+    worst = [x for x in rows if x["controller"] == "pid" and x["error"] is None]
+    worst = max(worst, key=lambda x: x["rmse_deg"])
+    written = report / "worst" / f"pid-case{worst['case']}.yaml"
+    assert f"(worst/{written.name})" in text
+    from hilrig.offline.simulation import simulate
+    from hilrig.run.metrics import tracking_metrics
+    from hilrig.scenario import build_controller, load_scenario
+
+    sc = load_scenario(written)
+    assert sc.plant.k3 == worst["in.scenario.plant.k3"]
+    again = tracking_metrics(simulate(sc, build_controller(sc)))["rmse_deg"]
+    assert again == pytest.approx(worst["rmse_deg"], rel=1e-12), "the written scenario is the case"
+    assert (report / "worst" / f"pid-case{worst['case']}.png").stat().st_size > 1000, "the worst case's trace"
+
+
+def test_the_report_gives_the_chance_of_staying_under_a_bound_and_ranks_the_inputs(tmp_path):
+    from hilrig.campaign.report import sensitivities, wilson, write_campaign_report
+
+    # k3 orders pid's error (a smaller servo gain tracks worse); the seed of a noise that is
+    # zero changes nothing: its rank correlation is not significant.
+    c = _campaign(
+        tmp_path,
+        controllers=["pid"],
+        mode="random",
+        samples=12,
+        seed=3,
+        vary={
+            "scenario.plant.k3": {"dist": "uniform", "low": 20.0, "high": 70.0},
+            "scenario.sensors.gyro.bias": {"dist": "uniform", "low": 0.0, "high": 1.0e-9},
+        },
+    )
+    r = run_campaign(c, tmp_path / "c", workers=1)
+    rows = pq.read_table(r.table).to_pylist()
+    ranked = sensitivities(rows, "rmse_deg", ["in.scenario.plant.k3", "in.scenario.sensors.gyro.bias"])
+    assert ranked[0].input == "scenario.plant.k3" and abs(ranked[0].rho) > 0.8 and ranked[0].p_value < 0.01, ranked
+    text = write_campaign_report(tmp_path / "c", tmp_path / "report").read_text()
+    assert "| pid | scenario.plant.k3 |" in text
+    under = sum(x["rmse_deg"] <= 1.0 for x in rows)
+    lo, hi = wilson(under, len(rows))
+    assert f"{under / len(rows):.3f} [{lo:.3f}, {hi:.3f}]" in text, text
+    # The Wilson interval: a proportion of 0 or 1 still has width; 0.5 of 100 is about +-0.1.
+    assert wilson(0, 10)[0] == 0.0 and wilson(0, 10)[1] > 0.2
+    assert wilson(50, 100) == pytest.approx((0.404, 0.596), abs=0.001)
+
+
+def test_an_override_indexes_a_list_and_an_index_past_its_end_names_the_key():
+    from firmware_model.config import apply_overrides
+
+    data = {"faults": [{"kind": "drop", "start": 1.0}, {"kind": "stuck", "start": 2.0}]}
+    out = apply_overrides(data, {"faults.1.start": 5.0})
+    assert out["faults"][1] == {"kind": "stuck", "start": 5.0} and data["faults"][1]["start"] == 2.0, "copied"
+    with pytest.raises(ConfigError, match=re.escape("'faults.2.start'")):
+        apply_overrides(data, {"faults.2.start": 5.0})
+
+
+def test_rig_cases_run_over_can_each_on_its_own_bus_and_match_offline_to_the_dbcs_quantisation(tmp_path):
+    # Two cases at once on two workers: each `hilrig run` gets a udp_loopback port of its
+    # own, so neither hears the other's frames (they would fail its E2E checks and its trace).
+    c = _campaign(tmp_path, controllers=["enhanced_mfac"])
+    offline = pq.read_table(run_campaign(c, tmp_path / "off", workers=1).table).to_pylist()
+    rig = pq.read_table(run_campaign(c, tmp_path / "rig", workers=2, engine="rig").table).to_pylist()
+    assert len(rig) == len(offline) == 4
+    for a, b in zip(offline, rig, strict=True):
+        assert b["engine"] == "rig" and b["error"] is None, b
+        assert b["verdict"] in ("pass", "fail"), b
+        assert a["key"] != b["key"], "offline and rig results are not the same result"
+        assert {k: v for k, v in a.items() if k.startswith("in.")} == {
+            k: v for k, v in b.items() if k.startswith("in.")
+        }
+        # The rig's angle is the DBC's, quantised to its YawAngle scale; the error is within two steps.
+        assert b["rmse_deg"] == pytest.approx(a["rmse_deg"], abs=2 * ANGLE_SCALE), (a, b)
+
+
+def _fault_campaign(tmp_path, vary):
+    spec = {"name": "f", "scenario": "faults/sensor_drop_burst", "controllers": ["pid"], "mode": "grid", "vary": vary}
+    path = tmp_path / "faults.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return load_campaign(path)
+
+
+def test_a_fault_events_parameter_is_a_dimension_and_the_watchdog_boundary_shows(tmp_path):
+    # The base scenario's first fault, a drop of Sensor frames, for 20 ms and for 60 ms: the
+    # one rule holds a loss up to timing.watchdog_s (30 ms) at no cost, and latches the
+    # failsafe past it (a ramp to trim: the error grows for the rest of the run).
+    c = _fault_campaign(tmp_path, {"scenario.faults.0.duration": {"dist": "choice", "values": [0.02, 0.06]}})
+    rows = pq.read_table(run_campaign(c, tmp_path / "c").table).to_pylist()
+    short, long_ = (r["rmse_deg"] for r in rows)
+    assert [r["in.scenario.faults.0.duration"] for r in rows] == [0.02, 0.06]
+    assert long_ > 2 * short, rows
+
+
+def test_whole_fault_lists_are_a_choice_and_the_table_holds_them_as_json(tmp_path):
+    drop = {"kind": "drop", "target": "Sensor", "start": 3.0, "duration": 0.02}
+    c = _fault_campaign(tmp_path, {"scenario.faults": {"dist": "choice", "values": [[], [drop]]}})
+    rows = pq.read_table(run_campaign(c, tmp_path / "c").table).to_pylist()
+    assert [json.loads(r["in.scenario.faults"]) for r in rows] == [[], [drop]]
+    none, held = (r["rmse_deg"] for r in rows)
+    assert held == pytest.approx(none, rel=1e-3), "a 20 ms loss is held and released without a bump"
+    assert held != none, "the fault did run: the held samples are not the same run"

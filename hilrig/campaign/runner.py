@@ -12,20 +12,25 @@ of workers or the order they finished in.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+import yaml
 
 from hilrig.campaign.spec import Campaign, Case, expand
 from hilrig.errors import ConfigError, HilrigError
 from hilrig.run.provenance import code_version, sha256
-from hilrig.scenario import resolve_controller_path, resolve_scenario_path
+from hilrig.scenario import Scenario, resolve_controller_path, resolve_scenario_path
+
+if TYPE_CHECKING:
+    from firmware_model.registry import Controller
 
 #: The tracking figures each row carries (hilrig.run.metrics.tracking_metrics), in this order.
 METRICS = (
@@ -39,6 +44,10 @@ METRICS = (
 )
 
 
+#: The campaign, as it ran, in its directory.
+CAMPAIGN_FILE = "campaign.json"
+
+
 @dataclass(frozen=True)
 class Job:
     """What a worker needs for one case: picklable, and nothing it must look up again."""
@@ -47,6 +56,7 @@ class Job:
     key: str
     scenario: str
     base_dir: str
+    engine: str = "offline"  # or "rig": over CAN in lockstep (hilrig run)
 
 
 def fingerprint(c: Campaign) -> str:
@@ -66,30 +76,114 @@ def _resolve(spec: str, base_dir: str) -> str:
     return str(p) if spec.endswith((".yaml", ".yml")) and p.is_file() else spec
 
 
+def case_data(job: Job) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The case's scenario and controller, as YAML mappings with its inputs set over them.
+
+    What a worker runs and what the report writes out for a worst case to re-run: one
+    function, so the two cannot differ.
+    """
+    from firmware_model.config import apply_overrides, load_yaml
+    from hilrig.scenario import scenario_data
+
+    _, scenario = scenario_data(job.scenario, job.case.overrides("scenario"))
+    ctl_path = resolve_controller_path(job.case.controller, job.base_dir)
+    controller = apply_overrides(load_yaml(ctl_path), job.case.overrides("controller"))
+    return scenario, controller
+
+
+def build_case(job: Job) -> tuple[Scenario, Controller]:
+    from firmware_model import load_controller
+    from firmware_model.config import validate
+
+    scenario, controller_data = case_data(job)
+    sc = validate(Scenario, scenario, job.scenario)
+    return sc, load_controller(controller_data, overrides={"sample_time": sc.sample_time})
+
+
+def input_value(v: Any) -> Any:
+    """An input as its table column holds it: a number or a string as it is, anything else
+    (a list of disturbances or of faults drawn by `choice`) as its JSON text."""
+    return v if isinstance(v, (int, float, str, bool)) or v is None else json.dumps(v, sort_keys=True)
+
+
+def write_case(job: Job, name: str, d: Path) -> Path:
+    """The case as a scenario file, its controller beside it: `hilrig sim` or `hilrig run` re-runs it."""
+    scenario, controller = case_data(job)
+    d.mkdir(parents=True, exist_ok=True)
+    ctl_file = d / f"{name}.controller.yaml"
+    ctl_file.write_text(yaml.safe_dump(controller, sort_keys=False))
+    scenario.pop("base_dir", None)  # the file's own directory, when it is loaded
+    scenario.update(name=name, controller=ctl_file.name)
+    path = d / f"{name}.yaml"
+    path.write_text(
+        f"# Case {job.case.index} of a campaign ({job.case.controller}), re-runnable:"
+        f" hilrig sim {path.name}\n" + yaml.safe_dump(scenario, sort_keys=False)
+    )
+    return path
+
+
 def run_job(job: Job) -> dict[str, Any]:
     """One case, in a worker: a row, with the error in it if the case failed."""
-    from firmware_model import load_controller
-    from firmware_model.config import load_yaml
-    from hilrig.offline.simulation import simulate
-    from hilrig.run.metrics import tracking_metrics
-    from hilrig.scenario import load_scenario
-
     case = job.case
-    row: dict[str, Any] = {"case": case.index, "key": job.key, "controller": case.controller}
-    row.update({f"in.{k}": v for k, v in case.inputs.items()})
+    row: dict[str, Any] = {"case": case.index, "key": job.key, "controller": case.controller, "engine": job.engine}
+    row.update({f"in.{k}": input_value(v) for k, v in case.inputs.items()})
     t0 = time.perf_counter()
     try:
-        sc = load_scenario(job.scenario, case.overrides("scenario"))
-        data = load_yaml(resolve_controller_path(case.controller, job.base_dir))
-        ctl = load_controller(data, overrides={**case.overrides("controller"), "sample_time": sc.sample_time})
-        tracking = tracking_metrics(simulate(sc, ctl))
+        tracking, verdict = _run_rig(job) if job.engine == "rig" else (_run_offline(job), None)
         row.update({m: tracking[m] for m in METRICS})
+        row["verdict"] = verdict
         row["error"] = None
     except (HilrigError, ValueError, ArithmeticError) as exc:
         row.update(dict.fromkeys(METRICS))
+        row["verdict"] = None
         row["error"] = f"{type(exc).__name__}: {exc}"
     row["run_time_s"] = time.perf_counter() - t0
     return row
+
+
+def _run_offline(job: Job) -> dict[str, Any]:
+    from hilrig.offline.simulation import simulate
+    from hilrig.run.metrics import tracking_metrics
+
+    sc, ctl = build_case(job)
+    return tracking_metrics(simulate(sc, ctl))
+
+
+#: A rig case that has not ended in this long is killed and becomes an error row.
+RIG_TIMEOUT_S = 600.0
+
+
+def _run_rig(job: Job) -> tuple[dict[str, Any], str]:
+    """The case over CAN, in lockstep: `hilrig run` in a process of its own, on a bus of its own.
+
+    Without --bus every run gets a udp_loopback port of its own, so workers running at
+    once never share frames. The row's figures are the run's metrics.json tracking, and
+    its verdict; a run that failed its checks is still a result (its verdict says so).
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    from hilrig.run.rundir import read_metrics
+
+    with tempfile.TemporaryDirectory(prefix=f"hilrig-case{job.case.index}-") as tmp:
+        d = Path(tmp)
+        scenario = write_case(job, f"case{job.case.index}", d)
+        cmd = [sys.executable, "-m", "hilrig", "run", str(scenario), "--mode", "lockstep", "--no-monitor"]
+        try:
+            p = subprocess.run(
+                [*cmd, "--quiet", "--out", str(d / "run")], capture_output=True, text=True, timeout=RIG_TIMEOUT_S
+            )
+        except subprocess.TimeoutExpired:
+            raise HilrigError(f"the rig run did not end within {RIG_TIMEOUT_S:g} s") from None
+        try:
+            m = read_metrics(d / "run")
+        except OSError:
+            tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
+            raise HilrigError(f"the rig run wrote no metrics (exit {p.returncode}): {' / '.join(tail)}") from None
+        if not m["tracking"]:
+            raise HilrigError(f"the rig run produced no trace: {'; '.join(m.get('verdict_reasons', []))}")
+        return m["tracking"], str(m["verdict"])
 
 
 @dataclass(frozen=True)
@@ -114,19 +208,21 @@ def run_campaign(
     progress: Callable[[int, int, float], None] | None = None,
     scheduler: str | None = None,
     on_cluster: Callable[[str], None] | None = None,
+    engine: str = "offline",
 ) -> CampaignResult:
     """Run *c*'s cases not yet in *out*: on *workers* local processes, or on Dask.
 
     *scheduler*: None for the local pool; "local" for an in-process Dask LocalCluster of
     *workers* processes; or a scheduler's address (tcp://HOST:8786), whose workers must
-    have hilrig installed. *on_cluster* is told the Dask dashboard's address.
+    have hilrig installed. *on_cluster* is told the Dask dashboard's address. *engine*:
+    "offline" (the closed-loop core in the worker) or "rig" (hilrig run in lockstep, over
+    CAN, a bus of its own per case).
     """
     parts = out / "parts"
     parts.mkdir(parents=True, exist_ok=True)
-    fp = fingerprint(c)
-    scenario = _resolve(c.scenario, c.base_dir)
-    cases = expand(c)
-    jobs = [Job(case, case.key(fp), scenario, c.base_dir) for case in cases]
+    jobs = campaign_jobs(c, engine)
+    # The campaign as it ran, for the report to write out its worst cases as scenarios.
+    (out / CAMPAIGN_FILE).write_text(c.model_dump_json(indent=2) + "\n")
     todo = [j for j in jobs if not (parts / f"{j.key}.parquet").exists()]
     t0 = time.perf_counter()
     done = len(jobs) - len(todo)
@@ -141,6 +237,25 @@ def run_campaign(
     pq.write_table(table, path)
     failed = sum(e is not None for e in table.column("error").to_pylist())
     return CampaignResult(path, len(jobs), len(todo), len(jobs) - len(todo), failed)
+
+
+def campaign_jobs(c: Campaign, engine: str = "offline") -> list[Job]:
+    """Every case of *c* with its key, in case order.
+
+    The engine is part of the key: offline and over CAN differ by the DBC's quantisation.
+    """
+    fp = fingerprint(c) + ("" if engine == "offline" else f"|{engine}")
+    scenario = _resolve(c.scenario, c.base_dir)
+    return [Job(case, case.key(fp), scenario, c.base_dir, engine) for case in expand(c)]
+
+
+def load_campaign_dir(d: Path) -> Campaign:
+    """The campaign a directory's results came from (written there when it ran)."""
+    path = d / CAMPAIGN_FILE
+    try:
+        return Campaign.model_validate_json(path.read_text())
+    except OSError:
+        raise ConfigError(f"{path}: not found; is {d} a campaign's directory (hilrig campaign --out)?") from None
 
 
 def _execute(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:

@@ -1,4 +1,7 @@
-"""`hilrig campaign CAMPAIGN.yaml`: many offline runs over controllers and drawn inputs, into one Parquet table."""
+"""`hilrig campaign CAMPAIGN.yaml`: many runs over controllers and drawn inputs, into one Parquet table.
+
+Offline by default; over CAN in lockstep with --rig.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,9 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("campaign", help="run a campaign of offline cases into a Parquet table (resumes)")
+    p = sub.add_parser(
+        "campaign", help="run a campaign of cases (offline, or over CAN with --rig) into a Parquet table (resumes)"
+    )
     p.add_argument("campaign", help="campaign YAML")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", help="campaign directory (default: runs/campaign-<name>)")
@@ -16,6 +21,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--scheduler",
         help="run on Dask: 'local' (a LocalCluster of --workers processes) or a scheduler address, tcp://HOST:8786"
         " (needs hilrig[cluster])",
+    )
+    p.add_argument(
+        "--rig",
+        action="store_true",
+        help="run each case over CAN in lockstep (hilrig run, a bus of its own per case): seconds a case where"
+        " offline takes tens of milliseconds, so for small campaigns",
     )
     p.set_defaults(func=run)
 
@@ -42,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     def on_cluster(dashboard: str) -> None:
         print(f"hilrig campaign: Dask dashboard at {dashboard}", file=sys.stderr, flush=True)
 
-    r = run_campaign(c, out, args.workers, progress, scheduler=args.scheduler, on_cluster=on_cluster)
+    engine = "rig" if args.rig else "offline"
+    r = run_campaign(c, out, args.workers, progress, scheduler=args.scheduler, on_cluster=on_cluster, engine=engine)
     print(
         f"hilrig campaign: {c.name}: {r.cases} cases ({r.ran} run, {r.resumed} already done), {r.failed} failed;"
         f" table {r.table}"
