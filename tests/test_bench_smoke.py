@@ -67,3 +67,23 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
     text = md.read_text()
     for heading in ("## The floor", "## Lockstep", "## Real time", "## One step", "## Bus load"):
         assert heading in text
+
+
+def test_the_campaign_scaling_bench_measures_every_setting(tmp_path):
+    import subprocess
+    import sys
+
+    from hilrig.paths import PROJECT_DIR
+
+    out = tmp_path / "scaling.json"
+    script = PROJECT_DIR / "tools" / "bench" / "campaign_scaling.py"
+    r = subprocess.run(
+        [sys.executable, str(script), "--smoke", "--out", str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    b = json.loads(out.read_text())
+    assert set(b["cases_per_s"]) == {"pool-1", "pool-2", "dask-1", "dask-2"}
+    assert all(finite(v) and v > 0 for v in b["cases_per_s"].values()), b
+    assert b["speedup_over_pool_1"]["pool-1"] == 1.0
+    assert finite(b["projected"]["cases_per_s"]) and b["projected"]["workers"] == 16
+    assert "| dask-2 |" in out.with_suffix(".md").read_text()
