@@ -43,7 +43,8 @@ def sensor_angles(run_dir):
 def test_recording_verifies_and_has_every_panel(recorded_run, live):
     r = verify(recorded_run / "recording.rrd")
     assert r.returncode == 0, r.stderr
-    expected = set(CHANNELS) - {"/timing/period_jitter_us"}  # real time only
+    # Period jitter is real time's only; a dry run's command is a dry run's only.
+    expected = set(CHANNELS) - {"/timing/period_jitter_us", "/actuator/dry_run_command"}
     assert expected <= set(live), sorted(expected - set(live))
 
 

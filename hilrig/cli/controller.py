@@ -15,12 +15,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--controller", help="controller name or YAML path (default: the scenario's)")
     p.add_argument("--out", help="directory for controller.json")
     p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: add this much compute time per step")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="compute and log every command, send none: each goes out as DryRunCommand, which no servo reads",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.controller import run_controller
+    from hilrig.nodes.controller import ControllerNode, run_controller
     from hilrig.scenario import build_controller, load_scenario
 
     install_signal_handlers()
@@ -29,4 +34,5 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    return run_controller(sc, ctl, resolve_bus(args).config, out, args.slow_ms / 1000.0)
+    bus = resolve_bus(args).config
+    return run_controller(ControllerNode(sc, ctl, bus, out, args.slow_ms / 1000.0, dry_run=args.dry_run))

@@ -33,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="internal",
         help="external: test a controller ECU already on the bus against the emulator (classic HIL)",
     )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="real time: the controller computes and logs every command and sends none (DryRunCommand instead)",
+    )
     add_viewer_args(p, default="auto")
     p.set_defaults(func=run)
 
@@ -61,5 +66,6 @@ def run(args: argparse.Namespace) -> int:
         monitor=not args.no_monitor,
         plant=args.plant,
         controller_node=args.controller_node,
+        dry_run=args.dry_run,
     )
     return Orchestrator(opts).run()

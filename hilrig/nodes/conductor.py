@@ -67,8 +67,16 @@ LISTENS = {
         MessageId.ControllerHeartbeat,
         MessageId.EmergencyStop,
     ),
-    "realtime": (MessageId.Sensor, MessageId.ServoCommand, MessageId.ControllerHeartbeat, MessageId.EmergencyStop),
+    "realtime": (
+        MessageId.Sensor,
+        MessageId.ServoCommand,
+        MessageId.DryRunCommand,
+        MessageId.ControllerHeartbeat,
+        MessageId.EmergencyStop,
+    ),
 }
+#: What answers a sensor frame: a command, or in a dry run the command it would have been.
+ANSWERS = ("ServoCommand", "DryRunCommand")
 #: Real time: the run starts this long after ARM, so that the controller's real-time set-up
 #: (a full garbage collection, then CPU pinning) is done before its first deadline.
 ARM_SETTLE_S = 0.1
@@ -308,7 +316,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 raise PeerLostError(
                     f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"
                 )
-            if f.name == "ServoCommand":
+            if f.name in ANSWERS:
                 r.commands_seen += 1
                 self.last_answered = self.steps.near(int(f["Step"]))
                 responses.command(self.last_answered, host_time(f, self.clock_offset, t))

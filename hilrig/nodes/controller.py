@@ -7,6 +7,11 @@ the freshest valid reference (real time, or a platform whose step numbers the co
 does not know). It runs its own arming state machine (hilrig.safety.Arming): it commands
 nothing until it is armed by the conductor's RunControl ARM or an operator's
 OperatorControl ARM, and an EmergencyStop latches it. It stops on the conductor's STOP.
+
+**Dry run** (`--dry-run`): it listens to the real sensors and computes every command, and
+sends each as a DryRunCommand frame, an ID no servo listens to, never as a ServoCommand.
+The frame log and the monitor show what it would have done; the platform's own watchdog
+holds its servo in failsafe, as with no controller at all.
 """
 
 from __future__ import annotations
@@ -99,12 +104,20 @@ class ReferenceBook:
 
 class ControllerNode(ReportingNode[ControllerReport]):
     def __init__(
-        self, scenario: Scenario, controller: Controller, bus_cfg: BusConfig, out: Path | None, slow_s: float = 0.0
+        self,
+        scenario: Scenario,
+        controller: Controller,
+        bus_cfg: BusConfig,
+        out: Path | None,
+        slow_s: float = 0.0,
+        dry_run: bool = False,
     ) -> None:
         self.sc = scenario
         self.ctl = controller
         self.out = out
         self.slow_s = slow_s
+        #: Commands go out as DryRunCommand, never as ServoCommand.
+        self.command_message = "DryRunCommand" if dry_run else "ServoCommand"
         self.codec = Codec()
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
         self.arming = Arming()
@@ -359,6 +372,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def _write(self, step: int, j: int, u: float) -> None:
         """The ServoCommand of *step*, through the faults scheduled on it."""
         port = self.port
+        if self.command_message == "DryRunCommand":
+            port.send("DryRunCommand", {"Step": step, "Command": u})  # what it would have commanded
+            return
         if self.faults and self.mode == RunControlMode.REALTIME and (late := self.delays.delay(j)) > 0.0:
             time.sleep(late)  # fault injection: the frame sits in a queue (lockstep: the plant's clock applies it)
         msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
@@ -398,7 +414,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.trace.write(ControllerRow.from_terms(step, terms))
 
 
-def run_controller(
-    scenario: Scenario, controller: Controller, bus_cfg: BusConfig, out: Path | None, slow_s: float = 0.0
-) -> int:
-    return run_node(ControllerNode(scenario, controller, bus_cfg, out, slow_s), "controller")
+def run_controller(node: ControllerNode) -> int:
+    """Run the node to its end: its exit code, its report written whatever happens."""
+    return run_node(node, "controller")

@@ -22,6 +22,7 @@ CHANNELS: dict[str, tuple[str, tuple[int, int, int]]] = {
     "/tracking/error": ("true yaw - reference, deg", (0, 0, 0)),
     "/tracking/yaw_rate": ("yaw rate (gyro), deg/s", (148, 103, 189)),
     "/actuator/command": ("servo command, deg", (44, 160, 44)),
+    "/actuator/dry_run_command": ("dry run: the command it would have sent, deg", (23, 190, 207)),
     "/actuator/feedback": ("servo position, deg", (255, 127, 14)),
     "/actuator/failsafe": ("failsafe active", (214, 39, 40)),
     "/plant/true_angle": ("true yaw angle, deg", (31, 119, 180)),
@@ -111,9 +112,10 @@ class ChannelMapper:
             self._ref[k] = s["RefAngle"]
             self._ref.pop(k - 4, None)
             emit(k, "/tracking/reference", s["RefAngle"])
-        elif name == "ServoCommand":
+        elif name in ("ServoCommand", "DryRunCommand"):
             k = self.clock.near(int(s["Step"]))
-            emit(k, "/actuator/command", s["Command"])
+            # A dry run's command is what the controller would have sent: shown, never applied.
+            emit(k, "/actuator/command" if name == "ServoCommand" else "/actuator/dry_run_command", s["Command"])
             sent = self._sensor_wall.pop(k & 0xFF, None)
             if sent is not None:
                 latency = wall - sent

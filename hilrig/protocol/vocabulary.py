@@ -20,6 +20,7 @@ class MessageId(IntEnum):
     ServoFeedback = 0x120
     ControllerTelemetry = 0x200
     ControllerTelemetry2 = 0x201
+    DryRunCommand = 0x202
     PlantTelemetry = 0x210
     PlantHeartbeat = 0x701
     ControllerHeartbeat = 0x702

@@ -51,6 +51,7 @@ class RunFacts:
     timing: TimingSummary
     tracking: dict[str, Any]
     attribution: Attribution | None = None  # real time only
+    dry_run: bool = False  # no command reached the platform
 
 
 def deadline_check(att: Attribution | None, misses: int, limit: int) -> Check:
@@ -136,7 +137,10 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
     limit = sc.acceptance.max_rmse_after_10s_deg
     if limit is not None:
         e = facts.tracking.get("rmse_after_10s_deg")
-        if not facts.tracking:
+        if facts.dry_run:
+            # The platform's servo stayed in failsafe: its error says nothing of the controller.
+            checks.append(Check("tracking", Verdict.NOT_APPLICABLE, "not applicable: a dry run commands nothing"))
+        elif not facts.tracking:
             checks.append(Check.of("tracking", False, "no tracking figure: the run produced no trace"))
         elif e is None or not math.isfinite(e):
             # No samples after 10 s: the figure does not exist, so it neither passes nor fails.

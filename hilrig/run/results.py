@@ -111,6 +111,8 @@ class RunMetrics(BaseModel):
     mode: str
     controller: str
     roles: Roles
+    #: The controller sent no command: each went out as DryRunCommand, which no servo reads.
+    dry_run: bool = False
     bus: BusSummary
     provenance: dict[str, Any]
     tracking: dict[str, Any]

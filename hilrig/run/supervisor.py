@@ -73,6 +73,8 @@ class RunOptions:
     plant: str = "emulator"
     #: "internal": start the controller node; "external": a controller ECU is on the bus.
     controller_node: str = "internal"
+    #: The controller computes and logs its commands and sends none (real time only).
+    dry_run: bool = False
 
 
 @dataclass
@@ -120,6 +122,11 @@ class Orchestrator:
             raise HilrigError(
                 "--plant external needs --mode realtime: an outside platform streams at its own rate"
                 " and does not wait for commands, so it cannot be held in lockstep"
+            )
+        if opts.dry_run and (opts.mode == "lockstep" or opts.controller_node == "external"):
+            raise HilrigError(
+                "--dry-run needs --mode realtime and hilrig's controller: in lockstep the platform waits for"
+                " commands a dry run never sends, and an outside controller is not hilrig's to hold back"
             )
         self.out = rundir.prepare(opts.out)
         self.nodes: list[ChildProcess] = []
@@ -222,6 +229,8 @@ class Orchestrator:
                     ctl_args += ["--controller", o.controller]
                 if o.slow_ms:
                     ctl_args += ["--slow-ms", str(o.slow_ms)]
+                if o.dry_run:
+                    ctl_args += ["--dry-run"]
                 starting.append(self._spawn("controller", ctl_args))
             for node in starting:
                 node.wait_ready(sc.timing.startup_timeout_s)
@@ -310,6 +319,7 @@ class Orchestrator:
             mode=o.mode,
             controller=self.controller.type_name,
             roles=Roles(plant=o.plant, controller=o.controller_node),
+            dry_run=o.dry_run,
             bus=BusSummary(
                 interface=bus.interface, channel=bus.channel, reason=o.bus.reason, **bus_load_figures(sc, bus.bitrate)
             ),
@@ -349,7 +359,9 @@ class Orchestrator:
             attribution = attribute(cond.responses.misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
-        checks = run_checks(sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution))
+        checks = run_checks(
+            sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run)
+        )
         if sc.faults:
             metrics.faults = fault_records(sc, cond, plant, ctl, trace)
             checks += fault_checks(sc, metrics.faults)

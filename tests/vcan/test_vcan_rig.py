@@ -45,14 +45,22 @@ class CapturedRun:
 
 
 def captured_run(
-    tmp_path: Path, findings: list[str], mode: str, duration: float, timing: dict | None = None, **scenario: object
+    tmp_path: Path,
+    findings: list[str],
+    mode: str,
+    duration: float,
+    timing: dict | None = None,
+    extra: tuple[str, ...] = (),
+    **scenario: object,
 ) -> CapturedRun:
     sc = short_scenario(
         tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={**STARTUP, **(timing or {})}, **scenario
     )
     capture = tmp_path / f"candump-{mode}.log"
     with Candump(capture):
-        r = run_rig(sc, mode, VCAN_BUS, tmp_path / mode, "--duration", str(duration), "--no-monitor", timeout=900)
+        r = run_rig(
+            sc, mode, VCAN_BUS, tmp_path / mode, "--duration", str(duration), "--no-monitor", *extra, timeout=900
+        )
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / mode / "metrics.json").read_text())
     rep = check_capture(read_capture(capture))
@@ -75,18 +83,20 @@ def lockstep(vcan0, tmp_path_factory, findings):
     return captured_run(tmp_path_factory.mktemp("vcan-lockstep"), findings, "lockstep", 10.0)
 
 
+#: 20 Hz and no busy-polling: under emulation, 100 Hz with spinning processes starves the VM's two CPUs.
+VM_REALTIME = {
+    "deadline_s": 0.04,
+    "max_deadline_misses": 100000,
+    "peer_timeout_periods": 20,
+    "watchdog_s": 1.0,
+    "spin_s": 0.0,
+}
+
+
 @pytest.fixture(scope="module")
 def realtime(vcan0, tmp_path_factory, findings):
-    # 20 Hz and no busy-polling: under emulation, 100 Hz with spinning processes starves the VM's two CPUs.
-    timing = {
-        "deadline_s": 0.04,
-        "max_deadline_misses": 100000,
-        "peer_timeout_periods": 20,
-        "watchdog_s": 1.0,
-        "spin_s": 0.0,
-    }
     return captured_run(
-        tmp_path_factory.mktemp("vcan-realtime"), findings, "realtime", 10.0, timing=timing, sample_time=0.05
+        tmp_path_factory.mktemp("vcan-realtime"), findings, "realtime", 10.0, timing=VM_REALTIME, sample_time=0.05
     )
 
 
@@ -149,3 +159,11 @@ def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime,
     assert len(recorded) > 1000
     assert live == recorded[: end + 1], (live[-3:], recorded[end - 2 : end + 4])
     findings.append(f"canplayer replay: {len(live)} frames decoded live by `hilrig decode`, identical to the capture")
+
+
+def test_a_dry_run_puts_no_servo_command_on_the_wire(vcan0, tmp_path, findings):
+    run = captured_run(tmp_path, findings, "realtime", 5.0, timing=VM_REALTIME, extra=("--dry-run",), sample_time=0.05)
+    counts = run.wire.counts
+    assert counts.get("ServoCommand", 0) == 0, "candump saw a servo command in a dry run"
+    assert counts["DryRunCommand"] >= 100, counts  # the 100 steps' would-be commands
+    assert counts["Sensor"] >= 100 and run.metrics["dry_run"] is True

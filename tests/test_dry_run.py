@@ -1,0 +1,45 @@
+"""A dry run listens to the real sensors, computes every command, and sends none.
+
+Against the emulator, which streams on with its servo in failsafe when no command comes,
+a dry run works end to end: the frame log holds no ServoCommand at all, the commands it
+would have sent are there as DryRunCommand (an ID no servo reads), and the conductor
+times them as it times real ones. The vcan group checks the same on the wire with candump.
+"""
+
+import json
+from collections import Counter
+
+from helpers import run_rig, short_scenario
+
+from hilrig.observe.frame_log import read_frame_log
+from hilrig.protocol.vocabulary import MessageId
+
+CYCLES = 200  # 2 s at 100 Hz
+
+
+def test_a_dry_run_sends_no_command_and_logs_each_it_would_have_sent(tmp_path, udp_bus):
+    # The deadline is not what this test is about (tests/test_rig_realtime.py judges it): no
+    # limit, so that a loaded machine's late answers do not fail a test of what is sent.
+    sc = short_scenario(tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": 10**6})
+    out = tmp_path / "run"
+    r = run_rig(sc, "realtime", udp_bus, out, "--duration", "2", "--dry-run", timeout=120)
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["dry_run"] is True
+    assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
+    ids = Counter(f.arbitration_id for f in read_frame_log(out / "frames.log"))
+    assert ids[MessageId.ServoCommand] == 0, "a dry run puts no command on the bus"
+    assert ids[MessageId.DryRunCommand] >= CYCLES, ids
+    assert m["controller_node"]["sent"].get("ServoCommand", 0) == 0
+    # The platform's servo never left failsafe: no command ever reached it.
+    assert m["plant"]["failsafe_steps"] >= CYCLES
+    # The conductor timed the would-be commands as answers: no controller lost, every step judged.
+    seen = m["conductor"]["responses"]
+    assert seen["judged"] + seen["sensor_late"] == CYCLES and m["conductor"]["outcome"] == "completed"
+    tracking = {c["name"]: c for c in m["checks"]}["tracking"]
+    assert tracking["verdict"] == "not_applicable" and "dry run" in tracking["detail"]
+
+
+def test_a_dry_run_in_lockstep_is_refused_with_the_reason(tmp_path, udp_bus):
+    r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--dry-run")
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "--dry-run needs --mode realtime" in r.stderr and "Traceback" not in r.stderr
