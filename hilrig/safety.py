@@ -5,7 +5,8 @@ with a fake clock and no process; the node loops only feed them what they read f
 the bus and act on what they answer.
 
 - `Arming`: may the controller command the servo? Disarmed until an explicit arm; an
-  emergency stop latches until it is cleared by hand.
+  emergency stop latches until it is cleared by hand; it says how long it has been armed,
+  for the maximum run time.
 - `CommandWatchdog`: the platform's own rule, the one the controller keeps for its
   sensors: with no valid command the servo holds the last one for the timeout, then its
   failsafe latches until the platform is re-armed.
@@ -60,6 +61,12 @@ class Arming:
     def disarm(self, t: float, source: str) -> None:
         if self.state is ArmState.ARMED:
             self._set(t, ArmState.DISARMED, source)
+
+    def armed_for(self, t: float) -> float:
+        """How long it has been armed at time *t*; 0 when it is not armed."""
+        if not self.armed or not self.events:
+            return 0.0
+        return t - self.events[-1].t
 
     def estop(self, t: float, source: str) -> None:
         if self.state is not ArmState.ESTOPPED:

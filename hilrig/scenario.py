@@ -54,6 +54,15 @@ class Scenario(StrictModel):
         return self.servo.failsafe if self.servo.failsafe is not None else self.servo.initial
 
     @property
+    def max_armed_s(self) -> float:
+        """Real time: how long the controller stays armed at most before it disarms itself.
+
+        On a real rig an operator's ARM has no conductor's STOP to end it: this bounds what
+        a forgotten run can do. By default the run's duration and 5 s more.
+        """
+        return self.timing.max_armed_s if self.timing.max_armed_s is not None else self.duration + 5.0
+
+    @property
     def guard(self) -> FailsafeConfig:
         """The controller's failsafe, holding a loss as long as the platform's watchdog does: one rule."""
         return self.failsafe.model_copy(update={"hold_s": self.timing.watchdog_s})

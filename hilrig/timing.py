@@ -28,6 +28,11 @@ class TimingConfig(StrictModel):
         description="lockstep and offline: the command lands this long after its sensor sample (real time: measured)",
     )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
+    max_armed_s: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="real time: the controller disarms itself once armed this long (default: duration + 5 s)",
+    )
     max_deadline_misses: int = Field(default=0, ge=0)
     max_latency_p99_us: float | None = Field(default=None, gt=0.0)
     max_lost_frames: int = Field(default=0, ge=0)

@@ -1,4 +1,6 @@
-"""A dry run listens to the real sensors, computes every command, and sends none.
+"""A dry run, and the maximum run time: what keeps a real rig from being moved by surprise.
+
+A dry run listens to the real sensors, computes every command, and sends none.
 
 Against the emulator, which streams on with its servo in failsafe when no command comes,
 a dry run works end to end: the frame log holds no ServoCommand at all, the commands it
@@ -43,3 +45,18 @@ def test_a_dry_run_in_lockstep_is_refused_with_the_reason(tmp_path, udp_bus):
     r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--dry-run")
     assert r.returncode == 2, r.stdout + r.stderr
     assert "--dry-run needs --mode realtime" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_controller_disarms_itself_at_the_maximum_run_time_and_the_platform_goes_to_failsafe(tmp_path, udp_bus):
+    # Armed at most 1 s: then its commands stop, the platform's watchdog latches its failsafe,
+    # and the conductor reports the silent controller, as it would a dead one.
+    sc = short_scenario(tmp_path, timing={"max_armed_s": 1.0, "max_deadline_misses": 10**6})
+    out = tmp_path / "run"
+    r = run_rig(sc, "realtime", udp_bus, out, "--duration", "4", timeout=120)
+    m = json.loads((out / "metrics.json").read_text())
+    assert r.returncode == 1 and m["conductor"]["outcome"] == "controller_lost", r.stdout + r.stderr
+    arming = m["controller_node"]["arming"]
+    assert any("disarmed by max run time (1 s armed)" in e for e in arming), arming
+    # About 1 s of the 4 s run was commanded (ARM comes 0.1 s before the run's step 0).
+    assert 70 <= m["timing"]["cycles"] <= 130, m["timing"]["cycles"]
+    assert m["plant"]["watchdog_latches"] >= 1

@@ -30,6 +30,19 @@ def test_arming_starts_disarmed_and_arms_only_when_asked():
     ]
 
 
+def test_arming_says_how_long_it_has_been_armed_for_the_maximum_run_time():
+    a = Arming()
+    assert a.armed_for(5.0) == 0.0, "never armed"
+    a.arm(10.0, "operator")
+    assert a.armed_for(12.5) == 2.5
+    a.arm(11.0, "conductor")  # a second ARM while armed does not restart the clock
+    assert a.armed_for(12.5) == 2.5
+    a.disarm(13.0, "operator")
+    assert a.armed_for(20.0) == 0.0
+    a.arm(30.0, "operator")
+    assert a.armed_for(31.0) == 1.0, "a new arm starts its own count"
+
+
 def test_an_emergency_stop_latches_until_it_is_cleared_by_hand():
     a = Arming()
     a.arm(0.0, "conductor")

@@ -168,6 +168,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         while True:
             t = now()
             self.hb.poll(t)
+            if self.mode == RunControlMode.REALTIME and self.arming.armed_for(t) > self.sc.max_armed_s:
+                # The maximum run time: commands stop, and the platform's watchdog takes the servo to failsafe.
+                self.disarm(f"max run time ({self.sc.max_armed_s:g} s armed)")
+                print(f"hilrig controller: disarmed: armed for {self.sc.max_armed_s:g} s, the maximum", flush=True)
             timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
             expected = self._expected
             if self.mode == RunControlMode.REALTIME and expected is not None:
