@@ -28,6 +28,11 @@ class TimingConfig(StrictModel):
         description="lockstep and offline: the command lands this long after its sensor sample (real time: measured)",
     )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
+    peer_stall_s: float = Field(
+        default=0.25,
+        gt=0.0,
+        description="real time, a controller process watched by hilrig run: a silence this long is held, not lost",
+    )
     max_armed_s: float | None = Field(
         default=None,
         gt=0.0,

@@ -178,3 +178,35 @@ def _processes_of(out) -> list[int]:
             if b"hilrig" in argv and any(str(out).encode() in a for a in argv):
                 found.append(int(d.name))
     return found
+
+
+def test_a_stalled_controller_that_comes_back_is_held_and_the_run_goes_on(tmp_path, udp_bus):
+    # SIGSTOP freezes the controller process for 80 ms, as a host that deschedules it would:
+    # 8 sensor frames unanswered, past the 3-period rule, within timing.peer_stall_s (250
+    # ms). Its heartbeat said OPERATIONAL, and hilrig run watches its process, so the
+    # conductor holds the silence instead of ending the run; the platform's watchdog put
+    # the servo to failsafe, as on a real rig. The 80 ms is the stimulus, not a wait.
+    out = tmp_path / "run"
+    scenario = tmp_path / "rt.yaml"
+    sc = yaml.safe_load((Path(__file__).parents[1] / "configs" / "scenarios" / "paper_fig4.yaml").read_text())
+    sc["timing"].update(max_deadline_misses=10**6)
+    scenario.write_text(yaml.safe_dump(sc))
+    args = ["--mode", "realtime", "--duration", "3", "--bus", str(udp_bus), "--out", str(out)]
+    run = start(["run", str(scenario), *args, "--quiet", "--no-monitor"])
+    wait_for_frame(udp_bus, "ServoCommand", count=100)
+    pid = node_pid("controller", out)
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(0.08)
+    os.kill(pid, signal.SIGCONT)
+    run.communicate(timeout=120)
+    m = json.loads((out / "metrics.json").read_text())
+    cond = m["conductor"]
+    assert cond["outcome"] == "completed" and m["timing"]["cycles"] == 300, cond["events"]
+    assert cond["controller_silences"] == 1 and cond["max_unanswered"] >= 5, cond
+    assert any("controller silent at run step" in e for e in cond["events"]), cond["events"]
+    assert m["plant"]["watchdog_latches"] == 1, "the platform's failsafe latched on the silence"
+    # The unanswered steps are deadline misses, each put to its cause.
+    assert (
+        m["timing"]["deadline_misses"] >= 5
+        and sum(m["timing"]["misses_by_cause"].values()) == m["timing"]["deadline_misses"]
+    )

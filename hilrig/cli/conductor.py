@@ -15,17 +15,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
     p.add_argument("--out", default=".", help="directory for its trace share and conductor.json")
+    p.add_argument(
+        "--controller-watched",
+        action="store_true",
+        help="the controller is a process of this host whose death is signalled (hilrig run sets this):"
+        " a live controller's silence is held up to timing.peer_stall_s instead of lost at 3 periods",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.cli.validate import steps_for
     from hilrig.nodes.common import install_signal_handlers
-    from hilrig.nodes.conductor import run_conductor
+    from hilrig.nodes.conductor import ConductorNode, run_conductor
     from hilrig.scenario import load_scenario
 
     install_signal_handlers()
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_conductor(sc, resolve_bus(args).config, args.mode, out, steps_for(sc, args.duration))
+    node = ConductorNode(
+        sc, resolve_bus(args).config, args.mode, out, steps_for(sc, args.duration), watched=args.controller_watched
+    )
+    return run_conductor(node)

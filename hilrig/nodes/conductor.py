@@ -16,6 +16,16 @@ one is missing.
 **Lost controller.** Counted in the platform's sensor frames: when `peer_timeout_periods`
 of them in a row are not answered by a ServoCommand, the controller is lost, and the
 conductor ends the run. The emulator's own watchdog has already put the servo in failsafe.
+
+**A silent controller that is alive** (`watched`: `hilrig run` started it on this host and
+signals this node at once when its process dies) is not lost at 3 periods: these hosts
+deschedule a process for tens of milliseconds, and a run must not end on the host's stall.
+While its last heartbeat said OPERATIONAL, a silence is held up to `timing.peer_stall_s`
+and counted as an event; the run goes on, the platform's watchdog holds the servo in
+failsafe, and the unanswered steps are deadline misses, put to their cause like any other
+(a host stall makes the verdict inconclusive, not failed). Past the stall window, or from
+a controller that said it is disarmed, the silence is a loss as before. An outside
+controller ECU has no host to stall on: for it, the 3-period rule stands.
 """
 
 from __future__ import annotations
@@ -85,8 +95,19 @@ END_GRACE_S = 1.0
 
 
 class ConductorNode(ReportingNode[ConductorReport]):
-    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, steps: int | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        bus_cfg: BusConfig,
+        mode: str,
+        out: Path,
+        steps: int | None = None,
+        watched: bool = False,
+    ) -> None:
         self.sc = scenario
+        #: The controller is a process of this host that the supervisor watches (see the module's doc).
+        self.watched = watched
+        self.controller_state: int | None = None  # its last heartbeat's State
         self.mode = mode
         self.realtime = mode == "realtime"
         self.out = out
@@ -189,6 +210,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 continue
             if f.name == "ControllerHeartbeat":
                 controller = True
+                self.controller_state = int(f["State"])
             elif (f.name == "PlantHeartbeat" and not self.realtime) or (f.name == "Sensor" and self.realtime):
                 platform = True
             elif f.name == "EmergencyStop":
@@ -338,18 +360,35 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     answered = self.last_answered >= k - 1 or self.command_faulted(j - 1)
                     lost = self.controller.cycle(answered)
                     r.max_unanswered = max(r.max_unanswered, self.controller.unanswered)
-                    if lost:
+                    if lost and not self._holds_silence(j):
                         self.outcome = Outcome.CONTROLLER_LOST
                         self.events.append(f"controller lost at run step {j}")
                         raise PeerLostError(
                             f"controller lost: {self.controller.unanswered} sensor frames unanswered"
                             f" at run step {j}; the platform's watchdog holds the servo in failsafe"
                         )
+            elif f.name == "ControllerHeartbeat":
+                self.controller_state = int(f["State"])
             elif f.name == "EmergencyStop":
                 return self._estop(f)
         self.outcome = Outcome.COMPLETED
         return EXIT_OK
 
+    def _holds_silence(self, j: int) -> bool:
+        """Whether a controller silent for `peer_timeout_periods` is held rather than lost (module doc)."""
+        silence_s = self.controller.unanswered * self.sc.sample_time
+        if not self.watched or self.controller_state != HeartbeatState.OPERATIONAL:
+            return False
+        if silence_s > self.sc.timing.peer_stall_s:
+            return False
+        if self.controller.unanswered == math.ceil(self.controller.periods):
+            self.report.controller_silences += 1
+            self.events.append(
+                f"controller silent at run step {j}, alive (heartbeat OPERATIONAL): held up to"
+                f" {self.sc.timing.peer_stall_s * 1000:.0f} ms (timing.peer_stall_s)"
+            )
+        return True
 
-def run_conductor(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, steps: int | None = None) -> int:
-    return run_node(ConductorNode(scenario, bus_cfg, mode, out, steps), "conductor")
+
+def run_conductor(node: ConductorNode) -> int:
+    return run_node(node, "conductor")

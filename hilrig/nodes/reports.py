@@ -207,6 +207,8 @@ class ConductorReport(NodeReport):
     references_sent: int = 0
     #: Longest stretch of the run's sensor frames that no command answered.
     max_unanswered: int = 0
+    #: Silences of a live controller held rather than lost (real time, hilrig run; timing.peer_stall_s).
+    controller_silences: int = 0
     #: The bus faults it injected (error frames, a babbling ID).
     faults: list[Injected] = Field(default_factory=list)
     #: Real time: the loop's response times as the bus showed them, the deadline's verdict.

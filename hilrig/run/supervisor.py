@@ -241,6 +241,8 @@ class Orchestrator:
             cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out)]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
+            if o.controller_node == "internal":
+                cond_args += ["--controller-watched"]  # its death is signalled: a silence may be a stall
             conductor = self._spawn("conductor", cond_args)
             codes["conductor"] = self.watch(conductor)
             # The conductor's STOP ends every other node; give them a moment to flush. The
