@@ -146,3 +146,23 @@ def test_a_fault_scenario_names_a_bad_key_and_a_start_past_the_end():
         )
     with pytest.raises(ConfigError, match=r"timing\.watchdog_s"):
         load_scenario("paper_fig4", {"failsafe": {"hold_s": 0.1}})
+
+
+def test_a_guard_change_the_fault_cannot_cause_is_not_credited_to_it():
+    # Soak 3 credited a servo fault with a sample the host delayed (the guard's "missing"
+    # hold at 965 ms into it): the guard sees only the sensors, so a servo fault makes none.
+    from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
+    from hilrig.run.faults import fault_checks, fault_records
+
+    hold = GuardChange(step=396, state="hold", cause="missing", command=9.2, held=9.2, silence_ms=15.0)
+    back = GuardChange(step=397, state="ok", cause=None, command=9.21, held=9.2)
+    ctl = ControllerReport(guard=[hold, back])
+    servo = load_scenario("faults/servo_slowed")  # from 3 s, for 2 s: steps 300..499
+    (rec,) = fault_records(servo, ConductorReport(), PlantReport(), ctl, None)
+    assert not rec.detected and rec.coincident_guard_changes == 1
+    (check,) = fault_checks(servo, [rec])
+    assert "1 guard change(s) in its window not of its making" in check.detail
+    # The same hold within a Sensor frame drop is the drop's doing: detected, and held.
+    drop = load_scenario("faults/sensor_drop_burst", {"faults.0.start": 3.96})
+    (rec,) = fault_records(drop, ConductorReport(), PlantReport(), ctl, None)
+    assert rec.detected and rec.detected_by == "controller" and rec.coincident_guard_changes == 0

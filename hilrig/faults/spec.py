@@ -61,6 +61,16 @@ class _Fault(StrictModel):
     def owner(self) -> Owner:
         return Owner.PLANT
 
+    @property
+    def guard_causes(self) -> frozenset[str]:
+        """The causes (firmware_model.failsafe.Cause) of an input-guard change this fault can make.
+
+        A guard change of another cause in the fault's window is not its doing (a sample the
+        host delayed, during a servo fault, say): the fault's record does not credit it.
+        The controller's guard sees only the sensors: a fault elsewhere can make none.
+        """
+        return frozenset()
+
 
 class _MessageFault(_Fault):
     target: MessageTarget
@@ -68,6 +78,11 @@ class _MessageFault(_Fault):
     @property
     def owner(self) -> Owner:
         return Owner.CONTROLLER if self.target == "ServoCommand" else Owner.PLANT
+
+    @property
+    def guard_causes(self) -> frozenset[str]:
+        # A Sensor frame lost, late, broken or stale leaves its period with no usable sample.
+        return frozenset({"missing"}) if self.target == "Sensor" else frozenset()
 
 
 class Drop(_MessageFault):
@@ -140,6 +155,10 @@ class Delay(_MessageFault):
 
 class _SensorFault(_Fault):
     target: SensorTarget
+
+    @property
+    def guard_causes(self) -> frozenset[str]:
+        return frozenset({"implausible"})  # a value the frame carries intact: only its range tells
 
 
 class Stuck(_SensorFault):

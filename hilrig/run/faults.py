@@ -62,7 +62,10 @@ def fault_records(
         )
         # The guard's changes from the fault's start until it has had time to show the end.
         horizon = None if last is None else last + round(sc.guard.hold_s / dt) + 2
-        changes = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
+        window = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
+        # Only the changes this kind of fault can cause are its doing; the others are counted apart.
+        changes = [g for g in window if g.cause is None or g.cause in spec.guard_causes]
+        rec.coincident_guard_changes = sum(g.state != "ok" and g.cause not in spec.guard_causes for g in window)
         bad = next((g for g in changes if g.state != "ok"), None)
         if bad is not None:
             # In steps, plus, in real time, how long after it was due the missing sample was
@@ -125,6 +128,11 @@ def fault_checks(sc: Scenario, records: list[FaultRecord]) -> list[Check]:
             + (f" after {rec.detection_s * 1000:.0f} ms" if rec.detection_s is not None else "")
             + f", reaction {rec.reaction.value}"
             + (f", release step {rec.release_step_deg:.4f} deg" if rec.release_step_deg is not None else "")
+            + (
+                f"; {rec.coincident_guard_changes} guard change(s) in its window not of its making, not credited"
+                if rec.coincident_guard_changes
+                else ""
+            )
         )
         checks.append(Check.of(name, not problems, detail + "".join(f"; {p}" for p in problems)))
     return checks

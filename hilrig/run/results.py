@@ -104,6 +104,9 @@ class FaultRecord(BaseModel):
     release_step_deg: float | None = None  # command step when a held loss ended
     worst_error_during_deg: float | None = None
     worst_error_after_deg: float | None = None  # from SETTLE_S after the end to the run's end
+    #: Input-guard changes in the fault's window of a cause this fault cannot make (a sample
+    #: the host delayed during a servo fault): not credited to it as its detection.
+    coincident_guard_changes: int = 0
 
 
 class RunMetrics(BaseModel):
