@@ -1,5 +1,7 @@
 """The DBC through cantools, and E2E Profile 1 protection on the control path."""
 
+import re
+
 import can
 import cantools
 import pytest
@@ -93,7 +95,7 @@ def test_counter_sequence_loss_repetition_and_reordering():
 
 def test_unknown_and_malformed_frames_raise_protocol_errors():
     rx = Codec()
-    with pytest.raises(ProtocolError, match="unexpected frame ID 0x555"):
+    with pytest.raises(ProtocolError, match="unexpected 11-bit frame ID 0x555"):
         rx.decode(can.Message(arbitration_id=0x555, data=b"\0" * 8, is_extended_id=False))
     with pytest.raises(ProtocolError, match="Sensor: 3 data bytes, the DBC says 8"):
         rx.decode(can.Message(arbitration_id=0x100, data=b"\0" * 3, is_extended_id=False))
@@ -103,3 +105,37 @@ def test_out_of_range_values_saturate_instead_of_wrapping():
     rx = Codec()
     f = rx.decode(Codec().encode("ServoCommand", {"Mode": 1, "Step": 0, "Command": 1e6}))
     assert f["Command"] == pytest.approx(52.4287)
+
+
+RIG_DBC = """VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: RIG
+
+BO_ 2566914048 YawSensor: 8 RIG
+ SG_ Counter : 0|4@1+ (1,0) [0|14] "" Vector__XXX
+ SG_ Angle : 23|16@0- (0.01,0) [-327.68|327.67] "deg" Vector__XXX
+
+BO_ 291 Other: 2 RIG
+ SG_ Value : 0|16@1+ (1,0) [0|65535] "" Vector__XXX
+"""
+
+
+def test_a_dbc_with_29_bit_ids_and_big_endian_signals_encodes_and_decodes(tmp_path):
+    # A real rig's sensor node: a 29-bit ID (0x1900_0000 | extended flag in the DBC's number),
+    # a big-endian angle at another scale, and a bare alive counter instead of E2E P01.
+    path = tmp_path / "rig.dbc"
+    path.write_text(RIG_DBC)
+    tx, rx = Codec(path), Codec(path)
+    msg = tx.encode("YawSensor", {"Angle": -12.34})
+    assert msg.is_extended_id and msg.arbitration_id == 0x19000000
+    f = rx.decode(msg)
+    assert f.name == "YawSensor" and f["Angle"] == pytest.approx(-12.34) and f.status is E2EStatus.INITIAL
+    assert rx.decode(tx.encode("YawSensor", {"Angle": 1.0})).status is E2EStatus.OK, "the alive counter is checked"
+    # The same number as an 11-bit ID, or an 11-bit frame sent as 29-bit, is another frame.
+    with pytest.raises(ProtocolError, match=re.escape("unexpected 29-bit frame ID 0x123 (not in rig.dbc)")):
+        rx.decode(can.Message(arbitration_id=0x123, data=b"\0\0", is_extended_id=True))
+    assert not tx.encode("Other", {"Value": 7}).is_extended_id

@@ -50,8 +50,10 @@ class Codec:
 
     def __init__(self, dbc_path: str | Path = DBC_PATH, max_delta: int = 3) -> None:
         self.db: Database = cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
+        self.dbc_name = Path(dbc_path).name
         self._by_name: dict[str, _Spec] = {}
-        self._by_id: dict[int, _Spec] = {}
+        #: By (arbitration ID, extended): a 29-bit ID and an 11-bit one of the same number are two frames.
+        self._by_id: dict[tuple[int, bool], _Spec] = {}
         for m in self.db.messages:
             names = {s.name for s in m.signals}
             counter = next((s for s in m.signals if s.name == "Counter"), None)
@@ -65,7 +67,7 @@ class Codec:
             }
             spec = _Spec(m, protected="CRC" in names, counter_modulo=modulo, ranges=ranges)
             self._by_name[m.name] = spec
-            self._by_id[m.frame_id] = spec
+            self._by_id[(m.frame_id, bool(m.is_extended_frame))] = spec
         self._tx_counter: dict[str, int] = {}
         self._rx_check: dict[int, CounterCheck] = {}
         self._max_delta = max_delta
@@ -77,7 +79,7 @@ class Codec:
         try:
             return self._by_name[name]
         except KeyError:
-            raise ProtocolError(f"no message {name!r} in {DBC_PATH.name}; known: {', '.join(self._by_name)}") from None
+            raise ProtocolError(f"no message {name!r} in {self.dbc_name}; known: {', '.join(self._by_name)}") from None
 
     def encode(self, name: str, signals: Mapping[str, float], *, strict: bool = True) -> can.Message:
         """A can.Message for *name*; Counter and CRC are filled in here.
@@ -102,24 +104,29 @@ class Codec:
         data = bytearray(spec.message.encode(values, strict=strict))
         if spec.protected:
             protect(data, spec.message.frame_id)
-        return can.Message(arbitration_id=spec.message.frame_id, data=data, is_extended_id=False)
+        return self._message(spec, data)
+
+    @staticmethod
+    def _message(spec: _Spec, data: bytearray) -> can.Message:
+        m = spec.message
+        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=bool(m.is_extended_frame))
 
     def counter_of(self, msg: can.Message) -> int:
         """The alive counter a frame of a counted message carries."""
-        spec = self._by_id[msg.arbitration_id]
+        spec = self._by_id[(msg.arbitration_id, msg.is_extended_id)]
         values: dict[str, Any] = spec.message.decode(bytes(msg.data), decode_choices=False, scaling=False)  # type: ignore[assignment]
         return int(values["Counter"])
 
     def with_counter(self, msg: can.Message, counter: int) -> can.Message:
         """*msg* with its alive counter set to *counter* (modulo), and a valid CRC: fault injection."""
-        spec = self._by_id[msg.arbitration_id]
+        spec = self._by_id[(msg.arbitration_id, msg.is_extended_id)]
         m = spec.message
         values: dict[str, Any] = dict(m.decode(bytes(msg.data), decode_choices=False, scaling=False))  # type: ignore[arg-type]
         values["Counter"] = counter % (spec.counter_modulo or 1)
         data = bytearray(m.encode(values, scaling=False, strict=False))
         if spec.protected:
             protect(data, m.frame_id)
-        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False)
+        return self._message(spec, data)
 
     def skip_counter(self, name: str, by: int) -> None:
         """Advance the transmit counter of *name* by *by* frames that are never sent: fault injection."""
@@ -135,9 +142,10 @@ class Codec:
 
         Raises ProtocolError for an unknown ID or a payload that does not fit the DBC.
         """
-        spec = self._by_id.get(msg.arbitration_id)
-        if spec is None or msg.is_extended_id:
-            raise ProtocolError(f"unexpected frame ID 0x{msg.arbitration_id:X} (not in {DBC_PATH.name})")
+        spec = self._by_id.get((msg.arbitration_id, msg.is_extended_id))
+        if spec is None:
+            bits = "29-bit" if msg.is_extended_id else "11-bit"
+            raise ProtocolError(f"unexpected {bits} frame ID 0x{msg.arbitration_id:X} (not in {self.dbc_name})")
         m = spec.message
         if len(msg.data) != m.length:
             raise ProtocolError(f"{m.name}: {len(msg.data)} data bytes, the DBC says {m.length}")
