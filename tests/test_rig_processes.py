@@ -155,6 +155,23 @@ def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_every_node(tmp_path
     assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]
 
 
+def test_ctrl_c_of_an_armed_controller_is_an_emergency_stop_that_every_node_obeys(tmp_path, udp_bus, nodes):
+    # The operator's Ctrl-C reaches the controller alone: it does not leave the servo to
+    # the platform's watchdog, it sends the EmergencyStop frame before it exits.
+    rig = start_rig(nodes)
+    wait_for_frame(udp_bus, "ServoCommand")
+    rig["controller"].send_signal(signal.SIGINT)
+    assert rig["controller"].wait(timeout=30) == 130
+    for name in ("plant", "conductor"):
+        assert rig[name].wait(timeout=30) == 4, name
+    plant = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert plant["outcome"] == "emergency_stop"
+    assert any(e.endswith("(source 3)") for e in plant["events"]), plant["events"]  # 3: CONTROLLER
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert ctl["arming"][-1].endswith("estopped by operator (Ctrl-C)"), ctl["arming"]
+    assert ctl["sent"]["EmergencyStop"] >= 1
+
+
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bus, how):
     out = tmp_path / "run"

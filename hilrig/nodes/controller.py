@@ -33,11 +33,13 @@ from hilrig.nodes.common import (
     EXIT_PEER_LOST,
     Heartbeat,
     HeartbeatState,
+    Interrupted,
     ReportingNode,
     now,
     realtime_setup,
     run_node,
 )
+from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outcome, SlowStep, Stats
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
@@ -162,6 +164,20 @@ class ControllerNode(ReportingNode[ControllerReport]):
             r.write(self.out / "controller.json")
 
     def run(self) -> int:
+        try:
+            return self._loop()
+        except Interrupted as exc:
+            # The operator's Ctrl-C on an armed controller is an emergency stop: the servo
+            # goes to failsafe now, on every node that hears it, not a watchdog time later.
+            # A supervisor's SIGTERM is an orderly stop, not an emergency.
+            if exc.args and exc.args[0] == "SIGINT" and self.arming.armed:
+                self.arming.estop(now(), "operator (Ctrl-C)")
+                for _ in range(ESTOP_REPEATS):
+                    self.port.send("EmergencyStop", {"Source": EmergencyStopSource.CONTROLLER, "Reason": 0})
+                print("hilrig controller: Ctrl-C while armed: emergency stop sent", flush=True)
+            raise
+
+    def _loop(self) -> int:
         tm = self.sc.timing
         start = now()
         self.report.scheduling = realtime_setup()
