@@ -65,6 +65,10 @@ def main() -> int:
                 "host_stalls": t.get("host_stalls"),
                 "latency_p99_us": t["latency_us"]["p99"],
                 "latency_max_us": t["latency_us"]["max"],
+                # The verdict's figure: the response on the bus (the conductor's socket).
+                "response_p99_us": t["response_us"]["p99"],
+                "response_max_us": t["response_us"]["max"],
+                "controller_silences": m["conductor"]["controller_silences"],
                 "jitter_max_us": t["jitter_us"]["max"],
                 "failsafe_steps": t["failsafe_steps"],
             }
@@ -72,7 +76,9 @@ def main() -> int:
             print(
                 f"run {i:2d}: {row['verdict']:12s} {row['conductor']:15s} {row['cycles']}/{row['planned']} cycles,"
                 f" {row['misses']} misses {row['by_cause']}, {row['host_stalls']} host stalls,"
-                f" p99 {_us(row['latency_p99_us'])}, max {_us(row['latency_max_us'])},"
+                f" response p99 {_us(row['response_p99_us'])}, max {_us(row['response_max_us'])},"
+                f" platform latency p99 {_us(row['latency_p99_us'])}, max {_us(row['latency_max_us'])},"
+                f" {row['controller_silences']} silences held,"
                 f" jitter max {_us(row['jitter_max_us'])}, {row['failsafe_steps']} failsafe steps",
                 flush=True,
             )
