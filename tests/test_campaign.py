@@ -228,3 +228,14 @@ def test_whole_fault_lists_are_a_choice_and_the_table_holds_them_as_json(tmp_pat
     none, held = (r["rmse_deg"] for r in rows)
     assert held == pytest.approx(none, rel=1e-3), "a 20 ms loss is held and released without a bump"
     assert held != none, "the fault did run: the held samples are not the same run"
+
+
+def test_an_effect_that_grows_both_ways_is_ranked_by_the_inputs_distance_from_its_median():
+    # A gyro bias of either sign costs the enhanced MFAC c * |bias|: its own rank says
+    # nothing (rho ~ 0), its distance from the median says everything.
+    from hilrig.campaign.report import sensitivities
+
+    xs = np.linspace(-0.5, 0.5, 41)
+    rows = [{"controller": "c", "error": None, "rmse_deg": 1.7 * abs(x), "in.bias": float(x)} for x in xs]
+    (s,) = sensitivities(rows, "rmse_deg", ["in.bias"])
+    assert s.shape == "distance" and s.rho > 0.99, s

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import yaml
 
@@ -56,3 +57,35 @@ def test_a_default_outside_its_range_and_an_unknown_objective_are_named(tmp_path
         tune(_tuning(tmp_path, controllers={"enhanced_mfac": narrow}), tmp_path / "x")
     with pytest.raises(ConfigError, match="objective"):
         _tuning(tmp_path, objective="speed")
+
+
+def test_a_robust_tuning_scores_a_quantile_over_the_campaigns_draws_and_writes_the_tuned_config(tmp_path):
+    from hilrig.campaign.tune import draws, score
+    from hilrig.offline.simulation import simulate
+    from hilrig.run.metrics import tracking_metrics
+    from hilrig.scenario import build_controller, load_scenario
+
+    campaign = {
+        "name": "over",
+        "scenario": "short.yaml",
+        "samples": 4,
+        "seed": 5,
+        "vary": {"scenario.plant.k3": {"dist": "uniform", "low": 40.0, "high": 80.0}},
+    }
+    (tmp_path / "over.yaml").write_text(yaml.safe_dump(campaign))
+    t = _tuning(tmp_path, campaign="over.yaml", quantile=0.75, trials=3, controllers={"enhanced_mfac": SPACE})
+    points = draws(t)
+    assert len(points) == 4 and len({p["scenario.plant.k3"] for p in points}) == 4
+    (r,) = tune(t, tmp_path / "a", workers=2)
+    # The default trial's value is the 0.75 quantile of the default's figure over the 4 draws.
+    figures = [
+        tracking_metrics(simulate(sc, build_controller(sc)))["rmse_deg"]
+        for sc in (load_scenario(tmp_path / "short.yaml", {"plant.k3": p["scenario.plant.k3"]}) for p in points)
+    ]
+    assert r.default_value == pytest.approx(float(np.quantile(figures, 0.75)), rel=1e-12)
+    assert score([{"rmse_deg": 1.0}, {"rmse_deg": None}], "rmse_deg", 0.95) > 1e5, "a failed case is a bad one"
+    # The tuned config is the controller's YAML with the best values in it, and it loads.
+    tuned = load_scenario(tmp_path / "short.yaml", {"controller": str(tmp_path / "a" / "enhanced_mfac.yaml")})
+    ctl = build_controller(tuned)
+    assert ctl.config.estimator_gain == pytest.approx(r.best_params["estimator_gain"])
+    assert ctl.config.observer_gain == pytest.approx(r.best_params["observer_gain"])

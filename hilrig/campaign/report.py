@@ -58,6 +58,9 @@ class Sensitivity:
     rho: float  # Spearman's rank correlation with the error: the sign says which way
     p_value: float
     cases: int
+    #: "value", or "distance": |input - its median|, for an effect that grows both ways
+    #: (a sensor bias of either sign), which the input's own rank cannot see.
+    shape: str = "value"
 
 
 def sensitivities(rows: list[dict[str, Any]], metric: str, inputs: list[str]) -> list[Sensitivity]:
@@ -74,10 +77,16 @@ def sensitivities(rows: list[dict[str, Any]], metric: str, inputs: list[str]) ->
                 continue  # a choice of lists (disturbances, faults) has no order to correlate
             if len(set(x)) < 2:
                 continue
-            res = spearmanr(x, [r[metric] for r in ok])
-            rho, p = float(res.statistic), float(res.pvalue)
-            if math.isfinite(rho):
-                ranked.append(Sensitivity(ctl, key.removeprefix("in."), rho, p, len(x)))
+            y = [r[metric] for r in ok]
+            centre = float(np.median(x))
+            candidates = []
+            for shape, xs in (("value", x), ("distance", [abs(v - centre) for v in x])):
+                res = spearmanr(xs, y)
+                rho, p = float(res.statistic), float(res.pvalue)
+                if math.isfinite(rho):
+                    candidates.append(Sensitivity(ctl, key.removeprefix("in."), rho, p, len(x), shape))
+            if candidates:
+                ranked.append(max(candidates, key=lambda c: abs(c.rho)))
         out += sorted(ranked, key=lambda s: -abs(s.rho))
     return out
 
@@ -149,13 +158,18 @@ def _sensitivity_table(sens: list[Sensitivity]) -> list[str]:
         "## Sensitivity: which inputs order the error",
         "",
         "Spearman's rank correlation of each varied input with the figure, per controller, strongest"
-        " first: +1 when a larger input always means a larger error. A choice of lists (disturbances,"
-        " faults) is not ranked.",
+        " first: +1 when a larger input always means a larger error. Where the input's distance from"
+        " its median orders the error better (an effect that grows both ways, as a bias of either sign),"
+        " that is the one shown, as |input - median|. A choice of lists (disturbances, faults) is not ranked.",
         "",
         "| controller | input | rho | p-value | cases |",
         "|---|---|---|---|---|",
     ]
-    lines += [f"| {s.controller} | {s.input} | {s.rho:+.3f} | {s.p_value:.2g} | {s.cases} |" for s in sens]
+    lines += [
+        f"| {s.controller} | {s.input if s.shape == 'value' else f'abs({s.input} - median)'} | {s.rho:+.3f}"
+        f" | {s.p_value:.2g} | {s.cases} |"
+        for s in sens
+    ]
     if not sens:
         lines.append("| - | no numeric input varied | - | - | - |")
     return lines
@@ -183,7 +197,7 @@ def _worst_cases(
             job = jobs[r["case"]]
             name = f"{c}-case{r['case']}"
             path = write_case(job, name, d)
-            stale = "" if job.key == r["key"] else " (code or configs changed since it ran)"
+            stale = "" if job.key == r["key"] else " (it ran on an earlier version of the code or configs)"
             lines.append(
                 f"| {c} | {r['case']} | "
                 + " | ".join(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in inputs)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -226,7 +226,7 @@ def run_campaign(
     todo = [j for j in jobs if not (parts / f"{j.key}.parquet").exists()]
     t0 = time.perf_counter()
     done = len(jobs) - len(todo)
-    rows = _execute(todo, workers) if scheduler is None else _execute_dask(todo, workers, scheduler, on_cluster)
+    rows = execute(todo, workers) if scheduler is None else _execute_dask(todo, workers, scheduler, on_cluster)
     for row in rows:
         _write_part(parts, row)
         done += 1
@@ -258,13 +258,22 @@ def load_campaign_dir(d: Path) -> Campaign:
         raise ConfigError(f"{path}: not found; is {d} a campaign's directory (hilrig campaign --out)?") from None
 
 
-def _execute(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:
-    if workers <= 1 or len(jobs) <= 1:
+def execute(jobs: list[Job], workers: int, pool: Executor | None = None) -> Iterable[dict[str, Any]]:
+    """The jobs' rows, as they finish, on *workers* local processes (in this one for 1).
+
+    *pool*: one already running, for a caller that executes many small batches (a
+    tuning's trials): starting a pool costs about a second a worker here, which a
+    16-case trial would pay every time.
+    """
+    if pool is None and (workers <= 1 or len(jobs) <= 1):
         yield from map(run_job, jobs)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    if pool is not None:
         for fut in as_completed([pool.submit(run_job, j) for j in jobs]):
             yield fut.result()
+        return
+    with ProcessPoolExecutor(max_workers=workers) as own:
+        yield from execute(jobs, workers, own)
 
 
 def _execute_dask(

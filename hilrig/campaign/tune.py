@@ -9,11 +9,21 @@
       enhanced_mfac: {estimator_gain: {dist: loguniform, low: 0.01, high: 2.0}, ...}
       baseline_mfac: {estimator_gain: {dist: loguniform, low: 0.01, high: 2.0}, ...}
 
-Each trial is one offline case of the campaign runner (the same worker function), so a
+Each trial is offline cases of the campaign runner (the same worker function), so a
 tuned controller is judged exactly as a campaign judges it. The controller's own YAML is
 the first trial, so the tuned figure is never worse than the default. optuna's TPE
-sampler, seeded, proposes the rest; trials run one after another (the law is pure
-Python: threads would share one GIL).
+sampler, seeded, proposes the rest; trials run one after another.
+
+**Robust tuning.** With `campaign: CAMPAIGN.yaml` a trial is not one run on the nominal
+plant but the campaign's draws (its `vary`, `samples` of them, seeded): the objective is
+the `quantile` of the figure over them (0.95: the 95th percentile), so the tuning is not
+fitted to the nominal plant. A failed case counts as the penalty. The draws are the same
+for every trial and every controller, and run on `--workers` processes.
+
+**Tuned configs.** Each controller's best is written as a controller YAML,
+`<out>/<controller>.yaml`: its own YAML with the tuned values set over it. Tuning takes
+minutes and never runs in CI; the tuned configs are committed
+(configs/controllers/tuned/), and the docs' stale check only evaluates them.
 """
 
 from __future__ import annotations
@@ -21,17 +31,20 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+import yaml
 from pydantic import Field
 
-from firmware_model.config import StrictModel, load_yaml, validate
-from hilrig.campaign.runner import METRICS, Job, _resolve, run_job
-from hilrig.campaign.spec import Case, Choice, IntRange, LogUniform, Uniform
+from firmware_model.config import StrictModel, apply_overrides, load_yaml, validate
+from hilrig.campaign.runner import METRICS, Job, _resolve, execute
+from hilrig.campaign.spec import Case, Choice, IntRange, LogUniform, Uniform, expand, load_campaign
 from hilrig.errors import ConfigError
 from hilrig.scenario import resolve_controller_path
 
@@ -47,6 +60,10 @@ class Tuning(StrictModel):
     trials: int = Field(default=50, ge=1, le=100_000, description="per controller, the same for each")
     seed: int = 0
     controllers: dict[str, dict[str, SearchDim]] = Field(min_length=1)
+    #: Robust tuning: the campaign whose draws a trial runs over (its controllers are not used).
+    campaign: str | None = None
+    samples: int | None = Field(default=None, ge=1, description="draws of the campaign (default: its own)")
+    quantile: float = Field(default=0.95, gt=0.0, le=1.0, description="of the figure over the draws")
     base_dir: str = "."
 
 
@@ -97,7 +114,41 @@ def _suggest(trial: Any, key: str, dim: SearchDim) -> Any:
     return trial.suggest_categorical(key, dim.values)
 
 
-def tune(t: Tuning, out: Path, progress: Callable[[str, int, float], None] | None = None) -> list[Tuned]:
+def draws(t: Tuning) -> list[dict[str, Any]]:
+    """The inputs of each case a trial runs: the campaign's draws, or the nominal plant alone."""
+    if t.campaign is None:
+        return [{}]
+    c = load_campaign(Path(t.base_dir) / t.campaign)
+    if t.samples is not None:
+        c = c.model_copy(update={"samples": t.samples})
+    return [case.inputs for case in expand(c.model_copy(update={"controllers": ["-"]}))]
+
+
+def score(rows: list[dict[str, Any]], objective: str, q: float) -> float:
+    """The trial's value: its one figure, or the quantile *q* of its figures over the draws.
+
+    A failed or non-finite case scores the penalty, so it weighs on the quantile as a bad case.
+    """
+    values = [PENALTY if r[objective] is None or not math.isfinite(r[objective]) else r[objective] for r in rows]
+    return float(values[0]) if len(values) == 1 else float(np.quantile(values, q))
+
+
+def write_tuned(t: Tuning, r: Tuned, out: Path) -> Path:
+    """The controller's own YAML with the tuned values set over it."""
+    data = apply_overrides(load_yaml(resolve_controller_path(r.controller, t.base_dir)), r.best_params)
+    how = f"the {t.quantile:g} quantile over {t.campaign}" if t.campaign else "the nominal plant"
+    path = out / f"{r.controller}.yaml"
+    path.write_text(
+        f"# {r.controller} tuned by `hilrig tune` ({t.name}): {r.trials} trials, objective {t.objective} on {how};\n"
+        f"# {r.default_value:.4g} deg at its default, {r.best_value:.4g} deg tuned.\n"
+        + yaml.safe_dump(data, sort_keys=False)
+    )
+    return path
+
+
+def tune(
+    t: Tuning, out: Path, progress: Callable[[str, int, float], None] | None = None, workers: int = 1
+) -> list[Tuned]:
     try:
         import optuna
     except ImportError:
@@ -105,16 +156,46 @@ def tune(t: Tuning, out: Path, progress: Callable[[str, int, float], None] | Non
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     scenario = _resolve(t.scenario, t.base_dir)
+    points = draws(t)
     rows: list[dict[str, Any]] = []
+    results = []
+    # One pool for every trial: a pool's start would cost each trial more than its cases.
+    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 and len(points) > 1 else None
+    try:
+        results = _tune_each(t, scenario, points, rows, progress, workers, pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    pq.write_table(pa.Table.from_pylist(rows), out / "trials.parquet")
+    (out / "tune.json").write_text(json.dumps([r.__dict__ for r in results], indent=2) + "\n")
+    for r in results:
+        write_tuned(t, r, out)
+    return results
+
+
+def _tune_each(
+    t: Tuning,
+    scenario: str,
+    points: list[dict[str, Any]],
+    rows: list[dict[str, Any]],
+    progress: Callable[[str, int, float], None] | None,
+    workers: int,
+    pool: Executor | None,
+) -> list[Tuned]:
+    import optuna
+
     results = []
     for ctl, space in t.controllers.items():
 
         def objective(trial: Any, ctl: str = ctl, space: dict[str, SearchDim] = space) -> float:
-            inputs = {f"controller.{k}": _suggest(trial, k, dim) for k, dim in space.items()}
-            row = run_job(Job(Case(trial.number, ctl, inputs), f"{ctl}-{trial.number}", scenario, t.base_dir))
-            rows.append(row)
-            v = row[t.objective]
-            value = PENALTY if v is None or not math.isfinite(v) else float(v)
+            params = {f"controller.{k}": _suggest(trial, k, dim) for k, dim in space.items()}
+            jobs = [
+                Job(Case(i, ctl, {**p, **params}), f"{ctl}-{trial.number}-{i}", scenario, t.base_dir)
+                for i, p in enumerate(points)
+            ]
+            trial_rows = [{**row, "trial": trial.number} for row in execute(jobs, workers, pool)]
+            rows.extend(trial_rows)
+            value = score(trial_rows, t.objective, t.quantile)
             if progress is not None:
                 progress(ctl, trial.number + 1, value)
             return value
@@ -133,6 +214,4 @@ def tune(t: Tuning, out: Path, progress: Callable[[str, int, float], None] | Non
                 t.trials,
             )
         )
-    pq.write_table(pa.Table.from_pylist(rows), out / "trials.parquet")
-    (out / "tune.json").write_text(json.dumps([r.__dict__ for r in results], indent=2) + "\n")
     return results

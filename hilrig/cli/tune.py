@@ -12,6 +12,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("tuning", help="tuning YAML")
     p.add_argument("--trials", type=int, help="trials per controller (default: the YAML's)")
     p.add_argument("--out", help="directory (default: runs/tune-<name>)")
+    p.add_argument("--workers", type=int, default=1, help="processes for a robust trial's draws (default 1)")
     p.set_defaults(func=run)
 
 
@@ -24,15 +25,18 @@ def run(args: argparse.Namespace) -> int:
         if args.trials < 1:
             raise ConfigError(f"--trials {args.trials}: give 1 or more")
         t = t.model_copy(update={"trials": args.trials})
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: give 1 or more")
     out = Path(args.out or Path("runs") / f"tune-{t.name}")
 
     def progress(ctl: str, n: int, value: float) -> None:
         print(f"hilrig tune: {ctl} trial {n}/{t.trials}: {t.objective} {value:.4f}", file=sys.stderr, flush=True)
 
-    results = tune(t, out, progress)
-    print(f"hilrig tune: {t.name}, {t.trials} trials each, objective {t.objective}")
+    results = tune(t, out, progress, workers=args.workers)
+    over = f", the {t.quantile:g} quantile over {t.campaign}" if t.campaign else ""
+    print(f"hilrig tune: {t.name}, {t.trials} trials each, objective {t.objective}{over}")
     for r in results:
         params = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.best_params.items())
         print(f"  {r.controller:16s} default {r.default_value:.4f} -> tuned {r.best_value:.4f}  ({params})")
-    print(f"  written to {out}/")
+    print(f"  written to {out}/ (tuned configs: {', '.join(f'{r.controller}.yaml' for r in results)})")
     return 0
