@@ -109,28 +109,47 @@ def robustness() -> str:
     return robustness_sweep.table({c: robustness_sweep.sweep(c) for c in ("enhanced_mfac", "baseline_mfac", "pid")})
 
 
+#: The four controllers the fair tunings tune, in the table's order.
+TUNED = ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid")
+
+
 def fair_tuning() -> str:
-    """Each law tuned on its own (hilrig tune, configs/tuning/paper_fair.yaml), then compared."""
-    import tempfile
-    from pathlib import Path
+    """Each law at its default and at its own best, on the nominal plant and over the robust draws.
 
-    from hilrig.campaign.tune import load_tuning, tune
+    It evaluates the tuned configs committed under configs/controllers/tuned/ (written by
+    `hilrig tune configs/tuning/paper_fair.yaml` and `robust_fair.yaml`); it does not tune:
+    tuning takes minutes and never runs in CI.
+    """
+    from hilrig.campaign.runner import Job, execute
+    from hilrig.campaign.spec import Case
+    from hilrig.campaign.tune import draws, load_tuning, score
 
-    t = load_tuning(CONFIG_DIR / "tuning" / "paper_fair.yaml")
-    with tempfile.TemporaryDirectory() as tmp:
-        results = {r.controller: r for r in tune(t, Path(tmp))}
+    robust = load_tuning(CONFIG_DIR / "tuning" / "robust_fair.yaml")
+    nominal = load_tuning(CONFIG_DIR / "tuning" / "paper_fair.yaml")
+    points = draws(robust)
+    scenario = str(CONFIG_DIR / "scenarios" / "paper_fig4.yaml")
+
+    def figures(ctl: str) -> tuple[float, float]:
+        """RMS after 10 s on the nominal plant, and its 95th percentile over the robust draws."""
+        jobs = [Job(Case(i, ctl, p), str(i), scenario, str(CONFIG_DIR)) for i, p in enumerate([{}, *points])]
+        rows = sorted(execute(jobs, 2), key=lambda r: r["case"])
+        return score(rows[:1], robust.objective, robust.quantile), score(rows[1:], robust.objective, robust.quantile)
+
+    q = f"p{robust.quantile * 100:g} over {len(points)} draws"
     rows = [
-        f"| controller | default: RMS after 10 s | tuned ({t.trials} trials): RMS after 10 s | tuned parameters |",
-        "|---|---|---|---|",
+        f"| controller | default: nominal | default: {q} | tuned on the nominal plant ({nominal.trials} trials):"
+        f" nominal | ...: {q} | tuned robustly ({robust.trials} trials): nominal | ...: {q} |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for name, r in results.items():
-        params = ", ".join(f"{k} {v:.3g}" for k, v in r.best_params.items())
-        rows.append(f"| {name} | {fmt(r.default_value)} | {fmt(r.best_value)} | {params} |")
-    enh, base = results["enhanced_mfac"], results["baseline_mfac"]
-    rows.append(
-        f"| baseline / enhanced | {base.default_value / enh.default_value:.2f}x | "
-        f"{base.best_value / enh.best_value:.2f}x | |"
-    )
+    ratios: dict[str, list[float]] = {}
+    for name in TUNED:
+        cells = []
+        for spec in (name, f"tuned/paper_fair/{name}", f"tuned/robust_fair/{name}"):
+            cells += figures(spec)
+        ratios[name] = cells
+        rows.append(f"| {name} | " + " | ".join(fmt(x) for x in cells) + " |")
+    enh, base = ratios["enhanced_mfac"], ratios["baseline_mfac"]
+    rows.append("| baseline / enhanced | " + " | ".join(f"{b / e:.2f}x" for b, e in zip(base, enh, strict=True)) + " |")
     return "\n".join(rows)
 
 

@@ -1,0 +1,47 @@
+# Case 2956 of a campaign (baseline_mfac), re-runnable: hilrig sim baseline_mfac-case2956.yaml
+name: baseline_mfac-case2956
+duration: 60.0
+sample_time: 0.01
+controller: baseline_mfac-case2956.controller.yaml
+plant:
+  k1: -1.1406636256242617
+  k2: -3.042062139467186
+  k3: 58.556088357552056
+  k4: 10.331381200228739
+  k5: -0.16006260778116627
+  omega: 1200.0
+  phi0: 5.0
+  r0: 0.0
+reference:
+  initial: 10.0
+  steps:
+  - - 20.0
+    - 15.0
+  - - 40.0
+    - 25.0
+  filter_pole: 0.8
+  start: 5.0
+disturbance:
+- type: sine_sum
+  t_on: 10.0
+  terms:
+  - amplitude: 8.0
+    freq_hz: 0.3
+  - amplitude: 3.0
+    freq_hz: 1.7
+timing:
+  deadline_s: 0.002
+  watchdog_s: 0.03
+  peer_timeout_periods: 3
+  policy: warn
+  max_deadline_misses: 0
+  max_lost_frames: 0
+  max_crc_errors: 0
+acceptance:
+  max_rmse_after_10s_deg: 0.05
+sensors:
+  gyro:
+    noise_std: 0.07014217213728627
+    bias: 0.193855223116297
+servo:
+  delay_samples: 2

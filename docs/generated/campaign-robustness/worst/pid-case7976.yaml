@@ -1,0 +1,42 @@
+# Case 7976 of a campaign (pid), re-runnable: hilrig sim pid-case7976.yaml
+name: pid-case7976
+duration: 60.0
+sample_time: 0.01
+controller: pid-case7976.controller.yaml
+plant:
+  k1: -1.1985942866916783
+  k2: -2.8461442150871923
+  k3: 54.62933333636566
+  k4: 13.182696982926595
+  k5: -0.14122695269000035
+  omega: 1200.0
+  phi0: 5.0
+  r0: 0.0
+reference:
+  initial: 10.0
+  steps:
+  - - 20.0
+    - 15.0
+  - - 40.0
+    - 25.0
+  filter_pole: 0.8
+  start: 5.0
+disturbance:
+- type: paper_eq25
+  t_on: 10.0
+timing:
+  deadline_s: 0.002
+  watchdog_s: 0.03
+  peer_timeout_periods: 3
+  policy: warn
+  max_deadline_misses: 0
+  max_lost_frames: 0
+  max_crc_errors: 0
+acceptance:
+  max_rmse_after_10s_deg: 0.05
+sensors:
+  gyro:
+    noise_std: 0.04690275723847425
+    bias: -0.2443727640535609
+servo:
+  delay_samples: 2
