@@ -239,3 +239,40 @@ def test_an_effect_that_grows_both_ways_is_ranked_by_the_inputs_distance_from_it
     rows = [{"controller": "c", "error": None, "rmse_deg": 1.7 * abs(x), "in.bias": float(x)} for x in xs]
     (s,) = sensitivities(rows, "rmse_deg", ["in.bias"])
     assert s.shape == "distance" and s.rho > 0.99, s
+
+
+def test_a_campaign_killed_mid_run_resumes_and_runs_only_the_cases_not_done(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    # The full 60 s scenario, so that a case takes a few tenths of a second and the kill
+    # lands mid-campaign: after the first progress line, which comes a second in.
+    spec = {
+        "name": "k",
+        "scenario": "paper_fig4",
+        "controllers": ["pid"],
+        "samples": 24,
+        "seed": 2,
+        "vary": {"scenario.plant.k3": {"dist": "uniform", "low": 55.0, "high": 70.0}},
+    }
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "c"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "hilrig", "campaign", str(path), "--out", str(out)],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+    assert p.stderr is not None
+    line = p.stderr.readline()  # blocks until the campaign reports progress
+    assert "cases" in line, line
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    done = len(list((out / "parts").glob("*.parquet")))
+    assert 0 < done < 24, f"the kill should land mid-campaign: {done} of 24 parts"
+    again = run_campaign(load_campaign(path), out)
+    assert (again.resumed, again.ran) == (done, 24 - done), "no case ran twice, none was skipped"
+    rows = pq.read_table(again.table).to_pylist()
+    assert [r["case"] for r in rows] == list(range(24)) and all(r["error"] is None for r in rows)

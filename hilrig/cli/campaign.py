@@ -9,6 +9,9 @@ import argparse
 import sys
 from pathlib import Path
 
+#: Width of the progress bar, characters.
+BAR = 30
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -48,7 +51,11 @@ def run(args: argparse.Namespace) -> int:
         last[0] = elapsed
         rate = done / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
-        print(f"hilrig campaign: {done}/{total} cases, {rate:.1f}/s, ETA {eta:.0f} s", file=sys.stderr, flush=True)
+        filled = round(BAR * done / total) if total else BAR
+        bar = "#" * filled + "." * (BAR - filled)
+        print(
+            f"hilrig campaign: [{bar}] {done}/{total} cases, {rate:.1f}/s, ETA {eta:.0f} s", file=sys.stderr, flush=True
+        )
 
     def on_cluster(dashboard: str) -> None:
         print(f"hilrig campaign: Dask dashboard at {dashboard}", file=sys.stderr, flush=True)
