@@ -52,3 +52,32 @@ def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():
     assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.002)], DEADLINE).causes == [Cause.CONTROLLER]
     # A stall as long as the compute explains it all: the host's.
     assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.006)], DEADLINE).causes == [Cause.HOST_STALL]
+
+
+def test_a_frame_left_in_the_controllers_socket_is_a_stall_of_the_host_not_transport():
+    # The sentinel runs on the other vCPU and saw nothing; the controller computed in 0.2 ms,
+    # but read the frame 3 ms after the kernel received it: its process was not running.
+    queued = [SlowStep(step=1, t_rx=10.003, compute_s=0.0002, queued_s=0.003)]
+    assert attribute([miss(1, 10.0)], queued, [], DEADLINE).causes == [Cause.HOST_STALL]
+    # Read at once and computed at once: the time went elsewhere, on the bus or in a queue not its own.
+    prompt = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0002, queued_s=0.0)]
+    assert attribute([miss(1, 10.0)], prompt, [], DEADLINE).causes == [Cause.TRANSPORT]
+    # A queue wait does not excuse compute: 6 ms of it, 3 ms queued, is still the controller's.
+    both = [SlowStep(step=1, t_rx=10.003, compute_s=0.006, queued_s=0.003)]
+    assert attribute([miss(1, 10.0)], both, [], DEADLINE).causes == [Cause.CONTROLLER]
+
+
+def test_a_step_preempted_mid_compute_is_the_hosts_and_its_own_cpu_time_the_controllers():
+    # 4 ms of wall time for a step that used 0.3 ms of CPU: the host took the rest.
+    preempted = [SlowStep(step=1, t_rx=10.0001, compute_s=0.004, cpu_s=0.0003)]
+    assert attribute([miss(1, 10.0)], preempted, [], DEADLINE).causes == [Cause.HOST_STALL]
+    # 4 ms of wall and 4 ms of CPU: a slow law, not a stall.
+    busy = [SlowStep(step=1, t_rx=10.0001, compute_s=0.004, cpu_s=0.004)]
+    assert attribute([miss(1, 10.0)], busy, [], DEADLINE).causes == [Cause.CONTROLLER]
+
+
+def test_a_frame_that_waits_while_the_controller_finishes_its_last_step_is_the_controllers_backlog():
+    # A law slower than its period: the next frame queues behind the step still computing.
+    # That wait is the controller's own (backlog), not a stall of the host.
+    backlog = [SlowStep(step=1, t_rx=10.008, compute_s=0.0002, backlog_s=0.008, queued_s=0.0, cpu_s=0.0002)]
+    assert attribute([miss(1, 10.0)], backlog, [], DEADLINE).causes == [Cause.CONTROLLER]

@@ -42,6 +42,7 @@ from hilrig.nodes.common import (
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outcome, SlowStep, Stats
+from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.e2e import E2EStatus
@@ -133,6 +134,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.refs = ReferenceBook()
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
+        self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
+        #: When its last step's work ran: from reading its frame to its telemetry sent.
+        self._busy = (0.0, 0.0)
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
         self.port = Port(bus_cfg, self.codec, LISTENS)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
@@ -237,7 +241,15 @@ class ControllerNode(ReportingNode[ControllerReport]):
                         self._missed((last + 1) & 0xFF)
                     return None
                 self.sensors += 1
-                self.sample(raw, (f["YawAngle"], f["YawRate"]))
+                t_read = now()
+                # How long the frame sat in this process's socket before it was read: while
+                # the controller was still busy with its previous step, its own backlog;
+                # after that, the host was not running it (a stall the bus did not cause).
+                arrived = host_time(f, self.clock_offset, t_read)
+                busy_from, busy_until = self._busy
+                backlog = max(min(busy_until, t_read) - max(busy_from, arrived), 0.0)
+                queued = max(t_read - arrived - backlog, 0.0)
+                self.sample(raw, (f["YawAngle"], f["YawRate"]), queued, backlog)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -334,18 +346,30 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.sensors += 1
         self.sample(step, None)
 
-    def sample(self, step: int, sample: tuple[float, float] | None) -> None:
-        """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit)."""
+    def sample(self, step: int, sample: tuple[float, float] | None, queued: float = 0.0, backlog: float = 0.0) -> None:
+        """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
+
+        *queued*, *backlog*: how long the frame waited in the socket before this process
+        read it, when it was not running, and while it was still busy with its last step.
+        """
         t_rx = now()
         if self.plant.last is not None:
             self.interval.add(t_rx - self.plant.last)
         self.plant.heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(step, sample, received=t_rx)
+        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog)
 
-    def step(self, step: int, sample: tuple[float, float] | None, received: float) -> None:
+    def step(
+        self,
+        step: int,
+        sample: tuple[float, float] | None,
+        received: float,
+        queued: float = 0.0,
+        backlog: float = 0.0,
+    ) -> None:
         """read → update → write for one sample period."""
         t_rx = received
+        cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
         self._last_step = step
         if self.mode == RunControlMode.LOCKSTEP and not self.refs.has(step + 1):
             # Lockstep holds time until every input of the step is here: the conductor sends
@@ -356,7 +380,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if ref is None:
             return  # no reference at all yet: nothing to track
         if self.slow_s:
-            time.sleep(self.slow_s)  # fault injection: an artificially slow controller
+            # Fault injection: an artificially slow controller, spinning as a slow law
+            # computes (a sleep would be no compute at all, and read as the host's stall).
+            spin_end = now() + self.slow_s
+            while now() < spin_end:
+                pass
         k = self.run_steps.advance(step)
         if self._start_raw is not None:
             self.run_origin, self._start_raw = nearest(self._start_raw, k), None
@@ -365,10 +393,15 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._write(step, j, u)
         self.report.commands += 1
         compute = now() - t_rx
+        cpu = time.thread_time() - cpu0
         self.compute.add(compute)
-        if compute > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
-            self.report.slow_steps.append(SlowStep(step=step, t_rx=t_rx, compute_s=compute))
+        if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
+            slow = SlowStep(
+                step=step, t_rx=t_rx, compute_s=compute, queued_s=queued, backlog_s=backlog, cpu_s=min(cpu, compute)
+            )
+            self.report.slow_steps.append(slow)
         self._telemetry(step, compute)
+        self._busy = (t_rx, now())
 
     def _update(self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float) -> float:
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""

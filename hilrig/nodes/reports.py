@@ -132,11 +132,21 @@ class DeadlineMiss(BaseModel):
 
 
 class SlowStep(BaseModel):
-    """One step whose compute took a large share of the deadline, as the controller measured it."""
+    """One step whose compute, or wait to be read, took a large share of the deadline, as the controller measured it."""
 
     step: int  # 8-bit, as the frame carried it
     t_rx: float  # host monotonic clock, when its Sensor frame was read
     compute_s: float
+    #: How long the Sensor frame sat in the controller's socket before it was read (its
+    #: receive timestamp to the read), after its last step was done: the process was not
+    #: running, a stall of the host.
+    queued_s: float = 0.0
+    #: How long it sat there while the controller was still busy with its previous step:
+    #: the controller's own backlog, which counts as its compute.
+    backlog_s: float = 0.0
+    #: The CPU time the step itself used (time.thread_time): compute_s less what the host
+    #: took while it preempted the step. None in reports written before it was measured.
+    cpu_s: float | None = None
 
 
 class GuardChange(BaseModel):

@@ -10,10 +10,13 @@ woke, which counts as a stall too.
    frame to sending the command) exceeds what a stall of the host explains by half the
    deadline or more: a slow controller cannot hide behind a stall;
 2. **host stall**, when the platform's own loop woke late for that step, or the sentinel
-   (a process that only sleeps to 1 kHz ticks) woke late during the step's window;
-3. **controller** again when it was slow at all, else **transport**: the frames sat on the
-   bus or in a queue. A controller process that the host did not run before it read the
-   frame shows here too: nothing on this host tells the two apart yet.
+   (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
+   the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
+   controller's read) because the host did not run the controller's process, or the
+   host preempted the step mid-compute (its wall time over its own CPU time): the
+   sentinel, on the other vCPU, cannot see a stall of one process;
+3. **controller** again when it was slow at all, else **transport**: the frames were
+   late on the bus itself, or in the platform's or the conductor's queue.
 
 Only controller and transport misses count against the limits. A run whose only trouble
 was host stalls is *inconclusive*: it could not judge those cycles.
@@ -79,17 +82,25 @@ def attribute(
     out = Attribution()
     for m in misses:
         start, end = m.t_sent - WAKE_LATE_S, m.t_sent + deadline_s
-        host_late = max([m.wake_late_s] + [s.late for s in stalls if s.t < end and s.t + s.late > start])
-        # The controller's slow step with this 8-bit step number, read close to this send.
-        compute = max(
-            [s.compute_s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - m.t_sent) < deadline_s + 0.05],
-            default=0.0,
+        # The controller's slow step with this 8-bit step number, whose frame arrived close to
+        # this one's send (its read, less the time it sat queued: a long stall reads late).
+        mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < deadline_s + 0.05]
+        # Its own cost: the step's compute, and the backlog of the step before still running.
+        compute = max([s.compute_s + s.backlog_s for s in mine], default=0.0)
+        # The host stalled for this step: a node's own loop woke late, the sentinel slept
+        # through the window, or the controller's process let the frame sit in its queue.
+        host_late = max(
+            [m.wake_late_s]
+            + [s.late for s in stalls if s.t < end and s.t + s.late > start]
+            + [s.queued_s for s in mine]
+            + [s.compute_s - s.cpu_s for s in mine if s.cpu_s is not None]  # preempted mid-step
         )
         if compute and compute - host_late >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
         elif host_late > WAKE_LATE_S:
             cause = Cause.HOST_STALL
         else:
-            cause = Cause.CONTROLLER if compute else Cause.TRANSPORT
+            # Slow at all: its compute alone took half the deadline (a record may be its queue wait only).
+            cause = Cause.CONTROLLER if compute > 0.5 * deadline_s else Cause.TRANSPORT
         out.causes.append(cause)
     return out
