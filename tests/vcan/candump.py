@@ -37,6 +37,9 @@ def read_capture(path) -> list[CapturedFrame]:
 @dataclass
 class CaptureReport:
     counts: dict[str, int]
+    #: Each message's first-to-last span over its frames' intervals: its rate on the wire, which
+    #: a node on a fixed time grid keeps even when a slow guest wakes it late and it catches up.
+    mean_interval_s: dict[str, float]
     median_interval_s: dict[str, float]
     crc_failures: int
     counter_breaks: int
@@ -75,6 +78,7 @@ def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
             v = sig[s.name]
             if s.minimum is not None and not s.minimum <= v <= s.maximum:
                 out_of_range.append(f"{msg.name}.{s.name}={v}")
+    means = {n: (ts[-1] - ts[0]) / (len(ts) - 1) for n, ts in times.items() if len(ts) > 2}
     intervals = {
         n: statistics.median([b - a for a, b in itertools.pairwise(ts)]) for n, ts in times.items() if len(ts) > 2
     }
@@ -84,7 +88,14 @@ def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
         if len(ts) > 10
     }
     return CaptureReport(
-        {n: len(ts) for n, ts in times.items()}, intervals, crc_failures, counter_breaks, out_of_range, unknown, spread
+        {n: len(ts) for n, ts in times.items()},
+        means,
+        intervals,
+        crc_failures,
+        counter_breaks,
+        out_of_range,
+        unknown,
+        spread,
     )
 
 

@@ -123,10 +123,14 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     assert m["bus"]["interface"] == "socketcan"
     assert m["timing"]["cycles"] == 200
     assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
+    # The rate is judged by the frames' mean interval, not their median: under TCG the guest
+    # wakes its nodes late in bursts and they catch up on their fixed grid, so the median of
+    # one run's intervals measured 60 ms and another's 37 ms (ServoCommand) at a true 50 ms.
     for name in ("Sensor", "ServoCommand", "PlantTelemetry"):
-        assert rep.median_interval_s[name] == pytest.approx(0.05, rel=0.2), (name, rep.interval_spread_s, rep.counts)
-    # Heartbeats at their own 10 Hz.
-    assert rep.median_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
+        assert rep.mean_interval_s[name] == pytest.approx(0.05, rel=0.05), (name, rep.interval_spread_s, rep.counts)
+    assert rep.counts["ServoCommand"] >= 200  # every cycle answered (the arming steps add a few)
+    # Heartbeats at their own 10 Hz (their grid restarts after a stall longer than a period).
+    assert rep.mean_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
 
 
 def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
