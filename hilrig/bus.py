@@ -121,10 +121,17 @@ def _hint(interface: str) -> str:
     return f" Fix: {hint}." if hint else ""
 
 
-def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[int] | None = None) -> can.BusABC:
+#: A frame's identity on the bus: its arbitration ID and whether it is 29-bit. The same
+#: number as an 11-bit and as a 29-bit ID is two different frames.
+FrameKey = tuple[int, bool]
+
+
+def open_bus(
+    cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[FrameKey] | None = None
+) -> can.BusABC:
     """A python-can bus for *cfg*, or a BusError that says how to fix the problem.
 
-    *filters*: the only 11-bit IDs this node reads. On SocketCAN they become python-can's
+    *filters*: the only frames (ID, extended) this node reads. On SocketCAN they become python-can's
     `can_filters`, which act in the kernel, so the frames a node does not need cost it
     nothing there. Elsewhere python-can filters in user space, and there a `recv(0)` that
     meets a filtered-out frame returns None although more frames are queued; so on those
@@ -132,7 +139,9 @@ def open_bus(cfg: BusConfig, receive_own_messages: bool = False, filters: Iterab
     """
     kwargs = dict(cfg.options)
     if filters is not None and cfg.interface == "socketcan":
-        kwargs["can_filters"] = [{"can_id": int(i), "can_mask": 0x7FF, "extended": False} for i in filters]
+        kwargs["can_filters"] = [
+            {"can_id": i, "can_mask": 0x1FFFFFFF if ext else 0x7FF, "extended": ext} for i, ext in filters
+        ]
     if cfg.interface not in ("virtual", "socketcan", "udp_multicast", "udp_loopback"):
         kwargs.setdefault("bitrate", cfg.bitrate)
     try:

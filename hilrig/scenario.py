@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import Field, model_validator
 
-from firmware_model import ConfigError, Controller, load_controller
+from firmware_model import Controller, load_controller
 from firmware_model.config import StrictModel, apply_overrides, load_yaml, validate
 from firmware_model.failsafe import FailsafeConfig
 from hilrig.faults.spec import FaultSpec
@@ -16,7 +16,7 @@ from hilrig.model.dynamics import PlantConfig
 from hilrig.model.reference import ReferenceConfig
 from hilrig.model.sensors import SensorsConfig
 from hilrig.model.servo import ServoConfig
-from hilrig.paths import CONFIG_DIR
+from hilrig.paths import resolve_config
 from hilrig.timing import TimingConfig
 
 
@@ -97,14 +97,7 @@ class Scenario(StrictModel):
 
 def resolve_scenario_path(spec: str | Path) -> Path:
     """A scenario given as a YAML path, or by name: one of the bundled configs/scenarios/."""
-    p = Path(spec)
-    if p.is_file() or str(spec).endswith((".yaml", ".yml")):
-        return p
-    bundled = CONFIG_DIR / "scenarios" / f"{spec}.yaml"
-    if bundled.is_file():
-        return bundled
-    known = sorted(q.stem for q in (CONFIG_DIR / "scenarios").glob("*.yaml"))
-    raise ConfigError(f"scenario {str(spec)!r} not found: give a YAML path or one of: {', '.join(known)}")
+    return resolve_config("scenarios", spec)
 
 
 def scenario_data(path: str | Path, overrides: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
@@ -124,14 +117,10 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
 
 def resolve_controller_path(spec: str, base_dir: str | Path = ".") -> Path:
     """A controller given as a YAML path or a name under configs/controllers/."""
-    candidates = [Path(spec), Path(base_dir) / spec]
+    candidates = [Path(base_dir) / spec]
     if not spec.endswith((".yaml", ".yml")):
-        candidates += [Path(base_dir) / "../controllers" / f"{spec}.yaml", CONFIG_DIR / "controllers" / f"{spec}.yaml"]
-    for c in candidates:
-        if c.is_file():
-            return c.resolve()
-    known = sorted(p.stem for p in (CONFIG_DIR / "controllers").glob("*.yaml"))
-    raise ConfigError(f"controller {spec!r} not found: give a YAML path or one of: {', '.join(known)}")
+        candidates.append(Path(base_dir) / "../controllers" / f"{spec}.yaml")
+    return resolve_config("controllers", spec, candidates).resolve()
 
 
 def build_controller(scenario: Scenario, spec: str | None = None) -> Controller:

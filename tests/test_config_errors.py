@@ -7,6 +7,7 @@ from hilrig.bus import load_bus_config
 from hilrig.campaign.spec import load_campaign
 from hilrig.campaign.tune import load_tuning
 from hilrig.paths import CONFIG_DIR
+from hilrig.protocol.binding import load_binding
 from hilrig.scenario import load_scenario
 
 
@@ -92,6 +93,7 @@ def test_every_bundled_config_loads(path):
         "buses": load_bus_config,
         "campaigns": load_campaign,
         "tuning": load_tuning,
+        "bindings": load_binding,
     }
     assert kind in loaders, f"no loader for configs/{kind}/: add one here"
     loaders[kind](path)

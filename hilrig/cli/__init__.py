@@ -26,6 +26,7 @@ SUBCOMMANDS: dict[str, str] = {
     "decode": "hilrig.cli.decode",
     "doctor": "hilrig.cli.doctor",
     "probe": "hilrig.cli.probe",
+    "binding": "hilrig.cli.binding",
     "monitor": "hilrig.cli.monitor",
     "view": "hilrig.cli.view",
     "report": "hilrig.cli.report",

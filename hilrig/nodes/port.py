@@ -14,16 +14,21 @@ from collections.abc import Collection, Mapping, Sequence
 
 import can
 
-from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
+from hilrig.bus import BusConfig, FrameKey, enlarge_receive_buffer, open_bus
 from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
 
 
 class Port:
-    def __init__(self, bus_cfg: BusConfig, codec: Codec, listens: Collection[int], large_buffer: bool = False) -> None:
+    def __init__(
+        self, bus_cfg: BusConfig, codec: Codec, listens: Collection[int | FrameKey], large_buffer: bool = False
+    ) -> None:
+        """*listens*: the frames it reads, as (ID, extended), or a bare ID for an 11-bit one."""
         self.codec = codec
-        self.accept = frozenset(int(i) for i in listens)
+        self.accept: frozenset[FrameKey] = frozenset(
+            (int(i), False) if isinstance(i, int) else (int(i[0]), bool(i[1])) for i in listens
+        )
         self.health = FrameHealth()
         self.sent: dict[str, int] = {}
         #: Messages whose frames are returned even when their E2E check fails (status not
@@ -57,7 +62,7 @@ class Port:
             if msg.is_error_frame:
                 self.health.error_frames += 1
                 continue
-            if msg.arbitration_id not in self.accept:
+            if (msg.arbitration_id, msg.is_extended_id) not in self.accept:
                 continue
             try:
                 f = self.codec.decode(msg)

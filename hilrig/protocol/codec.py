@@ -17,9 +17,18 @@ import cantools
 from cantools.database.can import Database, Message
 
 from hilrig.errors import ProtocolError
+from hilrig.protocol.binding import Binding, Protection
 from hilrig.protocol.e2e import COUNTER_MODULO, CounterCheck, CounterResult, E2EStatus, crc_ok, protect
 
 DBC_PATH = Path(__file__).with_name("hilrig.dbc")
+
+
+def _ranges(m: Message) -> dict[str, tuple[float, float]]:
+    return {
+        s.name: (float(s.minimum), float(s.maximum))
+        for s in m.signals
+        if s.minimum is not None and s.maximum is not None
+    }
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,15 +49,38 @@ class Frame:
 @dataclass
 class _Spec:
     message: Message
-    protected: bool
+    protected: bool  # E2E Profile 1: its CRC is in byte 0
     counter_modulo: int | None
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    counter: str = "Counter"  # its counter signal, when counter_modulo is set
+    crc: str = "CRC"
+    data_id: int = -1  # Profile 1's data ID: hilrig's own messages use their frame ID
+
+    def __post_init__(self) -> None:
+        if self.data_id < 0:
+            self.data_id = self.message.frame_id
+
+
+def _counter_modulo(m: Message, name: str) -> int | None:
+    """How many values the counter *name* of *m* takes: the DBC's range when it gives one."""
+    s = next((s for s in m.signals if s.name == name), None)
+    if s is None:
+        return None
+    if s.maximum is not None:
+        return int(s.maximum) + 1
+    return COUNTER_MODULO if s.length == 4 else 1 << s.length
 
 
 class Codec:
-    """One node's view of the protocol: its transmit counters and its receive checks."""
+    """One node's view of the protocol: its transmit counters and its receive checks.
 
-    def __init__(self, dbc_path: str | Path = DBC_PATH, max_delta: int = 3) -> None:
+    With a *binding* (hilrig.protocol.binding), the bound DBC's messages join hilrig's own,
+    each with the protection the binding names; a name or an ID that both DBCs use is an
+    error, since a frame on the bus could not say which it is. In hilrig's own DBC a
+    message is protected by convention: a Counter signal, and a CRC signal for Profile 1.
+    """
+
+    def __init__(self, dbc_path: str | Path = DBC_PATH, max_delta: int = 3, binding: Binding | None = None) -> None:
         self.db: Database = cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
         self.dbc_name = Path(dbc_path).name
         self._by_name: dict[str, _Spec] = {}
@@ -56,21 +88,37 @@ class Codec:
         self._by_id: dict[tuple[int, bool], _Spec] = {}
         for m in self.db.messages:
             names = {s.name for s in m.signals}
-            counter = next((s for s in m.signals if s.name == "Counter"), None)
-            modulo = None
-            if counter is not None:
-                modulo = COUNTER_MODULO if counter.length == 4 else 1 << counter.length
-            ranges = {
-                s.name: (float(s.minimum), float(s.maximum))
-                for s in m.signals
-                if s.minimum is not None and s.maximum is not None
-            }
-            spec = _Spec(m, protected="CRC" in names, counter_modulo=modulo, ranges=ranges)
-            self._by_name[m.name] = spec
-            self._by_id[(m.frame_id, bool(m.is_extended_frame))] = spec
+            self._add(m, _Spec(m, "CRC" in names, _counter_modulo(m, "Counter"), _ranges(m)), self.dbc_name)
+        if binding is not None:
+            self._bind(binding, Path(dbc_path))
         self._tx_counter: dict[str, int] = {}
-        self._rx_check: dict[int, CounterCheck] = {}
+        self._rx_check: dict[str, CounterCheck] = {}
         self._max_delta = max_delta
+
+    def _add(self, m: Message, spec: _Spec, source: str) -> None:
+        key = (m.frame_id, bool(m.is_extended_frame))
+        clash = self._by_name.get(m.name) or self._by_id.get(key)
+        if clash is not None:
+            raise ProtocolError(
+                f"{source}: message {m.name} (0x{m.frame_id:X}) clashes with {clash.message.name}"
+                f" (0x{clash.message.frame_id:X}) of {self.dbc_name}: on one bus, names and IDs must be unique"
+            )
+        self._by_name[m.name] = spec
+        self._by_id[key] = spec
+
+    def _bind(self, binding: Binding, own: Path) -> None:
+        """Join the bound DBC's messages (unless it is this codec's own) with the binding's protection."""
+        foreign = binding.dbc_path.resolve() != own.resolve()
+        if foreign:
+            for m in binding.db.messages:
+                self._add(m, _Spec(m, False, None, _ranges(m)), binding.dbc_path.name)
+        for b in binding.messages.values():
+            spec = self._by_name[b.name]
+            spec.protected = b.protection is Protection.E2E_P01
+            spec.counter_modulo = _counter_modulo(spec.message, b.counter) if b.counter else None
+            spec.counter, spec.crc = b.counter or "Counter", b.crc or "CRC"
+            if b.data_id is not None:
+                spec.data_id = b.data_id
 
     def frame_id(self, name: str) -> int:
         return self._spec(name).message.frame_id
@@ -98,12 +146,12 @@ class Codec:
             c = self._tx_counter.get(name, -1) + 1
             c %= spec.counter_modulo
             self._tx_counter[name] = c
-            values["Counter"] = c
+            values[spec.counter] = c
         if spec.protected:
-            values["CRC"] = 0
+            values[spec.crc] = 0
         data = bytearray(spec.message.encode(values, strict=strict))
         if spec.protected:
-            protect(data, spec.message.frame_id)
+            protect(data, spec.data_id)
         return self._message(spec, data)
 
     @staticmethod
@@ -115,17 +163,17 @@ class Codec:
         """The alive counter a frame of a counted message carries."""
         spec = self._by_id[(msg.arbitration_id, msg.is_extended_id)]
         values: dict[str, Any] = spec.message.decode(bytes(msg.data), decode_choices=False, scaling=False)  # type: ignore[assignment]
-        return int(values["Counter"])
+        return int(values[spec.counter])
 
     def with_counter(self, msg: can.Message, counter: int) -> can.Message:
         """*msg* with its alive counter set to *counter* (modulo), and a valid CRC: fault injection."""
         spec = self._by_id[(msg.arbitration_id, msg.is_extended_id)]
         m = spec.message
         values: dict[str, Any] = dict(m.decode(bytes(msg.data), decode_choices=False, scaling=False))  # type: ignore[arg-type]
-        values["Counter"] = counter % (spec.counter_modulo or 1)
+        values[spec.counter] = counter % (spec.counter_modulo or 1)
         data = bytearray(m.encode(values, scaling=False, strict=False))
         if spec.protected:
-            protect(data, m.frame_id)
+            protect(data, spec.data_id)
         return self._message(spec, data)
 
     def skip_counter(self, name: str, by: int) -> None:
@@ -152,12 +200,12 @@ class Codec:
         signals: dict[str, Any] = m.decode(bytes(msg.data), decode_choices=False, scaling=True)  # type: ignore[assignment]
         status = E2EStatus.UNPROTECTED
         lost = 0
-        if spec.protected and not crc_ok(msg.data, m.frame_id):
+        if spec.protected and not crc_ok(msg.data, spec.data_id):
             return Frame(m.name, signals, E2EStatus.WRONGCRC, 0, msg.timestamp, m.frame_id)
         if check_sequence and spec.counter_modulo is not None:
-            chk = self._rx_check.get(m.frame_id)
+            chk = self._rx_check.get(m.name)
             if chk is None:
-                chk = self._rx_check[m.frame_id] = CounterCheck(self._max_delta, spec.counter_modulo)
-            res: CounterResult = chk.check(int(signals["Counter"]))
+                chk = self._rx_check[m.name] = CounterCheck(self._max_delta, spec.counter_modulo)
+            res: CounterResult = chk.check(int(signals[spec.counter]))
             status, lost = res.status, res.lost
         return Frame(m.name, signals, status, lost, msg.timestamp, m.frame_id)

@@ -1,0 +1,14 @@
+# hilrig's own DBC as a binding: what every node speaks unless given another.
+# Periods come from the DBC's GenMsgCycleTime. Step: the platform's step number, which
+# lockstep pairs each command with its sensor frame by.
+dbc: ../../protocol/hilrig.dbc
+trigger: Sensor
+messages:
+  Sensor: {protection: e2e_p01, step: Step, fixed: {Status: 0}}
+  ServoCommand: {protection: e2e_p01, step: Step, fixed: {Mode: ARMED}}
+  ServoFeedback: {protection: e2e_p01, step: Step, fixed: {Status: NORMAL}}
+signals:
+  yaw_angle: {message: Sensor, signal: YawAngle}
+  yaw_rate: {message: Sensor, signal: YawRate}
+  servo_command: {message: ServoCommand, signal: Command}
+  servo_feedback: {message: ServoFeedback, signal: Position}

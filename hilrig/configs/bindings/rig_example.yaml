@@ -1,0 +1,22 @@
+# An example rig's own DBC bound to hilrig's roles (copy it for your rig).
+#
+# value_in_hilrig = value_in_dbc * scale + offset, in hilrig's units: deg, deg/s and servo
+# deg. Here the rig speaks radians: scale = 180/pi = 57.29577951308232.
+# Periods come from the DBC's GenMsgCycleTime unless period_s is given. A value older
+# than max_age_s (default 2.5 periods of its message) is a fault: the step runs with no
+# sample, under the controller's input guard (held, then failsafe).
+dbc: rig_example.dbc
+# A control step runs when the angle's frame arrives, with the freshest gyro value (its
+# message comes every 20 ms, every other step). `trigger: timer` runs steps on the
+# controller's own clock at the scenario's sample time instead.
+trigger: YawAngleMsg
+messages:
+  YawAngleMsg: {protection: alive_counter, counter: Alive, fixed: {Status: 0}}
+  YawRateMsg: {protection: none}
+  ServoCmd: {protection: alive_counter, counter: Alive, fixed: {Enable: FOLLOW}}
+  ServoFb: {protection: none}
+signals:
+  yaw_angle: {message: YawAngleMsg, signal: AngleRad, scale: 57.29577951308232}
+  yaw_rate: {message: YawRateMsg, signal: RateRadS, scale: 57.29577951308232, max_age_s: 0.05}
+  servo_command: {message: ServoCmd, signal: PosMrad, scale: 0.05729577951308232}
+  servo_feedback: {message: ServoFb, signal: PosMrad, scale: 0.05729577951308232}

@@ -1,0 +1,379 @@
+"""The frame map: which messages of which DBC carry the signals the controller reads and writes.
+
+A real rig's sensor node and servo were not designed for hilrig: their own IDs (perhaps
+29-bit), scaling, byte order and rates, and an E2E header, a bare alive counter or
+nothing. A binding YAML names, for each role (yaw angle, yaw rate, servo command, servo
+feedback), the message and signal of any DBC that carries it and the conversion to
+hilrig's units (value_in_hilrig = value_in_dbc * scale + offset), and, for each bound
+message, the protection to check and its period (by default the DBC's GenMsgCycleTime).
+It also says what triggers a control step: a named message, or the controller's own
+timer with the freshest valid values. A value older than its stated age is a fault.
+
+hilrig's own DBC is one binding among others (configs/bindings/hilrig.yaml). Everything
+is checked against the DBC when the file is loaded, and a mistake quotes the file, the
+key and the name that is wrong; nothing is looked up by name again at run time.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cantools
+from cantools.database.can import Database, Message
+from pydantic import Field, field_validator
+
+from firmware_model.config import StrictModel, load_yaml, validate
+from hilrig.errors import ConfigError
+from hilrig.paths import CONFIG_DIR, resolve_config
+
+BINDING_DIR = CONFIG_DIR / "bindings"
+#: A bound value may be this many of its message's periods old before it is a fault,
+#: unless the binding says otherwise: one lost frame is held, two in a row are not.
+DEFAULT_AGE_PERIODS = 2.5
+#: The trigger that is no message: the controller's own timer at the scenario's sample time.
+TIMER = "timer"
+
+
+class Protection(enum.StrEnum):
+    """What a bound message carries to show it is fresh and intact."""
+
+    E2E_P01 = "e2e_p01"  # AUTOSAR E2E Profile 1: CRC-8 in byte 0, 4-bit counter in byte 1
+    ALIVE_COUNTER = "alive_counter"  # a bare rolling counter, no CRC
+    NONE = "none"  # nothing: a frame's freshness is its arrival alone
+
+
+class MessageRule(StrictModel):
+    """One bound message: its protection, its period, and what hilrig fills in when it sends it."""
+
+    protection: Protection
+    counter: str = Field(default="Counter", description="the counter signal (e2e_p01, alive_counter)")
+    crc: str = Field(default="CRC", description="the CRC signal (e2e_p01)")
+    data_id: int | None = Field(
+        default=None, ge=0, le=0xFFFF, description="e2e_p01's 16-bit data ID; default the frame ID (11-bit only)"
+    )
+    period_s: float | None = Field(default=None, gt=0.0, description="default: the DBC's GenMsgCycleTime")
+    fixed: dict[str, float | str] = Field(
+        default_factory=dict, description="values of its other signals when hilrig sends it: a number or a VAL_ name"
+    )
+    step: str | None = Field(
+        default=None, description="the signal carrying the platform's step number: lockstep needs it on both ends"
+    )
+
+
+class SignalRule(StrictModel):
+    message: str
+    signal: str
+    scale: float = Field(default=1.0, description="value_in_hilrig = value_in_dbc * scale + offset")
+    offset: float = 0.0
+    max_age_s: float | None = Field(default=None, gt=0.0, description="default: 2.5 periods of its message")
+
+    @field_validator("scale")
+    @classmethod
+    def _nonzero(cls, v: float) -> float:
+        if v == 0.0 or not math.isfinite(v):
+            raise ValueError("scale must be a finite number other than 0 (the command is divided by it)")
+        return v
+
+
+class Roles(StrictModel):
+    """The signals hilrig reads and writes, in hilrig's units: deg, deg/s, servo deg."""
+
+    yaw_angle: SignalRule
+    yaw_rate: SignalRule
+    servo_command: SignalRule
+    servo_feedback: SignalRule | None = None
+
+
+class BindingFile(StrictModel):
+    dbc: str = Field(description="the DBC, relative to this file")
+    trigger: str = Field(description=f"the message whose arrival runs a control step, or {TIMER!r}")
+    messages: dict[str, MessageRule]
+    signals: Roles
+
+
+@dataclass(frozen=True, slots=True)
+class BoundMessage:
+    """A bound message, compiled against its DBC."""
+
+    name: str
+    frame_id: int
+    extended: bool
+    protection: Protection
+    counter: str | None  # its counter signal, if it has one
+    crc: str | None  # its CRC signal, if it has one
+    data_id: int | None  # e2e_p01's data ID, when not the frame ID
+    period_s: float
+    step: str | None  # the signal carrying the platform's step, if it has one
+    fixed: dict[str, float]  # value names already resolved to their numbers
+
+    def fill(self, values: dict[str, float], step: int = 0) -> dict[str, float]:
+        """All the signals hilrig sends in this message: *values*, its fixed ones, and its step."""
+        out = {**self.fixed, **values}
+        if self.step is not None:
+            out[self.step] = step
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class BoundSignal:
+    role: str
+    message: BoundMessage
+    signal: str
+    scale: float
+    offset: float
+    max_age_s: float
+
+    def to_hilrig(self, value: float) -> float:
+        return value * self.scale + self.offset
+
+    def from_hilrig(self, value: float) -> float:
+        return (value - self.offset) / self.scale
+
+
+@dataclass(frozen=True)
+class Binding:
+    """A binding file compiled against its DBC: what the codec and the nodes use."""
+
+    source: Path
+    dbc_path: Path
+    db: Database
+    messages: dict[str, BoundMessage]
+    yaw_angle: BoundSignal
+    yaw_rate: BoundSignal
+    servo_command: BoundSignal
+    servo_feedback: BoundSignal | None
+    trigger: BoundMessage | None  # None: the controller's timer
+
+    @property
+    def sensors(self) -> tuple[BoundSignal, BoundSignal]:
+        return (self.yaw_angle, self.yaw_rate)
+
+    @property
+    def lockstep_capable(self) -> bool:
+        """Lockstep pairs each command with its sensor frame by step: both must carry one."""
+        return (
+            self.trigger is not None and self.trigger.step is not None and self.servo_command.message.step is not None
+        )
+
+    def command_signals(self, u: float, step: int = 0) -> dict[str, float]:
+        """The signals of the command message for servo command *u* (servo deg) answering *step*."""
+        cmd = self.servo_command
+        return cmd.message.fill({cmd.signal: cmd.from_hilrig(u)}, step)
+
+
+def load_binding(spec: str | Path) -> Binding:
+    """A binding YAML, by path or by name in configs/bindings/, checked against its DBC."""
+    path = resolve_config("bindings", spec)
+    if not path.is_file():
+        raise ConfigError(f"binding {str(spec)!r}: no such file")
+    data = validate(BindingFile, load_yaml(path), path)
+    return compile_binding(data, path)
+
+
+def hilrig_binding() -> Binding:
+    """hilrig's own DBC as a binding: what every node speaks unless told otherwise."""
+    return load_binding(BINDING_DIR / "hilrig.yaml")
+
+
+def compile_binding(data: BindingFile, source: Path) -> Binding:
+    where = str(source)
+    dbc_path = (source.parent / data.dbc).resolve()
+    if not dbc_path.exists():
+        raise ConfigError(f"{where}: dbc: {data.dbc!r} not found (looked for {dbc_path})")
+    try:
+        db: Database = cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
+    except Exception as exc:  # cantools raises several kinds for a bad file
+        raise ConfigError(f"{where}: dbc: {dbc_path.name} does not load: {exc}") from None
+    by_name = {m.name: m for m in db.messages}
+
+    def message(key: str, name: str) -> Message:
+        if name not in by_name:
+            raise ConfigError(f"{where}: {key}: no message {name!r} in {dbc_path.name}; known: {', '.join(by_name)}")
+        return by_name[name]
+
+    messages = {
+        name: _compile_message(where, name, rule, message(f"messages.{name}", name))
+        for name, rule in data.messages.items()
+    }
+
+    def signal(role: str, rule: SignalRule | None) -> BoundSignal | None:
+        if rule is None:
+            return None
+        key = f"signals.{role}"
+        msg = message(f"{key}.message", rule.message)
+        if rule.message not in messages:
+            raise ConfigError(f"{where}: {key}.message: {rule.message!r} has no entry under messages: (its protection)")
+        if rule.signal not in {s.name for s in msg.signals}:
+            known = ", ".join(s.name for s in msg.signals)
+            raise ConfigError(f"{where}: {key}.signal: no signal {rule.signal!r} in {rule.message}; known: {known}")
+        bound = messages[rule.message]
+        age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
+        return BoundSignal(role, bound, rule.signal, rule.scale, rule.offset, age)
+
+    roles = data.signals
+    angle, rate = signal("yaw_angle", roles.yaw_angle), signal("yaw_rate", roles.yaw_rate)
+    command, feedback = signal("servo_command", roles.servo_command), signal("servo_feedback", roles.servo_feedback)
+    assert angle is not None and rate is not None and command is not None
+    _check_sent(where, command, by_name[command.message.name])
+    if data.trigger == TIMER:
+        trigger = None
+    elif data.trigger in messages and data.trigger in (angle.message.name, rate.message.name):
+        trigger = messages[data.trigger]
+    else:
+        options = [*sorted({angle.message.name, rate.message.name}), TIMER]
+        raise ConfigError(
+            f"{where}: trigger: {data.trigger!r} is not a sensor message; give one of: {', '.join(options)}"
+        )
+    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger)
+
+
+def _compile_message(where: str, name: str, rule: MessageRule, m: Message) -> BoundMessage:
+    key = f"{where}: messages.{name}"
+    signals = {s.name: s for s in m.signals}
+    counter = crc = None
+    if rule.protection in (Protection.E2E_P01, Protection.ALIVE_COUNTER):
+        counter = rule.counter
+        if counter not in signals:
+            raise ConfigError(f"{key}.counter: no signal {counter!r} in {name}; known: {', '.join(signals)}")
+    if rule.protection is Protection.E2E_P01:
+        crc = rule.crc
+        if crc not in signals:
+            raise ConfigError(f"{key}.crc: no signal {crc!r} in {name}; known: {', '.join(signals)}")
+        # Profile 1's layout, which the CRC routine assumes: CRC in byte 0, counter in byte 1's low nibble.
+        c, s = signals[crc], signals[counter or ""]
+        if (c.start, c.length, s.start, s.length) != (0, 8, 8, 4) or c.byte_order != "little_endian":
+            raise ConfigError(
+                f"{key}: e2e_p01 needs {crc} at bits 0-7 and {counter} at bits 8-11 (Profile 1's layout);"
+                f" give protection alive_counter if {name} has only a counter"
+            )
+        if rule.data_id is None and m.is_extended_frame:
+            raise ConfigError(f"{key}.data_id: {name} has a 29-bit ID: give its 16-bit E2E data ID")
+    period = rule.period_s
+    if period is None:
+        if not m.cycle_time:
+            raise ConfigError(f"{key}.period_s: {name} has no GenMsgCycleTime in the DBC: give its period here")
+        period = m.cycle_time / 1000.0
+    if rule.step is not None and rule.step not in signals:
+        raise ConfigError(f"{key}.step: no signal {rule.step!r} in {name}; known: {', '.join(signals)}")
+    fixed: dict[str, float] = {}
+    for sig, value in rule.fixed.items():
+        if sig not in signals:
+            raise ConfigError(f"{key}.fixed: no signal {sig!r} in {name}; known: {', '.join(signals)}")
+        if isinstance(value, str):
+            # A value name from the DBC's VAL_ table, resolved here once: the DBC holds the number.
+            by_name = {str(v): int(k) for k, v in (signals[sig].choices or {}).items()}
+            if value not in by_name:
+                names = ", ".join(by_name) or "none: give a number"
+                raise ConfigError(f"{key}.fixed.{sig}: {value!r} is not a value name of {sig}; known: {names}")
+            value = by_name[value]
+        fixed[sig] = float(value)
+    return BoundMessage(
+        name,
+        m.frame_id,
+        bool(m.is_extended_frame),
+        rule.protection,
+        counter,
+        crc,
+        rule.data_id,
+        period,
+        rule.step,
+        fixed,
+    )
+
+
+def _check_sent(where: str, command: BoundSignal, m: Message) -> None:
+    """Every signal of the command message must have a value when hilrig sends it."""
+    bound = command.message
+    filled = {command.signal, *bound.fixed, *(s for s in (bound.counter, bound.crc, bound.step) if s)}
+    missing = [s.name for s in m.signals if s.name not in filled]
+    if missing:
+        raise ConfigError(
+            f"{where}: messages.{m.name}.fixed: hilrig sends {m.name} and must fill {', '.join(missing)}:"
+            " give each a value there"
+        )
+
+
+def frame_key(m: BoundMessage) -> tuple[int, bool]:
+    return (m.frame_id, m.extended)
+
+
+def describe(b: Binding) -> list[str]:
+    """One line per role and message: what `hilrig binding` prints."""
+    lines = [f"binding {b.source.name}: {b.dbc_path.name}, trigger {b.trigger.name if b.trigger else TIMER}"]
+    for m in b.messages.values():
+        width = "29-bit" if m.extended else "11-bit"
+        lines.append(f"  {m.name}: {width} 0x{m.frame_id:X}, every {m.period_s * 1000:g} ms, {m.protection.value}")
+    for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback):
+        if s is not None:
+            conv = f" x {s.scale:g}" + (f" + {s.offset:g}" if s.offset else "")
+            lines.append(f"  {s.role}: {s.message.name}.{s.signal}{conv}, at most {s.max_age_s * 1000:g} ms old")
+    return lines
+
+
+def values_of(b: Binding, signals: dict[str, Any], message: str) -> dict[str, float]:
+    """The roles a decoded frame of *message* carries, in hilrig's units."""
+    return {
+        s.role: s.to_hilrig(float(signals[s.signal]))
+        for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback)
+        if s is not None and s.message.name == message
+    }
+
+
+@dataclass(frozen=True, slots=True)
+class Sample:
+    """The sensor values for one control step, or why there are none."""
+
+    angle: float | None
+    rate: float | None
+    #: The roles with no value young enough: never heard, or older than their max_age_s.
+    too_old: tuple[str, ...] = ()
+
+    @property
+    def usable(self) -> tuple[float, float] | None:
+        if self.too_old or self.angle is None or self.rate is None:
+            return None
+        return (self.angle, self.rate)
+
+
+class FreshValues:
+    """The freshest valid value of each sensor role, and when it came.
+
+    The controller feeds it every valid sensor frame; the trigger (a message, or its own
+    timer) decides when a step runs, and the step takes what is here, each value within
+    its age or none at all.
+    """
+
+    def __init__(self, binding: Binding) -> None:
+        self.binding = binding
+        self._by_message: dict[str, tuple[BoundSignal, ...]] = {}
+        for s in binding.sensors:
+            self._by_message[s.message.name] = (*self._by_message.get(s.message.name, ()), s)
+        self._value: dict[str, float] = {}
+        self._at: dict[str, float] = {}
+        self.too_old = 0  # steps that had a value past its age
+
+    @property
+    def messages(self) -> frozenset[str]:
+        return frozenset(self._by_message)
+
+    def update(self, message: str, signals: Any, t: float) -> bool:
+        """Take the values a valid frame of *message* carries, heard at *t*; whether it triggers a step."""
+        for s in self._by_message.get(message, ()):
+            self._value[s.role] = s.to_hilrig(float(signals[s.signal]))
+            self._at[s.role] = t
+        trigger = self.binding.trigger
+        return trigger is not None and trigger.name == message
+
+    def sample(self, t: float) -> Sample:
+        old = tuple(s.role for s in self.binding.sensors if t - self._at.get(s.role, -math.inf) > s.max_age_s)
+        if old:
+            self.too_old += 1
+        return Sample(self._value.get("yaw_angle"), self._value.get("yaw_rate"), old)
+
+    def clear(self) -> None:
+        self._value.clear()
+        self._at.clear()

@@ -1,0 +1,188 @@
+"""The frame map: a rig's own DBC bound to hilrig's roles by configuration, checked when loaded."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import can
+import pytest
+import yaml
+from helpers import run_hilrig
+
+from hilrig.bus import free_udp_port, loopback_bus, open_bus
+from hilrig.errors import ConfigError, ProtocolError
+from hilrig.nodes.port import Port
+from hilrig.protocol import Codec, E2EStatus
+from hilrig.protocol.binding import BINDING_DIR, FreshValues, hilrig_binding, load_binding
+
+RIG = BINDING_DIR / "rig_example.yaml"
+DEG_PER_RAD = 180.0 / math.pi
+
+
+def test_hilrig_own_dbc_is_a_binding_like_any_other():
+    b = hilrig_binding()
+    assert b.trigger is not None and b.trigger.name == "Sensor" and b.lockstep_capable
+    assert (b.yaw_angle.signal, b.yaw_rate.signal, b.servo_command.signal) == ("YawAngle", "YawRate", "Command")
+    # Periods come from the DBC's GenMsgCycleTime (10 ms), the value name ARMED from its VAL_ table.
+    assert b.messages["Sensor"].period_s == pytest.approx(0.010)
+    assert b.command_signals(1.5, step=7) == {"Mode": 1.0, "Step": 7, "Command": 1.5}
+    tx, rx = Codec(binding=b), Codec()
+    f = rx.decode(tx.encode("ServoCommand", b.command_signals(1.5, step=7)))
+    assert f.status is E2EStatus.INITIAL and f["Command"] == pytest.approx(1.5) and f["Step"] == 7
+
+
+def test_a_rig_dbc_with_29_bit_ids_big_endian_radians_and_alive_counters_round_trips():
+    b = load_binding(RIG)
+    assert b.trigger is not None and b.trigger.name == "YawAngleMsg" and not b.lockstep_capable
+    assert all(m.extended for m in b.messages.values())
+    assert b.messages["YawRateMsg"].period_s == pytest.approx(0.020)  # the gyro at half the angle's rate
+    platform, controller = Codec(binding=b), Codec(binding=b)
+    # The platform's side: hilrig's deg converted to the rig's rad, big-endian, 29-bit.
+    angle = b.yaw_angle
+    msg = platform.encode("YawAngleMsg", angle.message.fill({angle.signal: angle.from_hilrig(-12.5)}))
+    assert msg.is_extended_id and msg.arbitration_id == angle.message.frame_id and len(msg.data) == 4
+    raw = int.from_bytes(msg.data[1:3], "big", signed=True)  # big-endian on the wire, 1e-4 rad a bit
+    assert raw == round(math.radians(-12.5) / 1e-4)
+    f = controller.decode(msg)
+    assert f.status is E2EStatus.INITIAL and angle.to_hilrig(f["AngleRad"]) == pytest.approx(-12.5, abs=0.006)
+    # The bare 8-bit alive counter is checked: the next frame is OK, one skipped is a loss.
+    assert (
+        controller.decode(platform.encode("YawAngleMsg", angle.message.fill({"AngleRad": 0.0}))).status is E2EStatus.OK
+    )
+    platform.skip_counter("YawAngleMsg", 1)
+    later = controller.decode(platform.encode("YawAngleMsg", angle.message.fill({"AngleRad": 0.0})))
+    assert later.status is E2EStatus.OKSOMELOST and later.lost == 1
+    # No protection on the gyro: its frames are taken as they come.
+    rate = controller.decode(platform.encode("YawRateMsg", {"RateRadS": 0.5}))
+    assert rate.status is E2EStatus.UNPROTECTED and b.yaw_rate.to_hilrig(rate["RateRadS"]) == pytest.approx(
+        0.5 * DEG_PER_RAD
+    )
+    # The command: servo deg to mrad, Enable from its VAL_ name, the 4-bit counter filled in.
+    cmd = controller.encode("ServoCmd", b.command_signals(-20.0))
+    back = platform.decode(cmd)
+    assert back["Enable"] == 1 and b.servo_command.to_hilrig(back["PosMrad"]) == pytest.approx(-20.0, abs=0.006)
+    # hilrig's own messages stay on the same codec, beside the rig's.
+    assert platform.decode(controller.encode("RunControl", {"Command": 1, "Mode": 2, "Arg": 0})).name == "RunControl"
+
+
+def write_binding(tmp_path: Path, **changes: object) -> Path:
+    """The example binding with *changes* (dotted keys), next to a copy of its DBC."""
+    data = yaml.safe_load(RIG.read_text())
+    for key, value in changes.items():
+        *parents, leaf = key.split(".")
+        node = data
+        for part in parents:
+            node = node.setdefault(part, {})
+        if value is None:
+            node.pop(leaf, None)
+        else:
+            node[leaf] = value
+    (tmp_path / "rig_example.dbc").write_text((BINDING_DIR / "rig_example.dbc").read_text())
+    path = tmp_path / "rig.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        (
+            {"signals.yaw_rate.signal": "RateDegS"},
+            "signals.yaw_rate.signal: no signal 'RateDegS' in YawRateMsg; known: RateRadS",
+        ),
+        ({"signals.yaw_angle.message": "Angle"}, "signals.yaw_angle.message: no message 'Angle' in rig_example.dbc"),
+        ({"messages.YawRateMsg": None}, "signals.yaw_rate.message: 'YawRateMsg' has no entry under messages"),
+        ({"messages.ServoCmd.fixed": {}}, "messages.ServoCmd.fixed: hilrig sends ServoCmd and must fill Enable"),
+        (
+            {"messages.ServoCmd.fixed.Enable": "ON"},
+            "fixed.Enable: 'ON' is not a value name of Enable; known: HOLD, FOLLOW",
+        ),
+        ({"messages.YawAngleMsg.counter": "Cnt"}, "messages.YawAngleMsg.counter: no signal 'Cnt' in YawAngleMsg"),
+        (
+            {"trigger": "ServoFb"},
+            "trigger: 'ServoFb' is not a sensor message; give one of: YawAngleMsg, YawRateMsg, timer",
+        ),
+        (
+            {"messages.YawAngleMsg.protection": "e2e_p01", "messages.YawAngleMsg.crc": "Status"},
+            "e2e_p01 needs Status at bits 0-7 and Alive at bits 8-11 (Profile 1's layout)",
+        ),
+        ({"signals.yaw_angle.scale": 0}, "scale must be a finite number other than 0"),
+        ({"signals.pitch": {"message": "YawAngleMsg", "signal": "AngleRad"}}, "signals.pitch"),
+        ({"dbc": "missing.dbc"}, "dbc: 'missing.dbc' not found"),
+    ],
+)
+def test_a_bad_binding_names_the_file_the_key_and_the_name_that_is_wrong(tmp_path, changes, message):
+    path = write_binding(tmp_path, **changes)
+    with pytest.raises(ConfigError) as err:
+        load_binding(path)
+    assert str(path) in str(err.value) and message in str(err.value), str(err.value)
+
+
+def test_a_message_with_no_period_in_the_dbc_must_be_given_one(tmp_path):
+    path = write_binding(tmp_path)
+    dbc = tmp_path / "rig_example.dbc"
+    dbc.write_text(re.sub(r'BA_ "GenMsgCycleTime" BO_ 2566918146 20;\n', "", dbc.read_text()))
+    with pytest.raises(ConfigError, match=r"messages\.YawRateMsg\.period_s: YawRateMsg has no GenMsgCycleTime"):
+        load_binding(path)
+    data = yaml.safe_load(path.read_text())
+    data["messages"]["YawRateMsg"]["period_s"] = 0.02
+    path.write_text(yaml.safe_dump(data))
+    assert load_binding(path).messages["YawRateMsg"].period_s == 0.02
+
+
+def test_a_rig_dbc_that_reuses_one_of_hilrigs_ids_is_refused_with_both_names(tmp_path):
+    path = write_binding(tmp_path)
+    dbc = tmp_path / "rig_example.dbc"
+    # ServoFb as an 11-bit 0x110: hilrig's ServoCommand.
+    dbc.write_text(dbc.read_text().replace("2566922257", "272"))
+    with pytest.raises(ProtocolError, match=r"rig_example.dbc: message ServoFb \(0x110\) clashes with ServoCommand"):
+        Codec(binding=load_binding(path))
+
+
+def test_fresh_values_take_the_freshest_of_each_role_and_refuse_one_past_its_age():
+    b = load_binding(RIG)
+    fresh = FreshValues(b)
+    assert fresh.messages == {"YawAngleMsg", "YawRateMsg"}
+    assert fresh.sample(0.0).too_old == ("yaw_angle", "yaw_rate")  # nothing heard yet
+    assert fresh.update("YawRateMsg", {"RateRadS": 0.1}, 0.000) is False  # the gyro does not trigger a step
+    assert fresh.update("YawAngleMsg", {"AngleRad": 0.2, "Alive": 0, "Status": 0}, 0.005) is True
+    s = fresh.sample(0.005)
+    assert s.usable == pytest.approx((0.2 * DEG_PER_RAD, 0.1 * DEG_PER_RAD))
+    # 40 ms later the gyro value (max_age_s 0.05) is still good; 60 ms later it is not.
+    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 1, "Status": 0}, 0.040)
+    assert fresh.sample(0.040).usable is not None
+    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 2, "Status": 0}, 0.060)
+    late = fresh.sample(0.060)
+    assert late.usable is None and late.too_old == ("yaw_rate",) and fresh.too_old == 2
+
+
+def test_a_port_tells_a_29_bit_frame_from_an_11_bit_one_of_the_same_number():
+    # Real python-can buses between two ports: a 29-bit frame numbered as an 11-bit ID the
+    # port listens to is not that message, and is dropped unread, not counted undecodable.
+    cfg = loopback_bus(free_udp_port())
+    codec = Codec()
+    rx = Port(cfg, codec, [0x100])
+    tx = open_bus(cfg)
+    try:
+        sensor = codec.encode("Sensor", {"Status": 0, "Step": 0, "YawAngle": 1.0, "YawRate": 0.0})
+        tx.send(can.Message(arbitration_id=0x100, data=sensor.data, is_extended_id=True))
+        tx.send(sensor)
+        f = rx.recv(2.0)
+        assert f is not None and f.name == "Sensor"
+        assert rx.health.undecodable == 0
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+
+
+def test_hilrig_binding_prints_the_map_or_names_the_mistake(tmp_path):
+    ok = run_hilrig("binding", "rig_example")
+    assert ok.returncode == 0, ok.stderr
+    assert "YawAngleMsg: 29-bit 0x19001001, every 10 ms, alive_counter" in ok.stdout
+    assert "yaw_rate: YawRateMsg.RateRadS x 57.2958, at most 50 ms old" in ok.stdout
+    assert "real time only" in ok.stdout
+    bad = run_hilrig("binding", str(write_binding(tmp_path, **{"signals.yaw_rate.signal": "Rate"})))
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert "signals.yaw_rate.signal: no signal 'Rate' in YawRateMsg; known: RateRadS" in bad.stderr
