@@ -16,6 +16,7 @@ from hilrig.errors import ConfigError, ProtocolError
 from hilrig.nodes.port import Port
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.protocol.binding import BINDING_DIR, FreshValues, hilrig_binding, load_binding
+from hilrig.protocol.steps import RunStart, StreamSteps
 
 RIG = BINDING_DIR / "rig_example.yaml"
 DEG_PER_RAD = 180.0 / math.pi
@@ -37,7 +38,7 @@ def test_a_rig_dbc_with_29_bit_ids_big_endian_radians_and_alive_counters_round_t
     b = load_binding(RIG)
     assert b.trigger is not None and b.trigger.name == "YawAngleMsg" and not b.lockstep_capable
     assert all(m.extended for m in b.messages.values())
-    assert b.messages["YawRateMsg"].period_s == pytest.approx(0.020)  # the gyro at half the angle's rate
+    assert b.messages["ServoFb"].period_s == pytest.approx(0.020)  # the feedback at half the control rate
     platform, controller = Codec(binding=b), Codec(binding=b)
     # The platform's side: hilrig's deg converted to the rig's rad, big-endian, 29-bit.
     angle = b.yaw_angle
@@ -123,7 +124,7 @@ def test_a_bad_binding_names_the_file_the_key_and_the_name_that_is_wrong(tmp_pat
 def test_a_message_with_no_period_in_the_dbc_must_be_given_one(tmp_path):
     path = write_binding(tmp_path)
     dbc = tmp_path / "rig_example.dbc"
-    dbc.write_text(re.sub(r'BA_ "GenMsgCycleTime" BO_ 2566918146 20;\n', "", dbc.read_text()))
+    dbc.write_text(re.sub(r"BA_ \"GenMsgCycleTime\" BO_ 2566918146 \d+;\n", "", dbc.read_text()))
     with pytest.raises(ConfigError, match=r"messages\.YawRateMsg\.period_s: YawRateMsg has no GenMsgCycleTime"):
         load_binding(path)
     data = yaml.safe_load(path.read_text())
@@ -150,11 +151,11 @@ def test_fresh_values_take_the_freshest_of_each_role_and_refuse_one_past_its_age
     assert fresh.update("YawAngleMsg", {"AngleRad": 0.2, "Alive": 0, "Status": 0}, 0.005) is True
     s = fresh.sample(0.005)
     assert s.usable == pytest.approx((0.2 * DEG_PER_RAD, 0.1 * DEG_PER_RAD))
-    # 40 ms later the gyro value (max_age_s 0.05) is still good; 60 ms later it is not.
-    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 1, "Status": 0}, 0.040)
-    assert fresh.sample(0.040).usable is not None
-    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 2, "Status": 0}, 0.060)
-    late = fresh.sample(0.060)
+    # 15 ms later the gyro value (max_age_s 0.02) is still good; 25 ms later it is not.
+    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 1, "Status": 0}, 0.015)
+    assert fresh.sample(0.015).usable is not None
+    fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 2, "Status": 0}, 0.025)
+    late = fresh.sample(0.025)
     assert late.usable is None and late.too_old == ("yaw_rate",) and fresh.too_old == 2
 
 
@@ -181,8 +182,50 @@ def test_hilrig_binding_prints_the_map_or_names_the_mistake(tmp_path):
     ok = run_hilrig("binding", "rig_example")
     assert ok.returncode == 0, ok.stderr
     assert "YawAngleMsg: 29-bit 0x19001001, every 10 ms, alive_counter" in ok.stdout
-    assert "yaw_rate: YawRateMsg.RateRadS x 57.2958, at most 50 ms old" in ok.stdout
+    assert "yaw_rate: YawRateMsg.RateRadS x 57.2958, at most 20 ms old" in ok.stdout
     assert "real time only" in ok.stdout
     bad = run_hilrig("binding", str(write_binding(tmp_path, **{"signals.yaw_rate.signal": "Rate"})))
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert "signals.yaw_rate.signal: no signal 'Rate' in YawRateMsg; known: RateRadS" in bad.stderr
+
+
+def test_nodes_that_count_a_stream_without_step_numbers_agree_from_start_on():
+    # Three nodes hear the same frames but began counting at different ones (the
+    # conductor at frame 0, the controller at 5, the monitor at 9), and the monitor's
+    # socket lost frame 12, which the alive counter told it. START goes out after frame
+    # 20, naming run step 0 twelve frames on.
+    conductor, controller, monitor = StreamSteps(None), StreamSteps(None), StreamSteps(None)
+    starts = {"controller": RunStart(True), "monitor": RunStart(True)}
+    for i in range(21):
+        conductor.raw({})
+        if i >= 5:
+            controller.raw({})
+        if i >= 9 and i != 12:
+            monitor.raw({}, lost=1 if i == 13 else 0)
+    s0 = conductor.raw({}) - 1 + 12  # the conductor's number of frame 20, and twelve on
+    arg = RunStart.arg(True, s0, 12)
+    for start in starts.values():
+        start.started(arg)
+    numbers = {"conductor": [], "controller": [], "monitor": []}
+    origins = {}
+    for i in range(21, 40):
+        if i > 21:
+            numbers["conductor"].append(conductor.raw({}))
+        for name, stream in (("controller", controller), ("monitor", monitor)):
+            raw = stream.next_raw({}, 0, starts[name])
+            if i > 21:
+                numbers[name].append(raw)
+            origins.setdefault(name, (i, starts[name].place(i)))
+    # From START on, everyone numbers the frames as the conductor does...
+    assert numbers["controller"] == numbers["monitor"] == numbers["conductor"]
+    # ...and each finds run step 0 at frame 20 + 12 = 32 of the bus (here a node's own k is i).
+    assert origins["controller"] == origins["monitor"] == (21, 32)
+    assert numbers["conductor"][32 - 22] == s0 % 256
+
+
+def test_a_stream_with_step_numbers_is_numbered_by_them_and_start_names_the_step():
+    stream, start = StreamSteps("Step"), RunStart(False)
+    assert stream.raw({"Step": 250}) == 250 and not stream.counted
+    start.started(RunStart.arg(False, 300, 12))  # run step 0 at platform step 300 (44 mod 256)
+    assert stream.next_raw({"Step": 251}, 0, start) == 251  # a numbered stream is never renumbered
+    assert start.place(251) == 300

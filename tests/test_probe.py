@@ -5,15 +5,19 @@ from __future__ import annotations
 import contextlib
 import re
 import subprocess
+from pathlib import Path
 
 import can
+import pytest
 import yaml
-from helpers import hilrig_argv
-from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
+from helpers import PAPER, hilrig_argv
+from test_rig_processes import nodes, start, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.common import HeartbeatState
+from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import Codec
+from hilrig.protocol.binding import BINDING_DIR, frame_key, load_binding
 
 
 def probe(udp_bus, *extra: str) -> subprocess.Popen[str]:
@@ -118,3 +122,97 @@ def test_hilrig_arm_probes_first_and_arms_only_a_bus_that_is_as_expected(tmp_pat
             assert msg is not None, f"no heartbeat after arming: {states}"
             if msg.arbitration_id == hb:
                 states.append(int(codec.decode(msg, check_sequence=False)["State"]))
+
+
+@pytest.fixture
+def rig_platform(tmp_path, udp_bus):
+    """The emulator playing the example rig in its own frames (29-bit, radians, no step numbers)."""
+    procs: list[subprocess.Popen[str]] = []
+
+    def launch(scenario: Path = PAPER, binding: Path | str = "rig_example") -> None:
+        argv = ["plant", str(scenario), "--mode", "realtime", "--bus", str(udp_bus), "--binding", str(binding)]
+        p = start([*argv, "--out", str(tmp_path / "plant")])
+        procs.append(p)
+        assert p.stdout is not None and p.stdout.readline().strip() == "READY plant", p.stderr
+        wait_for_key(udp_bus, frame_key(load_binding(binding).stream))
+
+    yield launch
+    for p in procs:
+        p.kill()
+        p.wait()
+
+
+def wait_for_key(udp_bus: Path, key: tuple[int, bool], count: int = 5, timeout: float = 30.0) -> None:
+    """Until *count* frames of (ID, 29-bit) *key* have passed on the test's bus."""
+    seen = 0
+    with open_bus(BusConfig.model_validate(yaml.safe_load(udp_bus.read_text()))) as bus:
+        while seen < count:
+            msg = bus.recv(timeout)
+            assert msg is not None, f"no frame 0x{key[0]:X} within {timeout} s"
+            seen += (msg.arbitration_id, msg.is_extended_id) == key
+
+
+def test_a_rig_speaking_its_own_dbc_is_probed_through_its_binding(udp_bus, rig_platform):
+    rig_platform()
+    p = probe(udp_bus, "--binding", "rig_example")
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 0, out + err
+    assert all(findings(out).values()), out
+    assert "YawAngleMsg frames, median period" in out and "YawRateMsg frames, median period" in out
+    assert "no ServoCmd frames" in out
+    # Probed as if it spoke hilrig's DBC, the same bus has no sensor frames at all.
+    p = probe(udp_bus)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 1 and findings(out)["sensor frames"] is False, out
+    assert "0 Sensor frames" in out and "the binding's IDs" in out
+
+
+def test_a_rig_message_slower_than_its_binding_says_is_refused(tmp_path, udp_bus, rig_platform):
+    # The rig sends its gyro every 20 ms; the binding the controller would arm with says 10.
+    slow = tmp_path / "slow"
+    slow.mkdir()
+    binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
+    binding["messages"]["YawRateMsg"]["period_s"] = 0.02
+    binding["dbc"] = str(BINDING_DIR / "rig_example.dbc")
+    (slow / "rig.yaml").write_text(yaml.safe_dump(binding))
+    rig_platform(binding=slow / "rig.yaml")
+    p = probe(udp_bus, "--binding", "rig_example")
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, out + err
+    assert findings(out)["sensor frames"] is False
+    assert "YawRateMsg does not come at its period in the binding (10 ms)" in out, out
+
+
+def test_a_rig_reporting_an_implausible_angle_is_refused(tmp_path, udp_bus, rig_platform):
+    # From 170 deg (2.97 rad on the wire), past a guard of 120 deg once converted.
+    data = yaml.safe_load(PAPER.read_text())
+    data["plant"]["phi0"] = 170.0
+    data["failsafe"] = {**data.get("failsafe", {}), "max_abs_angle_deg": 120.0}
+    data["controller"] = str(CONFIG_DIR / "controllers" / f"{data['controller']}.yaml")
+    sc = tmp_path / "far.yaml"
+    sc.write_text(yaml.safe_dump(data))
+    rig_platform(scenario=sc)
+    p = subprocess.run(
+        hilrig_argv("probe", str(sc), "--bus", str(udp_bus), "--seconds", "1.5", "--binding", "rig_example"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert findings(p.stdout)["sensor values"] is False
+    m = re.search(r"implausible \(first: yaw_angle ([\d.]+) deg in YawAngleMsg\)", p.stdout)
+    assert m is not None and float(m.group(1)) > 120.0, p.stdout  # converted from rad, judged in deg
+
+
+def test_a_rig_bus_where_another_controller_commands_its_servo_is_refused(tmp_path, udp_bus):
+    argv = ["run", "paper_fig4", "--mode", "realtime", "--duration", "6", "--bus", str(udp_bus)]
+    run = start([*argv, "--binding", "rig_example", "--out", str(tmp_path / "run"), "--quiet", "--no-monitor"])
+    try:
+        wait_for_key(udp_bus, frame_key(load_binding("rig_example").servo_command.message), count=10)
+        p = probe(udp_bus, "--binding", "rig_example")
+        out, err = p.communicate(timeout=60)
+    finally:
+        run.terminate()
+        run.communicate(timeout=60)
+    assert p.returncode == 1, out + err
+    assert findings(out)["servo free"] is False and "ServoCmd frames from another node" in out, out

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("arm", help="arm the controller by hand (a rig run's conductor arms it by itself)")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime")
     p.add_argument("--disarm", action="store_true", help="disarm instead: the controller stops commanding")
     p.add_argument("--yes", action="store_true", help="confirm: the servo may move once armed")
@@ -35,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
         from hilrig.scenario import load_scenario
 
         sc = load_scenario(args.scenario)
-        failed = [f for f in probe_bus(choice.config, sc.sample_time, sc.guard, 2.0) if not f.ok]
+        findings = probe_bus(choice.config, sc.sample_time, sc.guard, 2.0, resolve_binding(args))
+        failed = [f for f in findings if not f.ok]
         if failed:
             lines = "; ".join(f"{f.name}: {f.detail} (fix: {f.fix})" for f in failed)
             raise HilrigError(f"not arming: the probe of the bus failed: {lines}")

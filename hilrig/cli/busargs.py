@@ -5,13 +5,33 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
 
 from hilrig.bus import BusChoice, BusConfig, lan_warning, load_bus_config, pick_bus
+
+if TYPE_CHECKING:
+    from hilrig.protocol.binding import Binding
 
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bus", help="bus YAML (configs/buses/); default: the best bus this machine has")
     p.add_argument("--bus-json", help=argparse.SUPPRESS)  # a resolved config, passed from `hilrig run` to its nodes
+
+
+def add_binding_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--binding",
+        help="the frame map of a rig's own DBC: a YAML path or a name in configs/bindings/ (default: hilrig's DBC)",
+    )
+
+
+def resolve_binding(args: argparse.Namespace) -> Binding | None:
+    """The binding of --binding, compiled and checked against its DBC; None for hilrig's own."""
+    if not getattr(args, "binding", None):
+        return None
+    from hilrig.protocol.binding import load_binding
+
+    return load_binding(args.binding)
 
 
 def add_background_arg(p: argparse.ArgumentParser) -> None:

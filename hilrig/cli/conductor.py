@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("conductor", help="run a scenario's timeline on a CAN bus: reference, arm, start, stop")
     p.add_argument("scenario")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
     p.add_argument("--out", default=".", help="directory for its trace share and conductor.json")
@@ -34,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    bus, binding = resolve_bus(args).config, resolve_binding(args)
     node = ConductorNode(
-        sc, resolve_bus(args).config, args.mode, out, steps_for(sc, args.duration), watched=args.controller_watched
+        sc, bus, args.mode, out, steps_for(sc, args.duration), watched=args.controller_watched, binding=binding
     )
     return run_conductor(node)

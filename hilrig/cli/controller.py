@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("controller", help="run a firmware_model controller as a CAN node")
     p.add_argument("scenario")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--controller", help="controller name or YAML path (default: the scenario's)")
     p.add_argument("--out", help="directory for controller.json")
     p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: add this much compute time per step")
@@ -35,4 +36,5 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     bus = resolve_bus(args).config
-    return run_controller(ControllerNode(sc, ctl, bus, out, args.slow_ms / 1000.0, dry_run=args.dry_run))
+    node = ControllerNode(sc, ctl, bus, out, args.slow_ms / 1000.0, dry_run=args.dry_run, binding=resolve_binding(args))
+    return run_controller(node)

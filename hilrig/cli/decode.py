@@ -6,13 +6,14 @@ import argparse
 import json
 import sys
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("decode", help="decode frames (a log file, or live and listen-only) to JSON lines")
     p.add_argument("file", nargs="?", help="frame log (.log candump -L, .asc, .blf); without it, listen to the bus")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--out", help="JSON-lines output (default: stdout)")
     p.add_argument("--forever", action="store_true", help="live: do not stop at the end-of-run frame")
     p.add_argument("--idle-timeout", type=float, help="live: stop after this many seconds without a frame")
@@ -27,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from hilrig.protocol.decoding import FrameDecoder, live_messages
 
     install_signal_handlers()
-    dec = FrameDecoder()
+    dec = FrameDecoder(resolve_binding(args))
     out = open(args.out, "w") if args.out else sys.stdout  # noqa: SIM115 - closed below
     try:
         if args.file:

@@ -5,13 +5,21 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_background_arg, add_bus_args, apply_background, resolve_bus
+from hilrig.cli.busargs import (
+    add_background_arg,
+    add_binding_arg,
+    add_bus_args,
+    apply_background,
+    resolve_binding,
+    resolve_bus,
+)
 from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("monitor", help="listen-only: decode every frame and stream it to Rerun")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--out", default=".", help="directory for recording.rrd")
     p.add_argument("--scenario", help="scenario YAML, for the sample time and deadline")
     p.add_argument("--sample-time", type=float, default=0.01, help="without --scenario")
@@ -35,6 +43,5 @@ def run(args: argparse.Namespace) -> int:
         dt, deadline = sc.sample_time, sc.timing.deadline_s
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_monitor(
-        resolve_bus(args).config, out / "recording.rrd", viewer_spec(args), dt, deadline, args.forever, batch_s
-    )
+    bus, binding = resolve_bus(args).config, resolve_binding(args)
+    return run_monitor(bus, out / "recording.rrd", viewer_spec(args), dt, deadline, args.forever, batch_s, binding)

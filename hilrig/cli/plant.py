@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plant", help="run the plant-emulator node on a CAN bus")
     p.add_argument("scenario")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--out", default=".", help="directory for its trace share and plant.json")
     p.set_defaults(func=run)
@@ -26,4 +27,4 @@ def run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_plant(sc, resolve_bus(args).config, args.mode, out)
+    return run_plant(sc, resolve_bus(args).config, args.mode, out, resolve_binding(args))

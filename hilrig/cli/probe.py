@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("probe", help="listen-only check of a bus before arming: sensors, servo, load, errors")
     p.add_argument("scenario", nargs="?", default="paper_fig4", help="scenario (its sample time and limits)")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--seconds", type=float, default=2.0, help="how long to listen (default 2)")
     p.set_defaults(func=run)
 
@@ -24,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--seconds {args.seconds:g}: give a positive time")
     sc = load_scenario(args.scenario)
     choice = resolve_bus(args)
-    findings = probe_bus(choice.config, sc.sample_time, sc.guard, args.seconds)
+    findings = probe_bus(choice.config, sc.sample_time, sc.guard, args.seconds, resolve_binding(args))
     print(f"hilrig probe: {choice.config.interface} {choice.config.channel or ''}, {args.seconds:g} s, sent nothing")
     for f in findings:
         print(f"  [{'ok' if f.ok else 'NO'}] {f.name:14s} {f.detail}" + (f"\n        fix: {f.fix}" if f.fix else ""))

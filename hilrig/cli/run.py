@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_bus
 from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
@@ -13,6 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run the rig: plant, controller and logger over CAN")
     p.add_argument("scenario")
     add_bus_args(p)
+    add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--duration", type=float, help="seconds of the scenario to run (default: all)")
     p.add_argument("--controller", help="controller name or YAML path (default: the scenario's)")
@@ -67,5 +68,6 @@ def run(args: argparse.Namespace) -> int:
         plant=args.plant,
         controller_node=args.controller_node,
         dry_run=args.dry_run,
+        binding=Path(args.binding) if args.binding else None,
     )
     return Orchestrator(opts).run()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hilrig.cli.busargs import add_binding_arg, resolve_binding
 from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
@@ -13,6 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("source", help="a run directory (its frames.log) or a frame log file")
     p.add_argument("--out", help="recording to write (default: DIR/replay.rrd, or FRAMELOG.rrd)")
     p.add_argument("--sample-time", type=float, help="override the run's sample time")
+    add_binding_arg(p)
     add_viewer_args(p, default="none")
     p.set_defaults(func=run)
 
@@ -40,7 +42,9 @@ def run(args: argparse.Namespace) -> int:
     with Recorder(out, live) as rec:
         tally = pump(
             read_frame_log(log),
-            ChannelMapper(args.sample_time or st["sample_time"], st["deadline_s"], st["bitrate"]),
+            ChannelMapper(
+                args.sample_time or st["sample_time"], st["deadline_s"], st["bitrate"], binding=resolve_binding(args)
+            ),
             rec,
         )
     print(f"hilrig view: {sum(tally['by_name'].values())} frames from {log} -> {out}")

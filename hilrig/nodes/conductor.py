@@ -7,7 +7,8 @@ controller: the platform only streams its sensors and takes commands.
 
 **The reference never adds a hop to the lockstep critical path.** It is known ahead of
 time, so the conductor sends it ahead: the Reference for platform step q carries
-ref[q - s0], where s0 is the platform step at which the run's time zero is. In lockstep
+ref[q - s0] and Step q - s0 (mod 256), where s0 is the platform step at which the run's
+time zero is. In lockstep
 s0 = 0 and the conductor keeps up to LOCKSTEP_LEAD steps ahead (the 8-bit Step tells at
 most 255 apart; 64 leaves room). In real time it sends REALTIME_LEAD steps ahead of the
 sensor frame it just heard, and the controller falls back to the freshest reference if
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import can
 
-from hilrig.bus import BusConfig
+from hilrig.bus import BusConfig, FrameKey
 from hilrig.errors import PeerLostError
 from hilrig.faults.inject import BusFaults, FaultBook, faulted_steps, span_of
 from hilrig.faults.spec import Owner
@@ -56,7 +57,8 @@ from hilrig.nodes.reports import ConductorReport, Outcome
 from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
-from hilrig.protocol.steps import StepClock
+from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
+from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 from hilrig.safety import CycleWatch, SilenceWatch
 from hilrig.scenario import Scenario
@@ -77,16 +79,14 @@ LISTENS = {
         MessageId.ControllerHeartbeat,
         MessageId.EmergencyStop,
     ),
-    "realtime": (
-        MessageId.Sensor,
-        MessageId.ServoCommand,
+    "realtime": (  # and the binding's sensor stream and command
         MessageId.DryRunCommand,
         MessageId.ControllerHeartbeat,
         MessageId.EmergencyStop,
     ),
 }
-#: What answers a sensor frame: a command, or in a dry run the command it would have been.
-ANSWERS = ("ServoCommand", "DryRunCommand")
+#: What answers a sensor frame besides the binding's command: in a dry run, the command it would have been.
+DRY_RUN = "DryRunCommand"
 #: Real time: the run starts this long after ARM, so that the controller's real-time set-up
 #: (a full garbage collection, then CPU pinning) is done before its first deadline.
 ARM_SETTLE_S = 0.1
@@ -103,8 +103,15 @@ class ConductorNode(ReportingNode[ConductorReport]):
         out: Path,
         steps: int | None = None,
         watched: bool = False,
+        binding: Binding | None = None,
     ) -> None:
         self.sc = scenario
+        b = binding or hilrig_binding()
+        self.sensor = b.stream.name  # the platform's steps: the trigger's frames
+        self.stream = StreamSteps(b.stream.step)
+        #: What answers a sensor frame, and the signal that says which step it answers (None: the last one).
+        self.answers = {b.servo_command.message.name: b.servo_command.message.step, DRY_RUN: "Step"}
+        self._start_sent = math.inf  # real time: when START went out (a counted stream is numbered from it)
         #: The controller is a process of this host that the supervisor watches (see the module's doc).
         self.watched = watched
         self.controller_state: int | None = None  # its last heartbeat's State
@@ -119,10 +126,13 @@ class ConductorNode(ReportingNode[ConductorReport]):
             self.ref.rate.tolist(),
             self.ref.command.tolist(),
         )
-        self.codec = Codec()
+        self.codec = Codec(binding=b)
         self.report = ConductorReport(mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING)
         self.trace = ShareWriter(out / SHARE_FILES[ReferenceRow], ReferenceRow)
-        self.port = Port(bus_cfg, self.codec, LISTENS[mode], large_buffer=True)
+        listens: list[int | FrameKey] = [*LISTENS[mode]]
+        if self.realtime:
+            listens += [frame_key(b.stream), frame_key(b.servo_command.message)]
+        self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.steps = StepClock()
         self.s0 = 0  # platform step (unwrapped, in this node's count) of the run's time zero
@@ -166,12 +176,18 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.port.send("RunControl", {"Command": command, "Mode": MODES[self.mode], "Arg": arg})
 
     def _send_reference(self, upto: int) -> None:
-        """References for platform steps (sent_upto, upto], each carrying ref[q - s0]."""
+        """References for platform steps (sent_upto, upto]: each is run step q - s0's, and says so.
+
+        Its Step is the run step (mod 256), which every node knows from START, not the
+        platform's: a platform whose frames carry no step number gives none to key on.
+        """
         last = self.n
         for q in range(self.sent_upto + 1, upto + 1):
-            j = min(max(q - self.s0, 0), last)
+            run_step = q - self.s0
+            j = min(max(run_step, 0), last)
             self.port.send(
-                "Reference", {"Status": 0, "Step": q & 0xFF, "RefAngle": self._angle[j], "RefRate": self._rate[j]}
+                "Reference",
+                {"Status": 0, "Step": run_step & 0xFF, "RefAngle": self._angle[j], "RefRate": self._rate[j]},
             )
             self.report.references_sent += 1
         self.sent_upto = max(self.sent_upto, upto)
@@ -211,11 +227,14 @@ class ConductorNode(ReportingNode[ConductorReport]):
             if f.name == "ControllerHeartbeat":
                 controller = True
                 self.controller_state = int(f["State"])
-            elif (f.name == "PlantHeartbeat" and not self.realtime) or (f.name == "Sensor" and self.realtime):
+            elif f.name == self.sensor and self.realtime:
+                self._sensor_step(f)
+                platform = True
+            elif f.name == "PlantHeartbeat" and not self.realtime:
                 platform = True
             elif f.name == "EmergencyStop":
                 return f
-            if controller and platform and (not self.realtime or f.name == "Sensor"):
+            if controller and platform and (not self.realtime or f.name == self.sensor):
                 return f
 
     def _peer_died(self, signum: int, frame: object) -> None:
@@ -232,7 +251,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         if first is not None and first.name == "EmergencyStop":
             return self._estop(first)
         if self.realtime and first is not None:
-            return self._run_realtime(first)
+            return self._run_realtime()
         return self._run_lockstep()
 
     def _estop(self, f: Frame) -> int:
@@ -306,24 +325,29 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.outcome = Outcome.COMPLETED
         return EXIT_OK
 
-    def _freshest_sensor(self, f: Frame) -> Frame:
-        """The newest Sensor frame queued: the run is scheduled from where the platform is now."""
-        while (g := self.port.recv(0.0)) is not None:
-            if g.name == "Sensor":
-                f = g
-        return f
+    def _sensor_step(self, f: Frame) -> int:
+        """The platform step (unwrapped) of a frame of the sensor stream: its number, or its place in the count."""
+        return self.steps.advance(self.stream.raw(f.signals, f.lost))
 
-    def _run_realtime(self, first: Frame) -> int:
+    def _freshest_sensor(self) -> int:
+        """The step of the newest sensor frame queued: the run is scheduled from where the platform is now."""
+        while (g := self.port.recv(0.0)) is not None:
+            if g.name == self.sensor:
+                self._sensor_step(g)
+        return self.steps.current
+
+    def _run_realtime(self) -> int:
         r = self.report
-        start_raw = int(self._freshest_sensor(first)["Step"])
-        k = self.steps.advance(start_raw)
-        self.s0 = k + max(REALTIME_LEAD, math.ceil(ARM_SETTLE_S / self.sc.sample_time))
+        k = self._freshest_sensor()
+        lead = max(REALTIME_LEAD, math.ceil(ARM_SETTLE_S / self.sc.sample_time))
+        self.s0 = k + lead
         self.sent_upto = k
         r.first_step = self.s0 & 0xFF
         self._send_reference(k + REALTIME_LEAD)  # ref[0] until the run starts
         self._send_faults()
         self._send_control(RunControlCommand.ARM, self.n)
-        self._send_control(RunControlCommand.START, self.s0 & 0xFF)
+        self._start_sent = now()
+        self._send_control(RunControlCommand.START, RunStart.arg(self.stream.counted, self.s0, lead))
         self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")
         responses = self.responses = ResponseWatch(
             self.sc.timing.deadline_s, self.s0, lambda j: self.command_faulted(j) or self.sensor_faulted(j)
@@ -333,17 +357,24 @@ class ConductorNode(ReportingNode[ConductorReport]):
             t = now()
             # The platform is judged by its sensor frames only: a controller in failsafe goes
             # on commanding at its own rate when the platform has gone silent.
-            if f is None or (f.name != "Sensor" and self.platform.lost(t)):
+            if f is None or (f.name != self.sensor and self.platform.lost(t)):
                 self.outcome = Outcome.PLANT_LOST
                 raise PeerLostError(
                     f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"
                 )
-            if f.name in ANSWERS:
+            if f.name in self.answers:
                 r.commands_seen += 1
-                self.last_answered = self.steps.near(int(f["Step"]))
+                step = self.answers[f.name]
+                # A command that carries no step answers the last sensor frame.
+                self.last_answered = self.steps.near(int(f[step])) if step else self.steps.current
                 responses.command(self.last_answered, host_time(f, self.clock_offset, t))
-            elif f.name == "Sensor":
-                k = self.steps.advance(int(f["Step"]))
+            elif f.name == self.sensor:
+                if self.stream.counted and host_time(f, self.clock_offset, t) < self._start_sent:
+                    # On the bus before START, read after it: the other nodes count from the
+                    # first frame after START, so it takes no place in the count.
+                    k = self.steps.current
+                else:
+                    k = self._sensor_step(f)
                 self.platform.heard(t)
                 j = k - self.s0
                 if j >= self.n:

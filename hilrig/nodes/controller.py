@@ -2,11 +2,12 @@
 
 It reads the sensors and the reference and sends commands, nothing else. It answers each
 valid Sensor frame of step k with the ServoCommand of step k, using the reference for
-step k+1: the one the conductor sent ahead for that step when there is one, otherwise
-the freshest valid reference (real time, or a platform whose step numbers the conductor
-does not know). It runs its own arming state machine (hilrig.safety.Arming): it commands
-nothing until it is armed by the conductor's RunControl ARM or an operator's
-OperatorControl ARM, and an EmergencyStop latches it. It stops on the conductor's STOP.
+run step j+1 (j = k less the platform step START named as run step 0): the one the
+conductor sent ahead for that step when there is one, otherwise the freshest valid
+reference (before START in real time, or when one was lost). It runs its own arming
+state machine (hilrig.safety.Arming): it commands nothing until it is armed by the
+conductor's RunControl ARM or an operator's OperatorControl ARM, and an EmergencyStop
+latches it. It stops on the conductor's STOP.
 
 **Dry run** (`--dry-run`): it listens to the real sensors and computes every command, and
 sends each as a DryRunCommand frame, an ID no servo listens to, never as a ServoCommand.
@@ -23,7 +24,7 @@ from typing import Any
 
 from firmware_model import Controller
 from firmware_model.failsafe import InputGuard, LossState
-from hilrig.bus import BusConfig
+from hilrig.bus import BusConfig, FrameKey
 from hilrig.errors import PeerLostError
 from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults
 from hilrig.faults.spec import Owner
@@ -45,22 +46,22 @@ from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outc
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.binding import Binding, FreshValues, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
-from hilrig.protocol.steps import STEP_MODULO, StepClock, nearest
+from hilrig.protocol.steps import STEP_MODULO, RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
     MessageId,
     OperatorControlCommand,
     RunControlCommand,
     RunControlMode,
-    ServoCommandMode,
 )
 from hilrig.safety import Arming, SilenceWatch
 from hilrig.scenario import Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
+#: What it listens to besides the binding's sensor messages.
 LISTENS = (
-    MessageId.Sensor,
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
     MessageId.Reference,
@@ -114,14 +115,22 @@ class ControllerNode(ReportingNode[ControllerReport]):
         out: Path | None,
         slow_s: float = 0.0,
         dry_run: bool = False,
+        binding: Binding | None = None,
     ) -> None:
         self.sc = scenario
+        #: Which frames carry its sensors and its command (hilrig's own DBC unless told).
+        self.binding = b = binding or hilrig_binding()
+        self.fresh = FreshValues(b)
+        trigger = b.stream
+        self.trigger = trigger.name
+        self.stream = StreamSteps(trigger.step)
+        self.start = RunStart(self.stream.counted)
         self.ctl = controller
         self.out = out
         self.slow_s = slow_s
         #: Commands go out as DryRunCommand, never as ServoCommand.
-        self.command_message = "DryRunCommand" if dry_run else "ServoCommand"
-        self.codec = Codec()
+        self.command_message = "DryRunCommand" if dry_run else b.servo_command.message.name
+        self.codec = Codec(binding=b)
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
         self.arming = Arming()
         self.guard = InputGuard(controller, scenario.guard)
@@ -130,7 +139,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.delays = DelayFaults(self.faults, "ServoCommand")
         self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
         self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
-        self._start_raw: int | None = None
         self.refs = ReferenceBook()
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
@@ -138,7 +146,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: When its last step's work ran: from reading its frame to its telemetry sent.
         self._busy = (0.0, 0.0)
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
-        self.port = Port(bus_cfg, self.codec, LISTENS)
+        # A large receive buffer: on udp_loopback every frame reaches every socket, and a
+        # babbling node (2000 frames/s) overflowed the default one while this process was
+        # descheduled; a sensor frame was lost and a lockstep run stalled (2 runs in 4).
+        listens: list[int | FrameKey] = [*LISTENS, *(frame_key(b.messages[m]) for m in self.fresh.messages)]
+        self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)
         self.plant = SilenceWatch(scenario.timing.lockstep_timeout_s)
@@ -222,7 +234,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def handle(self, f: Frame) -> int | None:
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
-        if name == "Sensor":
+        if name in self.fresh.messages:
+            if f.status.valid:
+                t_read = now()
+                arrived = host_time(f, self.clock_offset, t_read)
+                if not self.fresh.update(name, f.signals, arrived):
+                    return None  # a value for the next step, not a step
+                renumbering = self.start.renumbering
+                raw = self.stream.next_raw(f.signals, f.lost, self.start)
+                if renumbering and self._last_step is not None:
+                    self._last_step = (raw - 1) % STEP_MODULO  # the count goes on from the conductor's number
             if not f.status.valid:
                 # Lockstep only (pass_invalid): a frame came but fails E2E, such as the first
                 # one after a long loss. Its data, Step included, is not trusted: the step is
@@ -231,7 +252,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 if self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
                     self._missed((self._last_step + 1) & 0xFF)
             elif self.arming.armed:
-                raw = int(f["Step"])
                 last = self._last_step
                 if last is not None and not 0 < (raw - last) % STEP_MODULO <= STEP_MODULO // 2:
                     # Not newer than the sample last taken: a replayed or delayed frame.
@@ -241,15 +261,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
                         self._missed((last + 1) & 0xFF)
                     return None
                 self.sensors += 1
-                t_read = now()
                 # How long the frame sat in this process's socket before it was read: while
                 # the controller was still busy with its previous step, its own backlog;
                 # after that, the host was not running it (a stall the bus did not cause).
-                arrived = host_time(f, self.clock_offset, t_read)
                 busy_from, busy_until = self._busy
                 backlog = max(min(busy_until, t_read) - max(busy_from, arrived), 0.0)
                 queued = max(t_read - arrived - backlog, 0.0)
-                self.sample(raw, (f["YawAngle"], f["YawRate"]), queued, backlog)
+                # The freshest valid values, each within its age (bound by the binding), or none.
+                self.sample(raw, self.fresh.sample(arrived).usable, queued, backlog)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -272,7 +291,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             elif cmd == RunControlCommand.START and self.mode == RunControlMode.REALTIME:
                 # The platform step of the run's step 0 (mod 256): placed on this node's count
                 # at its next step, when that count is surely running.
-                self._start_raw = int(f["Arg"])
+                self.start.started(int(f["Arg"]))
             elif cmd == RunControlCommand.DISARM:
                 self.disarm("conductor")
             elif cmd == RunControlCommand.STOP:
@@ -305,7 +324,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._last_step = self._expected = self.plant_lost_at = None
         self.run_steps = StepClock()
         self.run_origin = 0
-        self._start_raw = None
+        self.start = RunStart(self.stream.counted)
         self.hb.state = HeartbeatState.OPERATIONAL
         self.plant.last = None
         if mode == RunControlMode.REALTIME:
@@ -313,7 +332,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.report.scheduling = realtime_setup(cpu=1)
         else:
             self.plant.timeout = self.sc.timing.lockstep_timeout_s
-            self.port.pass_invalid = frozenset({"Sensor"})
+            self.port.pass_invalid = frozenset({self.trigger})
 
     def disarm(self, source: str) -> None:
         self.arming.disarm(now(), source)
@@ -371,12 +390,18 @@ class ControllerNode(ReportingNode[ControllerReport]):
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
         self._last_step = step
-        if self.mode == RunControlMode.LOCKSTEP and not self.refs.has(step + 1):
+        k = self.run_steps.advance(step)  # the same k when a held step is taken up again
+        lockstep = self.mode == RunControlMode.LOCKSTEP
+        origin = 0 if lockstep else self.start.place(k)
+        self.run_origin = origin or 0
+        j = k - self.run_origin
+        if lockstep and not self.refs.has(j + 1):
             # Lockstep holds time until every input of the step is here: the conductor sends
             # the reference ahead, and should it fall behind, the step waits for it.
             self._pending, self._pending_at = (step, sample), t_rx
             return
-        ref = self.refs.for_step(step + 1)
+        # References are keyed by run step; before the run's START names step 0, the freshest.
+        ref = self.refs.for_step(j + 1) if origin is not None else self.refs.freshest
         if ref is None:
             return  # no reference at all yet: nothing to track
         if self.slow_s:
@@ -385,10 +410,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
             spin_end = now() + self.slow_s
             while now() < spin_end:
                 pass
-        k = self.run_steps.advance(step)
-        if self._start_raw is not None:
-            self.run_origin, self._start_raw = nearest(self._start_raw, k), None
-        j = k - self.run_origin
         u = self._update(j, sample, ref, t_rx)
         self._write(step, j, u)
         self.report.commands += 1
@@ -400,7 +421,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 step=step, t_rx=t_rx, compute_s=compute, queued_s=queued, backlog_s=backlog, cpu_s=min(cpu, compute)
             )
             self.report.slow_steps.append(slow)
-        self._telemetry(step, compute)
+        self._telemetry(step, j, compute)
         self._busy = (t_rx, now())
 
     def _update(self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float) -> float:
@@ -423,23 +444,25 @@ class ControllerNode(ReportingNode[ControllerReport]):
         return u
 
     def _write(self, step: int, j: int, u: float) -> None:
-        """The ServoCommand of *step*, through the faults scheduled on it."""
+        """The command of *step* (the binding's message), through the faults scheduled on it."""
         port = self.port
         if self.command_message == "DryRunCommand":
             port.send("DryRunCommand", {"Step": step, "Command": u})  # what it would have commanded
             return
         if self.faults and self.mode == RunControlMode.REALTIME and (late := self.delays.delay(j)) > 0.0:
             time.sleep(late)  # fault injection: the frame sits in a queue (lockstep: the plant's clock applies it)
-        msg = self.codec.encode("ServoCommand", {"Mode": ServoCommandMode.ARMED, "Step": step, "Command": u})
+        name = self.command_message
+        msg = self.codec.encode(name, self.binding.command_signals(u, step))
         if not self.faults:
-            port.transmit("ServoCommand", (msg,))
+            port.transmit(name, (msg,))
             return
-        out = self.frame_faults.outgoing(j, "ServoCommand", msg)
-        port.transmit("ServoCommand", out.frames)
+        out = self.frame_faults.outgoing(j, "ServoCommand", msg)  # the fault's target: the command frame
+        port.transmit(name, out.frames)
         if not out.intact and self.mode == RunControlMode.LOCKSTEP:
             port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
 
-    def _telemetry(self, step: int, compute: float) -> None:
+    def _telemetry(self, step: int, j: int, compute: float) -> None:
+        """The step's telemetry frames (with the platform's *step*), and its trace row (by run step *j*)."""
         terms = self.ctl.internals
         guard = self.guard
         self.port.send(
@@ -464,7 +487,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             },
         )
         if self.trace is not None:
-            self.trace.write(ControllerRow.from_terms(step, terms))
+            self.trace.write(ControllerRow.from_terms(j, terms))
 
 
 def run_controller(node: ControllerNode) -> int:

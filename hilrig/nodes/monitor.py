@@ -10,6 +10,7 @@ from hilrig.observe.channels import ChannelMapper
 from hilrig.observe.recorder import Recorder
 from hilrig.observe.replay import pump
 from hilrig.observe.viewer import ViewerSpec
+from hilrig.protocol.binding import Binding
 from hilrig.protocol.decoding import live_messages
 
 
@@ -21,13 +22,14 @@ def run_monitor(
     deadline_s: float | None,
     forever: bool = False,
     batch_s: float = 0.0,
+    binding: Binding | None = None,
 ) -> int:
     recorder = Recorder(rrd, viewer)
     try:
         with open_bus(bus_cfg) as bus:
             enlarge_receive_buffer(bus)
             announce_ready("monitor")
-            mapper = ChannelMapper(sample_time, deadline_s, bus_cfg.bitrate)
+            mapper = ChannelMapper(sample_time, deadline_s, bus_cfg.bitrate, binding=binding)
             pump(live_messages(bus, stop_at_end=not forever, batch_s=batch_s), mapper, recorder)
     finally:
         recorder.close()  # the recording is complete on a STOP frame, Ctrl-C, SIGTERM or a crash

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
-from hilrig.errors import PeerLostError
+from hilrig.errors import ConfigError, PeerLostError
 from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults, PlatformFaults, faulted_steps
 from hilrig.faults.spec import Owner
 from hilrig.model.emulator import PlantEmulator, SensorSample
@@ -37,18 +37,19 @@ from hilrig.nodes.common import (
 )
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, Outcome, PlantReport, Stats
+from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.binding import Binding, BoundMessage, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
 from hilrig.protocol.health import FrameHealth
-from hilrig.protocol.steps import nearest
+from hilrig.protocol.steps import RunStart, nearest
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand, ServoFeedbackStatus
 from hilrig.safety import CommandWatchdog, DeadlineAction, DeadlinePolicy
 from hilrig.scenario import Scenario
 
-#: What the emulator listens to; everything else is dropped in the kernel on SocketCAN.
+#: What the emulator listens to besides the binding's command; the rest is dropped in the kernel on SocketCAN.
 LISTENS = (
-    MessageId.ServoCommand,
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
     MessageId.RunControl,
@@ -80,6 +81,7 @@ class CanLink:
         #: silence is no miss.
         self.judge_from: int | None = None if realtime else 0
         self._sent_at: dict[int, float] = {}
+        self.last_sent = (-1, 0.0)  # the last step whose sensor frame went out, and when
 
     def exchange(self, step: int, sample: SensorSample) -> Reply:
         node, now = self.node, self.node.now
@@ -88,6 +90,7 @@ class CanLink:
         intact = node.send_sensor(step, sample)
         t_sent = now()
         self._sent_at[raw] = t_sent
+        self.last_sent = (step, t_sent)
         command: float | None = None
         latency: float | None = None
         spin_until = t_sent + self.spin
@@ -117,7 +120,7 @@ class CanLink:
                     skipped = True  # the controller broke its command of this step on purpose: a missed cycle
                     break
                 continue
-            if f.name != "ServoCommand":
+            if f.name != node.command_message:
                 continue
             if not f.status.valid:
                 # Lockstep only (pass_invalid): a command came but fails E2E (the first one
@@ -127,10 +130,12 @@ class CanLink:
                     continue
                 skipped = True
                 break
-            answered = int(f["Step"])
+            # A command whose message carries no step answers the last sensor frame sent.
+            answered = int(f[node.command_step]) if node.command_step else raw
             sent = self._sent_at.pop(answered, None)
+            value = node.binding.servo_command.to_hilrig(float(f[node.binding.servo_command.signal]))
             if answered == raw:
-                command = float(f["Command"])
+                command = value
                 latency = now() - t_sent
                 if self.judging:
                     node.latency.add(latency)
@@ -138,7 +143,7 @@ class CanLink:
                 if self.realtime and 0 < step - nearest(answered, step) <= LATE_STEPS:
                     # A late answer to a recent step lands now: the servo takes it, as the
                     # platform's would, unless this step's own answer comes too.
-                    late = (float(f["Command"]), now() - t_sent)
+                    late = (value, now() - t_sent)
                 if self.judging:
                     # It counts in the latency figures too, or they would describe only the
                     # commands that made their deadline.
@@ -178,22 +183,40 @@ class CanLink:
 
 
 class PlantEmulatorNode(ReportingNode[PlantReport]):
-    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path) -> None:
+    def __init__(
+        self, scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, binding: Binding | None = None
+    ) -> None:
         self.sc = scenario
+        #: The frames it plays the platform's sensors and servo in (rest-bus emulation of a rig's own DBC).
+        self.binding = b = binding or hilrig_binding()
+        self.trigger = b.stream
+        self.command_message = b.servo_command.message.name
+        self.command_step = b.servo_command.message.step
+        #: Each sensor message every how many steps (the trigger every one): its period over the trigger's.
+        self.every = {m.name: sensor_every(b, m) for m in b.sensor_messages}
+        self.every_feedback = sensor_every(b, b.servo_feedback.message) if b.servo_feedback else 1
+        self.start = RunStart(self.trigger.step is None)
+        if not self.realtime_capable(mode):
+            raise ConfigError(
+                f"{b.source}: lockstep pairs each command with its sensor frame by step, and"
+                f" {self.trigger.name} or {self.command_message} carries none (give `step:`): run it in real time"
+            )
         self.mode = mode
         self.out = out
         self.realtime = mode == "realtime"
         # Everything slow is prepared before the bus opens: frames that queue up meanwhile
         # are stale by the time they are read (see discard_backlog).
         self.emu = PlantEmulator(scenario)
-        self.codec = Codec()
+        self.codec = Codec(binding=b)
         self.report = PlantReport(mode=mode, outcome=Outcome.RUNNING)
         self.events = self.report.events
         self.latency, self.period, self.jitter = Stats(), Stats(), Stats()
         self.trace = ShareWriter(out / SHARE_FILES[PlantRow], PlantRow)
-        self.port = Port(bus_cfg, self.codec, LISTENS)
+        # Large, as the controller's (see there): a babbling node must not cost it a command.
+        self.port = Port(bus_cfg, self.codec, [*LISTENS, frame_key(b.servo_command.message)], large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "PlantHeartbeat", scenario.timing.heartbeat_s)
+        self.clock_offset = clock_offset()
         self.clock: Clock = WallClock() if self.realtime else SimulatedClock(scenario.sample_time)
         self._wall = WallClock()
         self.stopping = False
@@ -217,7 +240,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             faults=PlatformFaults(self.faults, self.emu.servo, self.codec),
         )
         if not self.realtime:
-            self.port.pass_invalid = frozenset({"ServoCommand"})
+            self.port.pass_invalid = frozenset({self.command_message})
         # Real time: no fault before the conductor's START names the run's first step.
         self.loop.run_origin = None if self.realtime else 0
 
@@ -227,19 +250,36 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
     def send(self, name: str, signals: dict[str, float]) -> None:
         self.port.send(name, signals)
 
+    def realtime_capable(self, mode: str) -> bool:
+        return mode == "realtime" or self.binding.lockstep_capable
+
     def send_sensor(self, k: int, sample: SensorSample) -> bool:
-        """The Sensor frame of platform step *k*, through its scheduled frame faults; whether it went out intact."""
+        """The sensor frames of platform step *k*, the trigger's through its frame faults; whether it went out intact.
+
+        The trigger's message goes out every step; another sensor message (a gyro at half
+        the rate, say) every as many steps as its period is of the trigger's.
+        """
         raw = k & 0xFF
-        msg = self.codec.encode("Sensor", {"Status": 0, "Step": raw, "YawAngle": sample.angle, "YawRate": sample.rate})
+        values = {"yaw_angle": sample.angle, "yaw_rate": sample.rate}
+        for m in self.binding.sensor_messages[1:]:
+            if k % self.every[m.name] == 0:
+                self.port.send(m.name, self._fill(m, values, raw))
+        name = self.trigger.name
+        msg = self.codec.encode(name, self._fill(self.trigger, values, raw))
         origin = self.loop.run_origin
         if not self.faults or origin is None:
-            self.port.transmit("Sensor", (msg,))
+            self.port.transmit(name, (msg,))
             return True
-        out = self.frame_faults.outgoing(k - origin, "Sensor", msg)
-        self.port.transmit("Sensor", out.frames)
+        out = self.frame_faults.outgoing(k - origin, "Sensor", msg)  # the fault's target: the step's sensor frame
+        self.port.transmit(name, out.frames)
         if not out.intact and not self.realtime:
             self.send("LockstepSkip", {"Step": raw, "Skipped": SKIPPED_SENSOR})
         return out.intact
+
+    def _fill(self, m: BoundMessage, values: dict[str, float], raw: int) -> dict[str, float]:
+        """*m*'s signals for the roles it carries, in its own units."""
+        own = {s.signal: s.from_hilrig(values[s.role]) for s in self.binding.sensors if s.message.name == m.name}
+        return m.fill(own, raw)
 
     def rig_broke(self, j: int, sensor_intact: bool) -> bool:
         """Whether the rig's own faults broke the exchange of run step *j*: no deadline to judge there."""
@@ -262,7 +302,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             if cmd == RunControlCommand.STOP:
                 self.stopping = True
             elif cmd == RunControlCommand.START:
-                self._start(int(f["Arg"]))
+                self._start(int(f["Arg"]), host_time(f, self.clock_offset, self.now()))
         elif f.name == "FaultSchedule":
             index, first, steps = int(f["Index"]), int(f["FirstStep"]), int(f["Steps"]) or None
             self.faults.schedule(index, first, steps)
@@ -270,11 +310,15 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                 self.lockstep_book.schedule(index, first, steps)
         return f
 
-    def _start(self, arg: int) -> None:
+    def _start(self, arg: int, arrived: float) -> None:
         if self.realtime:
             # The run's time zero is the platform step the conductor names (mod 256): the
-            # one nearest the step this platform is at.
-            k0 = nearest(arg, self.report.steps)
+            # one nearest the step this platform is at. Of a stream with no step numbers,
+            # it is a count of frames after START: from the first one sent after it arrived.
+            self.start.started(arg)
+            last, sent_at = self.link.last_sent
+            k0 = self.start.place(last if arrived < sent_at else last + 1)
+            assert k0 is not None
             self.report.first_step = k0
             self.link.judge_from = k0
             self.loop.run_origin = k0
@@ -311,7 +355,12 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         # The feedback is the step's last frame: the conductor ends a lockstep run on it, so
         # every frame of the step is on the bus before its STOP.
         failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL
-        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": self.emu.servo.position})
+        position = self.emu.servo.position
+        fb = self.binding.servo_feedback
+        if fb is not None and fb.message.name != "ServoFeedback" and k % self.every_feedback == 0:
+            # The rig's own feedback frame, beside hilrig's (whose status and step the conductor and monitor read).
+            self.send(fb.message.name, fb.message.fill({fb.signal: fb.from_hilrig(position)}, k & 0xFF))
+        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": position})
         self.report.steps = k + 1
 
     def run(self) -> int:
@@ -384,5 +433,17 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             self.recv(tm.heartbeat_s)
 
 
-def run_plant(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path) -> int:
-    return run_node(PlantEmulatorNode(scenario, bus_cfg, mode, out), "plant")
+def sensor_every(b: Binding, m: BoundMessage) -> int:
+    """Every how many platform steps the emulator sends *m*: its period over the trigger's, a whole number."""
+    ratio = m.period_s / b.stream.period_s
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-6:
+        raise ConfigError(
+            f"{b.source}: {m.name} every {m.period_s * 1000:g} ms is not a whole multiple of"
+            f" {b.stream.name}'s {b.stream.period_s * 1000:g} ms: the emulator sends on its steps"
+        )
+    return n
+
+
+def run_plant(scenario: Scenario, bus_cfg: BusConfig, mode: str, out: Path, binding: Binding | None = None) -> int:
+    return run_node(PlantEmulatorNode(scenario, bus_cfg, mode, out, binding), "plant")

@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hilrig.protocol import Frame
+from hilrig.protocol.binding import Binding, values_of
 from hilrig.protocol.busload import frame_bits
-from hilrig.protocol.steps import StepClock
+from hilrig.protocol.steps import STEP_MODULO, RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
 
 #: Entity path -> (label, colour) for the static styling and the blueprint.
@@ -55,6 +56,15 @@ PANELS: tuple[tuple[str, str], ...] = (
 )
 
 
+#: The entity of each bound role: a rig's own frames show where hilrig's own would.
+BOUND_PATHS = {
+    "yaw_angle": "/tracking/yaw_angle",
+    "yaw_rate": "/tracking/yaw_rate",
+    "servo_command": "/actuator/command",
+    "servo_feedback": "/actuator/feedback",
+}
+
+
 @dataclass(frozen=True, slots=True)
 class Sample:
     path: str
@@ -65,14 +75,27 @@ class Sample:
 
 class ChannelMapper:
     def __init__(
-        self, sample_time: float, deadline_s: float | None = None, bitrate: int = 500_000, window_s: float = 0.1
+        self,
+        sample_time: float,
+        deadline_s: float | None = None,
+        bitrate: int = 500_000,
+        window_s: float = 0.1,
+        binding: Binding | None = None,
     ) -> None:
+        """*binding*: a rig's own DBC bound to hilrig's roles; its frames go to the same entities."""
         self.dt = sample_time
+        self.binding = binding
+        #: A rig's own messages (not hilrig's DBC, whose frames have branches of their own).
+        self.bound = {m.name for m in binding.messages.values()} if binding is not None and binding.foreign else set()
+        stream = binding.stream if binding is not None else None
+        self.stream = StreamSteps(stream.step if stream is not None else "Step")
+        self.start = RunStart(self.stream.counted)
         self._deadline = deadline_s
         self.deadline: float | None = None  # applies once the ARM frame says the run is real time
         self.bitrate = bitrate
         self.window_s = window_s
         self.clock = StepClock()
+        self._origin = 0  # the platform step (mod 256) of run step 0
         self._sensor_wall: dict[int, float] = {}
         self._ref: dict[int, float] = {}
         self._last_sensor_wall: float | None = None
@@ -98,24 +121,33 @@ class ChannelMapper:
 
         if name == "RunControl" and int(s["Command"]) == RunControlCommand.ARM:  # the mode decides what timing means
             self.deadline = self._deadline if int(s["Mode"]) == RunControlMode.REALTIME else None
+        elif name == "RunControl" and int(s["Command"]) == RunControlCommand.START and self.deadline is not None:
+            # Real time: the platform step of run step 0 (lockstep: 0), in the conductor's count
+            # of a stream that numbers no frames (which this node takes on from START, as all do).
+            self._origin = int(s["Arg"]) & 0xFF
+            self.start.started(int(s["Arg"]))
+        elif name in self.bound:
+            out.extend(self._bound(f, wall, data_len))
         elif name == "Sensor":
             k = self.clock.advance(int(s["Step"]))
-            emit(k, "/tracking/yaw_angle", s["YawAngle"])
-            emit(k, "/tracking/yaw_rate", s["YawRate"])
+            emit(k, BOUND_PATHS["yaw_angle"], s["YawAngle"])
+            emit(k, BOUND_PATHS["yaw_rate"], s["YawRate"])
             self._sensor_wall[k & 0xFF] = wall
             if self._last_sensor_wall is not None and self.deadline is not None:  # real time only
                 emit(k, "/timing/period_jitter_us", abs(wall - self._last_sensor_wall - self.dt) * 1e6)
             self._last_sensor_wall = wall
             out.extend(self._bus_window(k, wall))
         elif name == "Reference":
-            k = self.clock.near(int(s["Step"]))
+            k = self.clock.near((int(s["Step"]) + self._origin) % STEP_MODULO)  # its Step is the run step
             self._ref[k] = s["RefAngle"]
             self._ref.pop(k - 4, None)
             emit(k, "/tracking/reference", s["RefAngle"])
         elif name in ("ServoCommand", "DryRunCommand"):
             k = self.clock.near(int(s["Step"]))
             # A dry run's command is what the controller would have sent: shown, never applied.
-            emit(k, "/actuator/command" if name == "ServoCommand" else "/actuator/dry_run_command", s["Command"])
+            emit(
+                k, BOUND_PATHS["servo_command"] if name == "ServoCommand" else "/actuator/dry_run_command", s["Command"]
+            )
             sent = self._sensor_wall.pop(k & 0xFF, None)
             if sent is not None:
                 latency = wall - sent
@@ -125,7 +157,7 @@ class ChannelMapper:
                 emit(k, "/timing/deadline_misses", self.deadline_misses)
         elif name == "ServoFeedback":
             k = self.clock.near(int(s["Step"]))
-            emit(k, "/actuator/feedback", s["Position"])
+            emit(k, BOUND_PATHS["servo_feedback"], s["Position"])
             emit(k, "/actuator/failsafe", int(s["Status"]) & 1)
         elif name == "PlantTelemetry":
             k = max(self.clock.current, 0)
@@ -148,6 +180,24 @@ class ChannelMapper:
             emit(k, "/estimator/rate_limited", flags & 1)
             emit(k, "/estimator/saturated", (flags >> 1) & 1)
             emit(k, "/timing/compute_us", s["ComputeUs"])
+        return out
+
+    def _bound(self, f: Frame, wall: float, data_len: int) -> list[Sample]:
+        """A frame of a rig's own DBC: its roles, under the entities hilrig's own frames use."""
+        assert self.binding is not None
+        out: list[Sample] = []
+        if f.name == self.binding.stream.name:
+            k = self.clock.advance(self.stream.next_raw(f.signals, f.lost, self.start))
+            self._sensor_wall[k & 0xFF] = wall
+            out.extend(self._bus_window(k, wall))
+        k = max(self.clock.current, 0)  # a frame with no step of its own belongs to the last sensor frame's
+        for role, value in values_of(self.binding, dict(f.signals), f.name).items():
+            out.append(Sample(BOUND_PATHS[role], k * self.dt, wall, value))
+            if role == "servo_command" and (sent := self._sensor_wall.pop(k & 0xFF, None)) is not None:
+                latency = wall - sent
+                out.append(Sample("/timing/latency_us", k * self.dt, wall, latency * 1e6))
+                if self.deadline is not None and latency > self.deadline:
+                    self.deadline_misses += 1
         return out
 
     def _bus_window(self, k: int, wall: float) -> list[Sample]:

@@ -15,8 +15,9 @@ import numpy as np
 
 from hilrig.errors import FrameLogError
 from hilrig.protocol import Codec
+from hilrig.protocol.binding import Binding, frame_key, hilrig_binding, values_of
 from hilrig.protocol.decoding import FrameDecoder, is_end_of_run
-from hilrig.protocol.steps import StepClock
+from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 
 NAN = float("nan")
@@ -51,12 +52,12 @@ def read_frame_log(path: str | Path) -> Iterator[can.Message]:
         )
 
 
-def audit_frame_log(path: Path) -> dict[str, int]:
-    """Decode a frame log with the DBC and check every counter, as a third party would."""
+def audit_frame_log(path: Path, binding: Binding | None = None) -> dict[str, int]:
+    """Decode a frame log with the DBC (and a binding's) and check every counter, as a third party would."""
     out = {"logged": 0, "log_gaps": 0, "log_errors": 0}
     if not path.exists():
         return out
-    dec = FrameDecoder()
+    dec = FrameDecoder(binding)
     try:
         for msg in read_frame_log(path):
             dec.decode(msg)
@@ -69,19 +70,29 @@ def audit_frame_log(path: Path) -> dict[str, int]:
     return out
 
 
-def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarray], int]:
+def plant_share_from_log(
+    path: Path, first_raw: int, binding: Binding | None = None
+) -> tuple[dict[str, np.ndarray], int]:
     """An outside platform's share of the trace, from what it put on the bus.
 
-    A platform that is not ours writes no trace, but its Sensor frames and the commands
-    answering them are in the log. Its truth is unknown, so true_angle and true_rate read
-    NaN and tracking is judged on the sensors. Steps are counted from the first Sensor
-    frame in the log; the run's first step is the first Sensor frame after the
-    conductor's START whose 8-bit step is *first_raw*.
+    A platform that is not ours writes no trace, but its sensor frames and the commands
+    answering them are in the log (in its own DBC, through *binding*). Its truth is
+    unknown, so true_angle and true_rate read NaN and tracking is judged on the sensors.
+    Steps are counted from the first sensor frame in the log as the nodes count them
+    (hilrig.protocol.steps); the run's first step is the first after the conductor's
+    START whose 8-bit step is *first_raw*.
     """
-    codec = Codec()
+    b = binding or hilrig_binding()
+    codec = Codec(binding=b)
+    stream = StreamSteps(b.stream.step)
+    start = RunStart(stream.counted)
+    cmd, fb = b.servo_command, b.servo_feedback
+    bound = {frame_key(m): m for m in b.messages.values()}
+    run_control = (int(MessageId.RunControl), False)
     rows: dict[int, list[float]] = {}
     commands: dict[int, float] = {}
     feedback: dict[int, float] = {}
+    latest: dict[str, float] = {}
     clock = StepClock()
     started = False
     first = 0
@@ -90,8 +101,8 @@ def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarr
     for msg in read_frame_log(path):
         if is_end_of_run(msg):
             break
-        mid = msg.arbitration_id
-        if mid not in (MessageId.Sensor, MessageId.ServoCommand, MessageId.ServoFeedback, MessageId.RunControl):
+        key = (msg.arbitration_id, msg.is_extended_id)
+        if key != run_control and key not in bound:
             continue
         try:
             f = codec.decode(msg, check_sequence=False)
@@ -99,25 +110,31 @@ def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarr
             continue
         if not f.status.valid:
             continue
-        if mid == MessageId.RunControl:
+        if key == run_control:
             if int(f["Command"]) == RunControlCommand.START:
                 started = True
+                start.started(int(f["Arg"]))
             continue
-        raw = int(f["Step"])
-        if mid == MessageId.Sensor:
+        m = bound[key]
+        latest.update(values_of(b, dict(f.signals), m.name))
+        if m.name == b.stream.name:
+            raw = stream.next_raw(f.signals, 0, start)
             k = clock.advance(raw)
-            rows[k] = [float(k), f["YawAngle"], f["YawRate"]]
+            rows[k] = [float(k), latest.get("yaw_angle", NAN), latest.get("yaw_rate", NAN)]
             if started and raw == first_raw and not first:
                 first = k
-        elif mid == MessageId.ServoCommand:
-            commands[clock.near(raw)] = f["Command"]
-        else:
-            feedback[clock.near(raw)] = f["Position"]
+            continue
+        # A frame with no step of its own belongs to the last sensor frame's step.
+        k = clock.near(int(f[m.step])) if m.step else clock.current
+        if m.name == cmd.message.name and "servo_command" in latest:
+            commands[k] = latest["servo_command"]
+        if fb is not None and m.name == fb.message.name and "servo_feedback" in latest:
+            feedback[k] = latest["servo_feedback"]
     steps = sorted(rows)
     if not steps:
         return {}, 0
     a = np.array([rows[s] for s in steps], dtype=float)
-    cmd = np.array([commands.get(s, NAN) for s in steps])
+    cmd_col = np.array([commands.get(s, NAN) for s in steps])
     pos = np.array([feedback.get(s, NAN) for s in steps])
     share = {
         "step": a[:, 0],
@@ -126,7 +143,7 @@ def plant_share_from_log(path: Path, first_raw: int) -> tuple[dict[str, np.ndarr
         "rate": a[:, 2],
         "true_angle": np.full(len(steps), NAN),
         "true_rate": np.full(len(steps), NAN),
-        "command": cmd,
+        "command": cmd_col,
         "servo_position": pos,
         "disturbance": np.full(len(steps), NAN),
     }

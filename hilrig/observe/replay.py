@@ -16,8 +16,8 @@ from hilrig.protocol.decoding import FrameDecoder
 
 
 def pump(messages: Iterable[can.Message], mapper: ChannelMapper, recorder: Recorder) -> dict[str, Any]:
-    """Decode, map and record every message; returns the decoder's tally."""
-    dec = FrameDecoder()
+    """Decode (with the mapper's binding), map and record every message; returns the decoder's tally."""
+    dec = FrameDecoder(mapper.binding)
     for msg in messages:
         f = dec.decode(msg)
         if not isinstance(f, ProtocolError):

@@ -10,8 +10,6 @@ from typing import IO
 
 import numpy as np
 
-from hilrig.protocol.steps import nearest
-
 #: Columns every trace has, in file order.
 COLUMNS: tuple[str, ...] = (
     "t",
@@ -100,7 +98,7 @@ class ReferenceRow:
 class ControllerRow:
     """The controller's share: its internal terms after each step."""
 
-    step: int
+    step: int  # the run step (0 at the run's START), as the reference's
     ppd: float
     dd_hat: float
     observer_error: float
@@ -172,19 +170,6 @@ def read_share(path: str | Path) -> dict[str, np.ndarray]:
     return {name: arr[:, i] for i, name in enumerate(header)}
 
 
-def unwrap_steps(raw: np.ndarray, anchor: int) -> np.ndarray:
-    """Steps known only mod 256 (as the frames carry them), in order, as full step numbers.
-
-    The first is taken as the one nearest *anchor*; each next one follows on by its
-    difference mod 256. Full step numbers go through unchanged.
-    """
-    if raw.size == 0:
-        return raw.astype(np.int64)
-    r = raw.astype(np.int64)
-    first = nearest(int(r[0]), anchor)
-    return first + np.concatenate(([0], np.cumsum(np.diff(r) & 0xFF)))
-
-
 def assemble(
     plant: Mapping[str, np.ndarray],
     reference: Mapping[str, np.ndarray] | None,
@@ -198,7 +183,8 @@ def assemble(
     - *plant*: the platform's rows, by its own step number; the run is its steps
       from *first_step* on, at most *steps* of them;
     - *reference*: the conductor's rows, by run step (0 at *first_step*);
-    - *controller*: the controller's rows, by the step its frames carried (mod 256).
+    - *controller*: the controller's rows, by run step too: the two nodes agree on it from
+      the run's START, where a platform that numbers no frames gives no other number.
 
     A step that a share lacks reads NaN there.
     """
@@ -215,13 +201,10 @@ def assemble(
         if c in plant:  # a share rebuilt from the frame log may lack some
             cols[c] = plant[c][idx]
     cols["t"] = (run_steps - first_step) * dt
-    for share, keys in (
-        (reference, lambda s: first_step + s.astype(np.int64)),
-        (controller, lambda s: unwrap_steps(s, first_step)),
-    ):
+    for share in (reference, controller):
         if not share or len(share.get("step", ())) == 0:
             continue
-        pos = {int(k): i for i, k in enumerate(keys(share["step"]))}
+        pos = {first_step + int(k): i for i, k in enumerate(share["step"])}
         where = np.array([pos.get(int(s), -1) for s in run_steps], dtype=np.int64)
         ok = where >= 0
         for c, v in share.items():

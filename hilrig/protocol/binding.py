@@ -31,6 +31,7 @@ from hilrig.errors import ConfigError
 from hilrig.paths import CONFIG_DIR, resolve_config
 
 BINDING_DIR = CONFIG_DIR / "bindings"
+HILRIG_DBC = Path(__file__).with_name("hilrig.dbc")
 #: A bound value may be this many of its message's periods old before it is a fault,
 #: unless the binding says otherwise: one lost frame is held, two in a row are not.
 DEFAULT_AGE_PERIODS = 2.5
@@ -147,6 +148,34 @@ class Binding:
     servo_command: BoundSignal
     servo_feedback: BoundSignal | None
     trigger: BoundMessage | None  # None: the controller's timer
+
+    @property
+    def foreign(self) -> bool:
+        """Whether it binds a DBC other than hilrig's own (whose messages join hilrig's on the bus)."""
+        return self.dbc_path.resolve() != HILRIG_DBC.resolve()
+
+    @property
+    def stream(self) -> BoundMessage:
+        """The message whose frames are the platform's steps: the trigger.
+
+        The controller's own timer (`trigger: timer`) is checked here but not run by the
+        nodes yet, and is refused with that said.
+        """
+        if self.trigger is None:
+            raise ConfigError(
+                f"{self.source}: trigger: {TIMER!r} is not run by hilrig's nodes yet: name the sensor message"
+                f" whose arrival runs a step ({self.yaw_angle.message.name} here)"
+            )
+        return self.trigger
+
+    @property
+    def sensor_messages(self) -> tuple[BoundMessage, ...]:
+        """The messages that carry the sensor values, the trigger first."""
+        out = [self.trigger] if self.trigger is not None else []
+        for s in self.sensors:
+            if s.message not in out:
+                out.append(s.message)
+        return tuple(out)
 
     @property
     def sensors(self) -> tuple[BoundSignal, BoundSignal]:

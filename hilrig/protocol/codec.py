@@ -17,10 +17,10 @@ import cantools
 from cantools.database.can import Database, Message
 
 from hilrig.errors import ProtocolError
-from hilrig.protocol.binding import Binding, Protection
+from hilrig.protocol.binding import HILRIG_DBC, Binding, Protection
 from hilrig.protocol.e2e import COUNTER_MODULO, CounterCheck, CounterResult, E2EStatus, crc_ok, protect
 
-DBC_PATH = Path(__file__).with_name("hilrig.dbc")
+DBC_PATH = HILRIG_DBC
 
 
 def _ranges(m: Message) -> dict[str, tuple[float, float]]:
@@ -108,8 +108,7 @@ class Codec:
 
     def _bind(self, binding: Binding, own: Path) -> None:
         """Join the bound DBC's messages (unless it is this codec's own) with the binding's protection."""
-        foreign = binding.dbc_path.resolve() != own.resolve()
-        if foreign:
+        if binding.dbc_path.resolve() != own.resolve():
             for m in binding.db.messages:
                 self._add(m, _Spec(m, False, None, _ranges(m)), binding.dbc_path.name)
         for b in binding.messages.values():

@@ -10,6 +10,7 @@ import can
 
 from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.binding import Binding
 from hilrig.protocol.health import FrameHealth
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 
@@ -31,8 +32,9 @@ def is_end_of_run(msg: can.Message) -> bool:
 class FrameDecoder:
     """DBC decoding with E2E checks; one instance per stream, since it keeps counter state."""
 
-    def __init__(self) -> None:
-        self.codec = Codec()
+    def __init__(self, binding: Binding | None = None) -> None:
+        """*binding*: a rig's own DBC beside hilrig's (hilrig.protocol.binding)."""
+        self.codec = Codec(binding=binding)
         self.tally = FrameHealth()
 
     def decode(self, msg: can.Message) -> Frame | ProtocolError:

@@ -25,6 +25,7 @@ from hilrig.bus import BusConfig, open_bus
 from hilrig.doctor import Finding
 from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec
+from hilrig.protocol.binding import Binding, frame_key, hilrig_binding, values_of
 from hilrig.protocol.busload import frame_bits
 
 #: The bus load above which arming is refused: CAN's latency guarantees erode past it.
@@ -38,7 +39,8 @@ class Observed:
     """What the probe heard."""
 
     seconds: float
-    sensor_times: list[float] = field(default_factory=list)
+    #: The arrival times of each bound sensor message's frames (the trigger's first).
+    sensor_times: dict[str, list[float]] = field(default_factory=dict)
     sensor_bad_e2e: int = 0
     implausible: list[str] = field(default_factory=list)
     commands: int = 0
@@ -48,9 +50,12 @@ class Observed:
     undecodable: int = 0
 
 
-def listen(bus: can.BusABC, seconds: float, codec: Codec, guard: FailsafeConfig) -> Observed:
-    seen = Observed(seconds)
-    sensor, command = codec.frame_id("Sensor"), codec.frame_id("ServoCommand")
+def listen(bus: can.BusABC, seconds: float, codec: Codec, guard: FailsafeConfig, binding: Binding) -> Observed:
+    """Listen for *seconds*: the binding's sensor frames, its command frames, the load and the errors."""
+    seen = Observed(seconds, {m.name: [] for m in binding.sensor_messages})
+    sensors = {frame_key(m): m.name for m in binding.sensor_messages}
+    command = frame_key(binding.servo_command.message)
+    limits = {"yaw_angle": guard.max_abs_angle_deg, "yaw_rate": guard.max_abs_rate_deg_s}
     end = time.perf_counter() + seconds
     while (left := end - time.perf_counter()) > 0:
         msg = bus.recv(left)
@@ -61,11 +66,13 @@ def listen(bus: can.BusABC, seconds: float, codec: Codec, guard: FailsafeConfig)
             continue
         seen.frames += 1
         seen.bits += frame_bits(len(msg.data))
-        if msg.arbitration_id == command:
+        key = (msg.arbitration_id, msg.is_extended_id)
+        if key == command:
             seen.commands += 1
-        if msg.arbitration_id != sensor:
+        name = sensors.get(key)
+        if name is None:
             continue
-        seen.sensor_times.append(time.perf_counter())
+        seen.sensor_times[name].append(time.perf_counter())
         try:
             f = codec.decode(msg)
         except ProtocolError:
@@ -73,36 +80,55 @@ def listen(bus: can.BusABC, seconds: float, codec: Codec, guard: FailsafeConfig)
             continue
         if not f.status.valid:
             seen.sensor_bad_e2e += 1
-        elif not (abs(f["YawAngle"]) <= guard.max_abs_angle_deg and abs(f["YawRate"]) <= guard.max_abs_rate_deg_s):
-            seen.implausible.append(f"angle {f['YawAngle']:.1f} deg, rate {f['YawRate']:.1f} deg/s")
+            continue
+        # In hilrig's units, against the controller's own plausibility limits.
+        for role, value in values_of(binding, dict(f.signals), name).items():
+            if role in limits and not abs(value) <= limits[role]:
+                unit = "deg" if role == "yaw_angle" else "deg/s"
+                seen.implausible.append(f"{role} {value:.1f} {unit} in {name}")
     return seen
 
 
-def judge(seen: Observed, period_s: float, bitrate: int, state: can.BusState | None) -> list[Finding]:
-    out = []
-    t = seen.sensor_times
+def _stream_finding(name: str, t: list[float], period_s: float, seconds: float, fix: str) -> Finding:
     if len(t) < 3:
-        out.append(
-            Finding(
-                "sensor frames",
-                False,
-                f"{len(t)} Sensor frames in {seen.seconds:g} s",
-                "is the platform powered and on this bus? check the bus config's channel and bitrate",
-            )
+        return Finding(
+            "sensor frames",
+            False,
+            f"{len(t)} {name} frames in {seconds:g} s",
+            "is the platform powered and on this bus? check the bus config's channel and bitrate"
+            " (and, for a rig's own DBC, the binding's IDs)",
         )
-    else:
-        gaps = [b - a for a, b in itertools.pairwise(t)]
-        median = statistics.median(gaps)
-        ok = abs(median - period_s) <= PERIOD_TOLERANCE * period_s
-        out.append(
-            Finding(
-                "sensor frames",
-                ok,
-                f"{len(t)} Sensor frames, median period {median * 1000:.1f} ms (expected {period_s * 1000:g} ms),"
-                f" longest gap {max(gaps) * 1000:.1f} ms",
-                "" if ok else "the platform's rate is not the scenario's sample_time: fix one of them",
-            )
+    gaps = [b - a for a, b in itertools.pairwise(t)]
+    median = statistics.median(gaps)
+    ok = abs(median - period_s) <= PERIOD_TOLERANCE * period_s
+    return Finding(
+        "sensor frames",
+        ok,
+        f"{len(t)} {name} frames, median period {median * 1000:.1f} ms (expected {period_s * 1000:g} ms),"
+        f" longest gap {max(gaps) * 1000:.1f} ms",
+        "" if ok else fix,
+    )
+
+
+def judge(
+    seen: Observed, period_s: float, bitrate: int, state: can.BusState | None, binding: Binding | None = None
+) -> list[Finding]:
+    """The findings: the trigger's frames at the scenario's *period_s*, each other sensor message at its own."""
+    b = binding or hilrig_binding()
+    streams = [
+        _stream_finding(
+            m.name,
+            seen.sensor_times.get(m.name, []),
+            period_s if m is b.trigger else m.period_s,
+            seen.seconds,
+            "the platform's rate is not the scenario's sample_time: fix one of them"
+            if m is b.trigger
+            else f"{m.name} does not come at its period in the binding ({m.period_s * 1000:g} ms): fix one of them",
         )
+        for m in b.sensor_messages
+    ]
+    failed = [f for f in streams if not f.ok]
+    out = [failed[0] if failed else Finding("sensor frames", True, "; ".join(f.detail for f in streams), "")]
     bad = seen.sensor_bad_e2e + seen.undecodable
     plausible = not seen.implausible and bad == 0
     out.append(
@@ -114,13 +140,12 @@ def judge(seen: Observed, period_s: float, bitrate: int, state: can.BusState | N
             "" if plausible else "check the sensor node's wiring, its DBC and its calibration before arming",
         )
     )
+    cmd = b.servo_command.message.name
     out.append(
         Finding(
             "servo free",
             seen.commands == 0,
-            "no ServoCommand frames"
-            if seen.commands == 0
-            else f"{seen.commands} ServoCommand frames from another node",
+            f"no {cmd} frames" if seen.commands == 0 else f"{seen.commands} {cmd} frames from another node",
             "" if seen.commands == 0 else "another controller is commanding the servo: stop it before arming this one",
         )
     )
@@ -159,8 +184,12 @@ def bus_state(bus: can.BusABC) -> can.BusState | None:
     return state if type(bus).state is not can.BusABC.state else None
 
 
-def probe_bus(bus_cfg: BusConfig, sample_time: float, guard: FailsafeConfig, seconds: float) -> list[Finding]:
-    """Open *bus_cfg*, listen for *seconds*, and judge what was heard."""
+def probe_bus(
+    bus_cfg: BusConfig, sample_time: float, guard: FailsafeConfig, seconds: float, binding: Binding | None = None
+) -> list[Finding]:
+    """Open *bus_cfg*, listen for *seconds*, and judge what was heard (through *binding*, hilrig's by default)."""
+    b = binding or hilrig_binding()
+    _ = b.stream  # a trigger the controller runs, or the error that says so
     with open_bus(bus_cfg) as bus:
-        seen = listen(bus, seconds, Codec(), guard)
-        return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus))
+        seen = listen(bus, seconds, Codec(binding=b), guard, b)
+        return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus), b)

@@ -116,6 +116,8 @@ class RunMetrics(BaseModel):
     roles: Roles
     #: The controller sent no command: each went out as DryRunCommand, which no servo reads.
     dry_run: bool = False
+    #: The frame map the nodes spoke (hilrig.protocol.binding): hilrig's own DBC, or a rig's.
+    binding: str = "hilrig"
     bus: BusSummary
     provenance: dict[str, Any]
     tracking: dict[str, Any]

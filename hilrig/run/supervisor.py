@@ -27,6 +27,8 @@ from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, Pla
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
 from hilrig.observe.viewer import ViewerSpec
+from hilrig.protocol import Codec
+from hilrig.protocol.binding import hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load
 from hilrig.run import rundir
 from hilrig.run.attribution import attribute, read_stalls
@@ -54,6 +56,8 @@ LISTENER_BATCH_MS = 20
 ORDERLY_EXITS = (EXIT_OK, EXIT_ESTOP, EXIT_INTERRUPTED)
 #: How often the supervisor looks at its children while the run goes on.
 WATCH_S = 0.02
+#: The nodes that read or write the frames a binding maps.
+BOUND_NODES = ("plant", "controller", "conductor", "monitor")
 
 
 @dataclass
@@ -75,6 +79,8 @@ class RunOptions:
     controller_node: str = "internal"
     #: The controller computes and logs its commands and sends none (real time only).
     dry_run: bool = False
+    #: A rig's own DBC bound to hilrig's roles (a YAML path); None: hilrig's own DBC.
+    binding: Path | None = None
 
 
 @dataclass
@@ -128,6 +134,16 @@ class Orchestrator:
                 "--dry-run needs --mode realtime and hilrig's controller: in lockstep the platform waits for"
                 " commands a dry run never sends, and an outside controller is not hilrig's to hold back"
             )
+        self.binding = load_binding(opts.binding) if opts.binding is not None else hilrig_binding()
+        _ = self.binding.stream  # a trigger the nodes run, or the error that says so
+        if opts.mode == "lockstep" and not self.binding.lockstep_capable:
+            raise HilrigError(
+                f"--binding {opts.binding}: lockstep pairs each command with its sensor frame by step, and"
+                f" {self.binding.stream.name} or {self.binding.servo_command.message.name} carries none:"
+                " use --mode realtime (or bind a step signal with `step:`)"
+            )
+        if opts.binding is not None:
+            Codec(binding=self.binding)  # a clash with hilrig's own DBC is found here, before any node starts
         self.out = rundir.prepare(opts.out)
         self.nodes: list[ChildProcess] = []
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
@@ -139,6 +155,8 @@ class Orchestrator:
         cmd = [sys.executable, "-m", "hilrig", *args]
         if on_bus:
             cmd += ["--bus-json", self.opts.bus.config.model_dump_json()]
+        if name in BOUND_NODES and self.opts.binding is not None:
+            cmd += ["--binding", str(self.binding.source)]
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
         node = ChildProcess(name, proc)
@@ -292,9 +310,9 @@ class Orchestrator:
             if o.mode == "realtime" and plant.outcome in (Outcome.MISSING, Outcome.DIED):
                 # The emulator died before it could say where the run began: the frame log
                 # says it (its steps count from the emulator's first frame, as the share's do).
-                first = plant_share_from_log(out / FRAME_LOG, cond.first_step)[1]
+                first = plant_share_from_log(out / FRAME_LOG, cond.first_step, self.binding)[1]
         else:
-            plant_rows, first = plant_share_from_log(out / FRAME_LOG, cond.first_step)
+            plant_rows, first = plant_share_from_log(out / FRAME_LOG, cond.first_step, self.binding)
         return assemble(
             plant_rows,
             _share(out, ReferenceRow),
@@ -322,6 +340,7 @@ class Orchestrator:
             controller=self.controller.type_name,
             roles=Roles(plant=o.plant, controller=o.controller_node),
             dry_run=o.dry_run,
+            binding=str(o.binding) if o.binding is not None else "hilrig",
             bus=BusSummary(
                 interface=bus.interface, channel=bus.channel, reason=o.bus.reason, **bus_load_figures(sc, bus.bitrate)
             ),
@@ -342,7 +361,7 @@ class Orchestrator:
             ),
             frames=FrameTotals.of(
                 {"plant": plant.frames, "controller": ctl.frames, "conductor": cond.frames},
-                audit_frame_log(self.out / FRAME_LOG),
+                audit_frame_log(self.out / FRAME_LOG, self.binding),
             ),
             conductor=cond,
             plant=plant,

@@ -6,6 +6,7 @@ import itertools
 import re
 import statistics
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import cantools
 import e2e.p01
@@ -21,6 +22,7 @@ class CapturedFrame:
     interface: str
     frame_id: int
     data: bytes
+    extended: bool  # candump -L writes a 29-bit ID as 8 hex digits, an 11-bit one as 3
 
 
 def read_capture(path) -> list[CapturedFrame]:
@@ -30,7 +32,7 @@ def read_capture(path) -> list[CapturedFrame]:
     for line in lines:
         m = LINE.match(line.strip())
         assert m, f"not a candump -L line: {line!r}"
-        frames.append(CapturedFrame(float(m[1]), m[2], int(m[3], 16), bytes.fromhex(m[4])))
+        frames.append(CapturedFrame(float(m[1]), m[2], int(m[3], 16), bytes.fromhex(m[4]), len(m[3]) == 8))
     return frames
 
 
@@ -49,17 +51,25 @@ class CaptureReport:
     interval_spread_s: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
 
-def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
-    """Decode every frame with cantools and check E2E and ranges, independently of hilrig's codec."""
-    db = cantools.database.load_file(str(DBC_PATH))
-    by_id = {m.frame_id: m for m in db.messages}
+#: The counter signals these DBCs use: hilrig's E2E counter, a rig's bare alive counter.
+COUNTERS = ("Counter", "Alive")
+
+
+def check_capture(frames: list[CapturedFrame], dbcs: tuple[Path, ...] = (DBC_PATH,)) -> CaptureReport:
+    """Decode every frame with cantools and check E2E and ranges, independently of hilrig's codec.
+
+    *dbcs*: every DBC on the bus (hilrig's, and a rig's own), frames keyed by (ID, 29-bit).
+    """
+    by_id = {
+        (m.frame_id, bool(m.is_extended_frame)): m for p in dbcs for m in cantools.database.load_file(str(p)).messages
+    }
     times: dict[str, list[float]] = {}
     last_counter: dict[int, int] = {}
     crc_failures = counter_breaks = 0
     out_of_range: list[str] = []
     unknown: set[int] = set()
     for f in frames:
-        msg = by_id.get(f.frame_id)
+        msg = by_id.get((f.frame_id, f.extended))
         if msg is None:
             unknown.add(f.frame_id)
             continue
@@ -68,12 +78,12 @@ def check_capture(frames: list[CapturedFrame]) -> CaptureReport:
         names = {s.name for s in msg.signals}
         if "CRC" in names and not e2e.p01.e2e_p01_check(bytearray(f.data), f.frame_id):
             crc_failures += 1
-        if "Counter" in names:
-            modulo = 15 if msg.get_signal_by_name("Counter").length == 4 else 256
+        for counter in (c for c in COUNTERS if c in names):
+            modulo = int(msg.get_signal_by_name(counter).maximum) + 1  # the DBC's range: 0..14, 0..15, 0..255
             prev = last_counter.get(f.frame_id)
-            if prev is not None and (sig["Counter"] - prev) % modulo != 1:
+            if prev is not None and (sig[counter] - prev) % modulo != 1:
                 counter_breaks += 1
-            last_counter[f.frame_id] = sig["Counter"]
+            last_counter[f.frame_id] = sig[counter]
         for s in msg.signals:
             v = sig[s.name]
             if s.minimum is not None and not s.minimum <= v <= s.maximum:

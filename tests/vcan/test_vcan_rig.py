@@ -17,6 +17,8 @@ from candump import Candump, CaptureReport, check_capture, read_capture
 from helpers import hilrig_argv, run_rig, short_scenario
 
 from hilrig.paths import CONFIG_DIR
+from hilrig.protocol import DBC_PATH
+from hilrig.protocol.binding import BINDING_DIR
 
 # Under emulation a run takes about a minute (tools/bench/vm_python_start.py: each Python start 1-15 s).
 pytestmark = [pytest.mark.vcan, pytest.mark.timeout(1800)]
@@ -51,6 +53,7 @@ def captured_run(
     duration: float,
     timing: dict | None = None,
     extra: tuple[str, ...] = (),
+    dbcs: tuple[Path, ...] = (DBC_PATH,),
     **scenario: object,
 ) -> CapturedRun:
     sc = short_scenario(
@@ -63,7 +66,7 @@ def captured_run(
         )
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / mode / "metrics.json").read_text())
-    rep = check_capture(read_capture(capture))
+    rep = check_capture(read_capture(capture), dbcs)
     fr = m["frames"]
     findings.append(
         f"{mode}: interface {m['bus']['interface']}, channel {m['bus']['channel']}: {m['timing']['cycles']} cycles,"
@@ -171,3 +174,28 @@ def test_a_dry_run_puts_no_servo_command_on_the_wire(vcan0, tmp_path, findings):
     assert counts.get("ServoCommand", 0) == 0, "candump saw a servo command in a dry run"
     assert counts["DryRunCommand"] >= 100, counts  # the 100 steps' would-be commands
     assert counts["Sensor"] >= 100 and run.metrics["dry_run"] is True
+
+
+def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp_path, findings):
+    # Rest-bus emulation of configs/bindings/rig_example: 29-bit IDs through SocketCAN's
+    # extended-ID filters, big-endian radians, bare alive counters, no step numbers.
+    rig_dbc = BINDING_DIR / "rig_example.dbc"
+    run = captured_run(
+        tmp_path,
+        findings,
+        "realtime",
+        5.0,
+        timing=VM_REALTIME,
+        extra=("--binding", "rig_example"),
+        dbcs=(DBC_PATH, rig_dbc),
+        sample_time=0.05,
+    )
+    rep, m = run.wire, run.metrics
+    assert m["binding"] == "rig_example" and m["timing"]["cycles"] == 100
+    assert rep.unknown_ids == set() and rep.counter_breaks == 0 and rep.out_of_range == []
+    # The rig's frames went out as 29-bit frames, and hilrig's own sensor and command never did.
+    assert rep.counts["YawAngleMsg"] >= 100 and rep.counts["ServoCmd"] >= 100, rep.counts
+    assert "Sensor" not in rep.counts and "ServoCommand" not in rep.counts, rep.counts
+    assert rep.mean_interval_s["YawAngleMsg"] == pytest.approx(0.05, rel=0.05)
+    heard = m["controller_node"]["frames"]["by_name"]
+    assert heard["YawAngleMsg"] >= 100, "the controller heard them through its extended-ID filters"

@@ -7,8 +7,13 @@
 # sample, under the controller's input guard (held, then failsafe).
 dbc: rig_example.dbc
 # A control step runs when the angle's frame arrives, with the freshest gyro value (its
-# message comes every 20 ms, every other step). `trigger: timer` runs steps on the
-# controller's own clock at the scenario's sample time instead.
+# own message, sent just before). `trigger: timer` (the controller's own clock at the
+# scenario's sample time) is checked but not run by the nodes yet.
+#
+# The gyro must come at the control rate: with it every 20 ms (every other step, its
+# value held in between), the enhanced MFAC oscillates. Measured on this binding, paper
+# scenario, 20 s in real time: RMS error after 10 s 1.64 deg with the gyro at 20 ms,
+# 0.027 deg at 10 ms (hilrig's own DBC: 0.020 deg).
 trigger: YawAngleMsg
 messages:
   YawAngleMsg: {protection: alive_counter, counter: Alive, fixed: {Status: 0}}
@@ -17,6 +22,6 @@ messages:
   ServoFb: {protection: none}
 signals:
   yaw_angle: {message: YawAngleMsg, signal: AngleRad, scale: 57.29577951308232}
-  yaw_rate: {message: YawRateMsg, signal: RateRadS, scale: 57.29577951308232, max_age_s: 0.05}
+  yaw_rate: {message: YawRateMsg, signal: RateRadS, scale: 57.29577951308232, max_age_s: 0.02}
   servo_command: {message: ServoCmd, signal: PosMrad, scale: 0.05729577951308232}
   servo_feedback: {message: ServoFb, signal: PosMrad, scale: 0.05729577951308232}

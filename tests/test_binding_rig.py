@@ -1,0 +1,169 @@
+"""The whole rig on a rig's own DBC, through its binding: rest-bus emulation, rehearsed before the hardware.
+
+The emulator plays the example rig of configs/bindings/rig_example (29-bit IDs,
+big-endian radians, a gyro in a message of its own, feedback at half the rate, bare
+alive counters, no step numbers); the controller, the conductor and the monitor read
+and write those frames through the same binding. The capture is then decoded with
+cantools from the rig's DBC alone, as the rig's own tools would.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+from collections import Counter
+
+import cantools
+import numpy as np
+import pytest
+import yaml
+from helpers import hilrig_argv, run_rig, short_scenario, udp_bus_config
+from rrd import scalars
+
+from hilrig.observe.frame_log import read_frame_log
+from hilrig.observe.trace import Trace
+from hilrig.protocol.binding import BINDING_DIR
+from hilrig.protocol.vocabulary import MessageId
+
+RIG_DBC = BINDING_DIR / "rig_example.dbc"
+DURATION = 12.0  # the tracking check judges the error after 10 s
+CYCLES = round(DURATION / 0.01)
+
+
+@pytest.fixture(scope="module")
+def rig_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("rig-binding")
+    bus = udp_bus_config(tmp)
+    # The deadline and the miss limit of the real-time tests (tests/test_rig_realtime.py): the
+    # binding is what is tested here, not how noisy the shared machine is.
+    sc = short_scenario(tmp, timing={"deadline_s": 0.004, "max_deadline_misses": CYCLES // 100})
+    out = tmp / "run"
+    r = run_rig(sc, "realtime", bus, out, "--duration", str(DURATION), "--binding", "rig_example", "--viewer", "none")
+    return r, out, json.loads((out / "metrics.json").read_text())
+
+
+def test_the_loop_closes_on_the_rigs_own_frames(rig_run):
+    r, _out, m = rig_run
+    # Pass, or inconclusive when the host stalled where a deadline was judged (never failed for it).
+    assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
+    checks = {c["name"]: c for c in m["checks"]}
+    assert checks["tracking"]["verdict"] == "pass", checks["tracking"]  # RMS after 10 s under the paper's 0.05 deg
+    assert m["binding"] == "rig_example" and m["timing"]["cycles"] == CYCLES
+    assert m["frames"]["lost"] == 0 and checks["frame_log"]["verdict"] == "pass", checks["frame_log"]
+    # The controller spoke the rig's command message, never hilrig's.
+    sent = m["controller_node"]["sent"]
+    assert sent.get("ServoCmd", 0) >= CYCLES and "ServoCommand" not in sent, sent
+    # The conductor timed the responses on the rig's frames.
+    assert m["conductor"]["responses"]["judged"] + m["conductor"]["responses"]["sensor_late"] == CYCLES
+
+
+def test_the_wire_carries_the_rigs_frames_as_its_own_dbc_says(rig_run):
+    _, out, _ = rig_run
+    db = cantools.database.load_file(str(RIG_DBC))
+    rig = {(msg.frame_id, True): msg for msg in db.messages}
+    seen: Counter[str] = Counter()
+    alive: dict[str, list[int]] = {}
+    positions = []
+    for frame in read_frame_log(out / "frames.log"):
+        key = (frame.arbitration_id, frame.is_extended_id)
+        assert key not in ((MessageId.Sensor, False), (MessageId.ServoCommand, False)), "hilrig's own sensor or command"
+        msg = rig.get(key)
+        if msg is None:
+            continue
+        seen[msg.name] += 1
+        values = msg.decode(bytes(frame.data))
+        if "Alive" in values:
+            alive.setdefault(msg.name, []).append(int(values["Alive"]))
+        if msg.name == "ServoCmd":
+            positions.append(values["PosMrad"])
+    assert seen["YawAngleMsg"] >= CYCLES and seen["YawRateMsg"] == seen["YawAngleMsg"]
+    assert seen["ServoCmd"] >= CYCLES
+    # The feedback at its own 20 ms: every other step.
+    assert seen["ServoFb"] == pytest.approx(seen["YawAngleMsg"] / 2, abs=1)
+    # The alive counters run on without a gap, by the DBC's own ranges (0..255, 0..15).
+    for name, modulo in (("YawAngleMsg", 256), ("ServoCmd", 16)):
+        c = alive[name]
+        assert all((b - a) % modulo == 1 for a, b in itertools.pairwise(c)), name
+    # Commands in the rig's units: near the trim (9.16 deg = 160 mrad), well inside the servo's range.
+    assert 100.0 < sorted(positions)[len(positions) // 2] < 220.0
+
+
+def test_the_monitor_shows_the_rigs_frames_where_hilrigs_would_be(rig_run):
+    _, out, _ = rig_run
+    s = scalars(out / "recording.rrd")
+    assert len(s["/tracking/yaw_angle"]) >= CYCLES and len(s["/actuator/command"]) >= CYCLES
+    # Converted to deg: the paper's reference ends at 10 deg.
+    assert s["/tracking/yaw_angle"][-1] == pytest.approx(10.0, abs=0.5)
+
+
+def test_lockstep_on_a_stream_without_step_numbers_is_refused_with_the_fix(tmp_path, udp_bus):
+    r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--binding", "rig_example")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "lockstep pairs each command with its sensor frame by step" in r.stderr
+    assert "use --mode realtime" in r.stderr
+
+
+def test_a_timer_trigger_is_refused_by_the_nodes_not_taken_silently(tmp_path, udp_bus):
+    binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
+    binding["trigger"] = "timer"
+    binding["dbc"] = str(RIG_DBC)
+    path = tmp_path / "timer.yaml"
+    path.write_text(yaml.safe_dump(binding))
+    r = run_rig(short_scenario(tmp_path), "realtime", udp_bus, tmp_path / "run", "--binding", str(path))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "trigger: 'timer' is not run by hilrig's nodes yet" in r.stderr
+
+
+def test_an_outside_platform_in_its_own_dbc_is_driven_and_its_trace_read_from_the_log(tmp_path, udp_bus):
+    # The emulator, started on its own as the rig would be, speaking only the rig's DBC;
+    # `hilrig run --plant external` drives it and rebuilds the platform's trace from the
+    # frame log, through the binding.
+    sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
+    platform = subprocess.Popen(
+        hilrig_argv(
+            "plant",
+            str(sc),
+            "--mode",
+            "realtime",
+            "--bus",
+            str(udp_bus),
+            "--binding",
+            "rig_example",
+            "--out",
+            str(tmp_path / "platform"),
+        ),
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert platform.stdout is not None and platform.stdout.readline().strip() == "READY plant"
+        r = run_rig(
+            sc,
+            "realtime",
+            udp_bus,
+            tmp_path / "run",
+            "--plant",
+            "external",
+            "--duration",
+            "4",
+            "--binding",
+            "rig_example",
+            "--no-monitor",
+            timeout=120,
+        )
+    finally:
+        platform.kill()
+        platform.wait()
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["roles"]["plant"] == "external" and m["timing"]["cycles"] == 400
+    trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
+    assert len(trace) == 400 and np.all(np.isfinite(trace["angle"])) and np.all(np.isfinite(trace["command"]))
+    assert np.all(np.isfinite(trace["ref_angle"])), "every step had its reference"
+    # From 5 deg off the reference, pulled in: the last second's RMS error (untracked: near 5 deg).
+    err = trace["angle"] - trace["ref_angle"]
+    late = trace["t"] >= 3.0
+    assert np.sqrt(np.mean(err[late] ** 2)) < 0.5
+    # The commands in the trace are the rig's, converted back to servo deg: near the trim.
+    assert 5.0 < float(np.median(trace["command"])) < 14.0
