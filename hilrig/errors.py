@@ -13,6 +13,10 @@ class BusError(HilrigError, OSError):
     """The CAN bus cannot be opened or used; the message says how to fix it."""
 
 
+class BusLostError(BusError, ConnectionError):
+    """The bus failed under a running node: an adapter unplugged, its interface taken down, bus-off."""
+
+
 class PeerLostError(HilrigError, TimeoutError):
     """A peer node stopped answering (no heartbeat or frame within its timeout)."""
 
@@ -25,4 +29,4 @@ class ProtocolError(HilrigError, ValueError):
     """A frame could not be decoded or failed its E2E check."""
 
 
-__all__ = ["BusError", "ConfigError", "FrameLogError", "HilrigError", "PeerLostError", "ProtocolError"]
+__all__ = ["BusError", "BusLostError", "ConfigError", "FrameLogError", "HilrigError", "PeerLostError", "ProtocolError"]

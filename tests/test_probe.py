@@ -184,9 +184,10 @@ def test_a_rig_message_slower_than_its_binding_says_is_refused(tmp_path, udp_bus
 
 
 def test_a_rig_reporting_an_implausible_angle_is_refused(tmp_path, udp_bus, rig_platform):
-    # From 170 deg (2.97 rad on the wire), past a guard of 120 deg once converted.
+    # An encoder 150 deg off (the platform itself rests near 5 deg at trim): about 155 deg,
+    # 2.7 rad on the wire, past a guard of 120 deg once converted, in every frame.
     data = yaml.safe_load(PAPER.read_text())
-    data["plant"]["phi0"] = 170.0
+    data["sensors"] = {"encoder": {"bias": 150.0}}
     data["failsafe"] = {**data.get("failsafe", {}), "max_abs_angle_deg": 120.0}
     data["controller"] = str(CONFIG_DIR / "controllers" / f"{data['controller']}.yaml")
     sc = tmp_path / "far.yaml"
@@ -201,7 +202,7 @@ def test_a_rig_reporting_an_implausible_angle_is_refused(tmp_path, udp_bus, rig_
     assert p.returncode == 1, p.stdout + p.stderr
     assert findings(p.stdout)["sensor values"] is False
     m = re.search(r"implausible \(first: yaw_angle ([\d.]+) deg in YawAngleMsg\)", p.stdout)
-    assert m is not None and float(m.group(1)) > 120.0, p.stdout  # converted from rad, judged in deg
+    assert m is not None and 140.0 < float(m.group(1)) < 170.0, p.stdout  # converted from rad, judged in deg
 
 
 def test_a_rig_bus_where_another_controller_commands_its_servo_is_refused(tmp_path, udp_bus):

@@ -7,8 +7,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from hilrig.errors import ConfigError, HilrigError, PeerLostError
-from hilrig.nodes.common import EXIT_CONFIG, EXIT_INTERRUPTED, EXIT_PEER_LOST
+from hilrig.errors import BusLostError, ConfigError, HilrigError, PeerLostError
+from hilrig.nodes.common import BUS_FIX, EXIT_BUS_LOST, EXIT_CONFIG, EXIT_INTERRUPTED, EXIT_PEER_LOST
 
 #: Subcommand name -> module; each module has `register(subparsers)` and `run(args) -> int`.
 SUBCOMMANDS: dict[str, str] = {
@@ -53,12 +53,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PeerLostError as exc:
         print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
+    except BusLostError as exc:
+        print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BUS_LOST
     except (ConfigError, HilrigError) as exc:
         print(f"hilrig {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     except KeyboardInterrupt:
         print(f"hilrig {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:
+        import can  # the listen-only commands meet a failed bus here, as python-can raised it
+
+        if not isinstance(exc, can.CanError):
+            raise
+        print(f"hilrig {args.command}: error: the bus failed ({exc}): {BUS_FIX}", file=sys.stderr)
+        return EXIT_BUS_LOST
 
 
 if __name__ == "__main__":

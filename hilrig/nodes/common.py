@@ -13,6 +13,7 @@ from typing import Generic, Protocol, TypeVar
 
 import can
 
+from hilrig.errors import BusLostError
 from hilrig.nodes.reports import NodeReport, Outcome
 from hilrig.protocol.vocabulary import ControllerHeartbeatState, RunControlMode
 
@@ -26,6 +27,17 @@ MODES: dict[str, RunControlMode] = {"lockstep": RunControlMode.LOCKSTEP, "realti
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_PEER_LOST, EXIT_ESTOP, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 #: `hilrig run`: the checks could not judge the run, because the host stalled where they were to.
 EXIT_INCONCLUSIVE = 5
+EXIT_BUS_LOST = 6  # the bus failed under the node (hilrig.errors.BusLostError)
+#: What a failed bus asks of the person at the rig.
+BUS_FIX = (
+    "was the adapter unplugged, its interface taken down, or the bus driven off (bus-off)?"
+    " Check its cable, power, termination and bitrate, then `hilrig doctor --bus FILE`"
+)
+
+
+def bus_lost(node: str, exc: Exception) -> BusLostError:
+    """The error a node ends with when the bus fails under it, saying what to check."""
+    return BusLostError(f"{node}: the bus failed ({exc}): {BUS_FIX}")
 
 
 class Interrupted(KeyboardInterrupt):

@@ -49,6 +49,7 @@ from hilrig.nodes.common import (
     PEER_DIED_SIGNALS,
     HeartbeatState,
     ReportingNode,
+    bus_lost,
     now,
     run_node,
 )
@@ -245,6 +246,14 @@ class ConductorNode(ReportingNode[ConductorReport]):
         raise PeerLostError(f"{name} lost: its process died at run step {self.report.steps}")
 
     def run(self) -> int:
+        try:
+            return self._run()
+        except can.CanError as exc:
+            self.outcome = Outcome.BUS_LOST
+            self.events.append(f"the bus failed at run step {self.report.steps}")
+            raise bus_lost("conductor", exc) from None
+
+    def _run(self) -> int:
         for sig in PEER_DIED_SIGNALS.values():
             signal.signal(sig, self._peer_died)
         first = self.wait_for_peers()

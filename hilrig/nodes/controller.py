@@ -17,10 +17,13 @@ holds its servo in failsafe, as with no controller at all.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from pathlib import Path
 from typing import Any
+
+import can
 
 from firmware_model import Controller
 from firmware_model.failsafe import InputGuard, LossState
@@ -36,6 +39,7 @@ from hilrig.nodes.common import (
     HeartbeatState,
     Interrupted,
     ReportingNode,
+    bus_lost,
     now,
     realtime_setup,
     run_node,
@@ -162,6 +166,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._last_step: int | None = None  # the 8-bit step of the last sample period taken
         #: Real time: when the next sensor frame is expected (None until the first one).
         self._expected: float | None = None
+        #: Real time: the step the timer last ran with no frame, until that frame comes (if it does).
+        self._timed_out: int | None = None
         #: Real time: the silence, ms, at which a loss of sensor frames latched the failsafe.
         self.plant_lost_at: float | None = None
 
@@ -192,6 +198,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     self.port.send("EmergencyStop", {"Source": EmergencyStopSource.CONTROLLER, "Reason": 0})
                 print("hilrig controller: Ctrl-C while armed: emergency stop sent", flush=True)
             raise
+        except can.CanError as exc:
+            # A bus error or an adapter unplugged: the safe state of an emergency stop. The
+            # servo is out of this node's reach now; the platform's own watchdog takes it to
+            # failsafe, and the controller latches disarmed until someone re-arms it by hand.
+            self.arming.estop(now(), "bus failure")
+            self.hb.state = HeartbeatState.STOPPED
+            self.outcome = Outcome.BUS_LOST
+            with contextlib.suppress(can.CanError):  # what the bus may carry yet, it is told
+                self.port.send("EmergencyStop", {"Source": EmergencyStopSource.CONTROLLER, "Reason": 0})
+            raise bus_lost("controller", exc) from None
 
     def _loop(self) -> int:
         tm = self.sc.timing
@@ -259,6 +275,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     self.port.health.stale += 1
                     if self.mode == RunControlMode.LOCKSTEP:
                         self._missed((last + 1) & 0xFF)
+                    elif raw == self._timed_out:
+                        self._late(arrived)
                     return None
                 self.sensors += 1
                 # How long the frame sat in this process's socket before it was read: while
@@ -342,6 +360,18 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """In lockstep, after the steps it was armed for, the platform holds: silence is no loss."""
         return self.steps_armed is None or self.sensors < self.steps_armed
 
+    def _late(self, arrived: float) -> None:
+        """Real time: the frame of the step the timer just ran without it came after all.
+
+        Too late for its step, but it says when the platform's frames now come: the timer
+        is set from it. Left on its own grid, the timer would fire just before each next
+        frame, once the platform ran late by half a period, and take every one as stale:
+        under the VM's emulation 36 of 100 frames were, until the silence latched the failsafe.
+        """
+        self._timed_out = None
+        self.plant.heard(arrived)
+        self._expected = arrived + self.sc.sample_time
+
     def _missed_realtime(self, t: float) -> None:
         """Real time: the sample due half a period ago has not come; the period is run without it.
 
@@ -352,7 +382,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         assert self._last_step is not None and self._expected is not None
         latched_before = self.guard.state is LossState.LATCHED
         self._expected += self.sc.sample_time
-        self.step((self._last_step + 1) & 0xFF, None, received=t)
+        self._timed_out = (self._last_step + 1) & 0xFF
+        self.step(self._timed_out, None, received=t)
         if self.guard.state is LossState.LATCHED and not latched_before:
             silence = self.plant.silence(t) * 1000
             self.plant_lost_at = silence

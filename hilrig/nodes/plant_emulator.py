@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import can
+
 from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
 from hilrig.errors import ConfigError, PeerLostError
@@ -32,6 +34,7 @@ from hilrig.nodes.common import (
     Heartbeat,
     HeartbeatState,
     ReportingNode,
+    bus_lost,
     realtime_setup,
     run_node,
 )
@@ -364,6 +367,16 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self.report.steps = k + 1
 
     def run(self) -> int:
+        try:
+            return self._run()
+        except can.CanError as exc:
+            # The bus failed under it: its servo goes to failsafe, as with no command at all.
+            self.emu.servo.position = self.sc.failsafe_position
+            self.outcome = Outcome.BUS_LOST
+            self.events.append(f"the bus failed at step {self.report.steps}: servo to failsafe")
+            raise bus_lost("plant", exc) from None
+
+    def _run(self) -> int:
         self.report.scheduling = realtime_setup(cpu=0 if self.realtime else None)
         self.port.discard_backlog()
         self.hb.state = HeartbeatState.OPERATIONAL

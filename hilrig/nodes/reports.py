@@ -27,6 +27,7 @@ class Outcome(enum.StrEnum):
     PLANT_LOST = "plant_lost"
     CONDUCTOR_LOST = "conductor_lost"
     EMERGENCY_STOP = "emergency_stop"
+    BUS_LOST = "bus_lost"  # the bus failed under it: the same safe state as an emergency stop
     ABORTED = "aborted"
     MISSING = "missing"  # the node wrote no report: killed, or never started
     DIED = "died"  # the process ended with an error before it could say more

@@ -191,7 +191,13 @@ class Orchestrator:
 
     def _restart_logger(self) -> None:
         log = self._spawn("logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args()])
-        log.wait_ready(self.sc.timing.startup_timeout_s)
+        try:
+            log.wait_ready(self.sc.timing.startup_timeout_s)
+        except HilrigError as exc:
+            # A logger that cannot start again (the bus itself failed, say) must not cost the
+            # run its report: the log so far is kept, and the event says why it ends early.
+            self.events.append(f"logger could not be restarted ({exc}): the frame log ends here")
+            return
         self.events.append("logger restarted, appending to the frame log: frames meanwhile are missing from it")
 
     def _listener_args(self) -> list[str]:

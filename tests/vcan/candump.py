@@ -49,6 +49,8 @@ class CaptureReport:
     unknown_ids: set[int]
     #: Each message's intervals at the 10th, 50th and 90th percentile: what a failed median looked like.
     interval_spread_s: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    #: Each message's capture timestamps, in order.
+    times: dict[str, list[float]] = field(default_factory=dict)
 
 
 #: The counter signals these DBCs use: hilrig's E2E counter, a rig's bare alive counter.
@@ -106,6 +108,7 @@ def check_capture(frames: list[CapturedFrame], dbcs: tuple[Path, ...] = (DBC_PAT
         out_of_range,
         unknown,
         spread,
+        times,
     )
 
 
