@@ -87,10 +87,14 @@ def lockstep(vcan0, tmp_path_factory, findings):
 
 
 #: 20 Hz and no busy-polling: under emulation, 100 Hz with spinning processes starves the VM's two CPUs.
+#: A live controller's silence is held for up to 10 s (peer_stall_s): in one CI run the guest
+#: left it silent for 20 frames (1 s; the emulator's latency p50 was 68 ms), and the
+#: conductor called it lost, which says how slow the guest is, not what the rig does.
 VM_REALTIME = {
     "deadline_s": 0.04,
     "max_deadline_misses": 100000,
     "peer_timeout_periods": 20,
+    "peer_stall_s": 10.0,
     "watchdog_s": 1.0,
     "spin_s": 0.0,
 }
