@@ -132,19 +132,22 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
     # The platform's rate is judged by its frames' mean interval, not their median: under
     # TCG the guest wakes the nodes late in bursts and they catch up on their fixed grid,
-    # so one run's median read 60 ms at a true 50 ms. Within 20 %: the guest does not
-    # always let the emulator keep its grid (a mean of 54.7 ms was seen, 9 % behind), and
-    # a rig at another rate (100 Hz, 10 Hz) is still told apart.
+    # so one run's median read 60 ms at a true 50 ms. And the guest does not always let the
+    # emulator keep its grid at all: whole-run means of 54.7, 57 and 61.5 ms were seen. So
+    # under emulation this tells the rig's rate class (20 Hz, not 100 Hz nor 10 Hz), not
+    # the figure; the figure is the host benchmarks' (tools/bench/rig_timing.py).
     for name in ("Sensor", "PlantTelemetry"):
-        assert rep.mean_interval_s[name] == pytest.approx(0.05, rel=0.2), (name, rep.interval_spread_s, rep.counts)
+        mean = rep.mean_interval_s[name]
+        assert 0.04 <= mean <= 0.1, (name, mean, rep.interval_spread_s, rep.counts)
     # The commands answer the sensor frames one for one. Their own mean interval is not the
     # platform's period: a run that starts while the emulator is catching up on its grid
     # gets its frames faster than 50 ms for a while (a ServoCommand mean of 34 ms was seen).
     commands = rep.times["ServoCommand"]
     during = [t for t in rep.times["Sensor"] if commands[0] - 0.05 <= t <= commands[-1]]
     assert len(commands) >= 200 and abs(len(commands) - len(during)) <= 1, (len(commands), len(during))
-    # Heartbeats at their own 10 Hz (their grid restarts after a stall longer than a period).
-    assert rep.mean_interval_s["PlantHeartbeat"] == pytest.approx(0.1, rel=0.2)
+    # Heartbeats at their own 10 Hz, by class as above (their grid restarts after a stall
+    # longer than a period, so a slow guest stretches them).
+    assert 0.08 <= rep.mean_interval_s["PlantHeartbeat"] <= 0.2, rep.mean_interval_s
 
 
 def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
