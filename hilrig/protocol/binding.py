@@ -381,13 +381,11 @@ class FreshValues:
         self._by_message: dict[str, tuple[BoundSignal, ...]] = {}
         for s in binding.sensors:
             self._by_message[s.message.name] = (*self._by_message.get(s.message.name, ()), s)
+        #: The messages that carry a sensor value: set once, as the control loop asks it of every frame.
+        self.messages = frozenset(self._by_message)
         self._value: dict[str, float] = {}
         self._at: dict[str, float] = {}
         self.too_old = 0  # steps that had a value past its age
-
-    @property
-    def messages(self) -> frozenset[str]:
-        return frozenset(self._by_message)
 
     def update(self, message: str, signals: Any, t: float) -> bool:
         """Take the values a valid frame of *message* carries, heard at *t*; whether it triggers a step."""

@@ -81,7 +81,11 @@ class Codec:
     """
 
     def __init__(self, dbc_path: str | Path = DBC_PATH, max_delta: int = 3, binding: Binding | None = None) -> None:
-        self.db: Database = cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
+        same = binding is not None and binding.dbc_path.resolve() == Path(dbc_path).resolve()
+        # A binding of this DBC has it compiled already: it is not parsed a second time at start-up.
+        self.db: Database = (
+            binding.db if binding is not None and same else cantools.database.load_file(str(dbc_path), strict=True)  # type: ignore[assignment]
+        )
         self.dbc_name = Path(dbc_path).name
         self._by_name: dict[str, _Spec] = {}
         #: By (arbitration ID, extended): a 29-bit ID and an 11-bit one of the same number are two frames.
