@@ -14,6 +14,7 @@ import json
 import subprocess
 from collections import Counter
 
+import can
 import cantools
 import numpy as np
 import pytest
@@ -21,10 +22,12 @@ import yaml
 from helpers import hilrig_argv, run_rig, short_scenario, udp_bus_config
 from rrd import scalars
 
-from hilrig.observe.frame_log import read_frame_log
+from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
-from hilrig.protocol.binding import BINDING_DIR
-from hilrig.protocol.vocabulary import MessageId
+from hilrig.protocol import Codec
+from hilrig.protocol.binding import BINDING_DIR, load_binding
+from hilrig.protocol.steps import RunStart
+from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 
 RIG_DBC = BINDING_DIR / "rig_example.dbc"
 DURATION = 12.0  # the tracking check judges the error after 10 s
@@ -167,3 +170,45 @@ def test_an_outside_platform_in_its_own_dbc_is_driven_and_its_trace_read_from_th
     assert np.sqrt(np.mean(err[late] ** 2)) < 0.5
     # The commands in the trace are the rig's, converted back to servo deg: near the trim.
     assert 5.0 < float(np.median(trace["command"])) < 14.0
+
+
+@pytest.mark.parametrize(
+    ("events", "held"),
+    [
+        # The platform's frame of step 2 came late; the controller's timer had run step 2
+        # without it (C2, before S2) and leaves S2 unanswered (a CI run's log, in small).
+        (["S0", "C0", "S1", "C1", "C2", "S2", "S3", "C3", "S4", "C4"], [1.0, 3.0, 3.0, 4.0, 5.0]),
+        # The command of step 2 held up past step 3's sensor frame.
+        (["S0", "C0", "S1", "C1", "S2", "S3", "C2", "C3", "S4", "C4"], [1.0, 2.0, 2.0, 4.0, 5.0]),
+    ],
+)
+def test_a_step_the_log_gives_no_command_reads_the_command_the_servo_held(tmp_path, events, held):
+    # The log of an outside platform on the rig's DBC, written by python-can's own writer.
+    # ServoCmd carries no step: a command belongs to the last sensor frame before it, as
+    # the platform takes it, and a step that got none ran on the one before. Before the
+    # share held commands, such a step read NaN (CI failed on it).
+    b = load_binding("rig_example")
+    codec = Codec(binding=b)
+    cmd = b.servo_command
+    frames = [
+        codec.encode(
+            "RunControl", {"Command": int(RunControlCommand.START), "Mode": 0, "Arg": RunStart.arg(True, 0, 1)}
+        )
+    ]
+    for event in events:  # Sk: step k's sensor frames; Ck: a command worth 1 + k servo deg
+        k = int(event[1])
+        if event[0] == "S":
+            frames.append(codec.encode("YawRateMsg", {"RateRadS": 0.0}))
+            frames.append(codec.encode("YawAngleMsg", {"AngleRad": 0.01 * k, "Status": 0}))
+        else:
+            frames.append(codec.encode("ServoCmd", {"PosMrad": cmd.from_hilrig(1.0 + k), "Enable": 1}))
+    log = tmp_path / "frames.log"
+    with can.Logger(str(log)) as writer:
+        for i, f in enumerate(frames):
+            f.timestamp = 1000.0 + 0.001 * i
+            f.channel = "vcan0"
+            writer.on_message_received(f)
+    share, first = plant_share_from_log(log, 0, b)
+    assert first == share["step"][0]
+    assert list(share["command"]) == pytest.approx(held, abs=0.006)  # PosMrad: 0.1 mrad = 0.0057 deg
+    assert np.all(np.isfinite(share["command"]))

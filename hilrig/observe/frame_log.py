@@ -95,7 +95,7 @@ def plant_share_from_log(
     latest: dict[str, float] = {}
     clock = StepClock()
     started = False
-    first = 0
+    first: int | None = None  # step 0 can be the run's first (a log begun at START)
     if not path.exists():
         return {}, 0
     for msg in read_frame_log(path):
@@ -121,7 +121,7 @@ def plant_share_from_log(
             raw = stream.next_raw(f.signals, 0, start)
             k = clock.advance(raw)
             rows[k] = [float(k), latest.get("yaw_angle", NAN), latest.get("yaw_rate", NAN)]
-            if started and raw == first_raw and not first:
+            if started and raw == first_raw and first is None:
                 first = k
             continue
         # A frame with no step of its own belongs to the last sensor frame's step.
@@ -134,8 +134,8 @@ def plant_share_from_log(
     if not steps:
         return {}, 0
     a = np.array([rows[s] for s in steps], dtype=float)
-    cmd_col = np.array([commands.get(s, NAN) for s in steps])
-    pos = np.array([feedback.get(s, NAN) for s in steps])
+    cmd_col = _held(commands, steps)
+    pos = _held(feedback, steps)
     share = {
         "step": a[:, 0],
         "t": a[:, 0],
@@ -147,7 +147,25 @@ def plant_share_from_log(
         "servo_position": pos,
         "disturbance": np.full(len(steps), NAN),
     }
-    return share, first
+    return share, first or 0
+
+
+def _held(values: dict[int, float], steps: list[int]) -> np.ndarray:
+    """*values* by step, a step without one holding the last before it (NaN before the first).
+
+    A servo acts on its last command until the next lands, and a feedback reading stands
+    until the next. A command whose message carries no step belongs to the sensor frame
+    before it in the log, as the platform takes it; on a loaded host a step can have none:
+    the controller's timer ran the step before its late sensor frame came, and that frame
+    went unanswered (a CI run: frame 8 ms late, the timer's command 2 ms before it), or a
+    command held up past the next sensor frame. The step ran on the command before.
+    """
+    out = np.full(len(steps), NAN)
+    last = NAN
+    for i, s in enumerate(steps):
+        last = values.get(s, last)
+        out[i] = last
+    return out
 
 
 def sensor_gaps_s(path: Path) -> list[float]:
