@@ -22,12 +22,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the controller is a process of this host whose death is signalled (hilrig run sets this):"
         " a live controller's silence is held up to timing.peer_stall_s instead of lost at 3 periods",
     )
+    p.add_argument(
+        "--supervised",
+        action="store_true",
+        help="hilrig run sets this: the run's verdict is its own to print and exit on; on its own the conductor"
+        " prints the verdict it judged from the bus and exits 0 (pass), 1 (fail) or 5 (inconclusive)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.cli.validate import steps_for
-    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.common import EXIT_OK, install_signal_handlers
     from hilrig.nodes.conductor import ConductorNode, run_conductor
     from hilrig.scenario import load_scenario
 
@@ -39,4 +45,12 @@ def run(args: argparse.Namespace) -> int:
     node = ConductorNode(
         sc, bus, args.mode, out, steps_for(sc, args.duration), watched=args.controller_watched, binding=binding
     )
-    return run_conductor(node)
+    code = run_conductor(node)
+    if args.supervised or code != EXIT_OK:
+        return code  # a run that did not end as planned says why in its own exit code
+    r = node.report
+    print(f"hilrig conductor: {sc.name}, {args.mode}, {r.steps} of {r.steps_planned} steps; written to {out}/")
+    for c in r.checks:
+        print(f"  [{c.verdict}] {c.name}: {c.detail}")
+    print(f"  {r.verdict.upper()} (the conductor's verdict, from the bus)")
+    return node.exit_code

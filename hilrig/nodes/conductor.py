@@ -36,6 +36,7 @@ import signal
 from pathlib import Path
 
 import can
+import numpy as np
 
 from hilrig.bus import BusConfig, FrameKey
 from hilrig.errors import PeerLostError
@@ -44,6 +45,8 @@ from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.common import (
     EXIT_ESTOP,
+    EXIT_FAILED,
+    EXIT_INCONCLUSIVE,
     EXIT_OK,
     MODES,
     PEER_DIED_SIGNALS,
@@ -54,13 +57,15 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import ConductorReport, Outcome
+from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome
 from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
+from hilrig.run.checks import Verdict, conductor_checks, run_verdict
+from hilrig.run.metrics import error_figures
 from hilrig.safety import CycleWatch, SilenceWatch
 from hilrig.scenario import Scenario
 
@@ -130,9 +135,15 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.codec = Codec(binding=b)
         self.report = ConductorReport(mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING)
         self.trace = ShareWriter(out / SHARE_FILES[ReferenceRow], ReferenceRow)
-        listens: list[int | FrameKey] = [*LISTENS[mode]]
+        #: The platform's angle sensor as the bus carries it, by run step: the tracking the
+        #: conductor judges (NaN: no frame of that step heard).
+        self.angle = b.yaw_angle
+        self.bus_angle = np.full(self.n, np.nan)
+        self._angle_now = math.nan
+        self.dry_run_seen = False  # a controller answered with DryRunCommand: it commanded nothing
+        listens: list[int | FrameKey] = [*LISTENS[mode], frame_key(b.stream), frame_key(self.angle.message)]
         if self.realtime:
-            listens += [frame_key(b.stream), frame_key(b.servo_command.message)]
+            listens.append(frame_key(b.servo_command.message))
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.steps = StepClock()
@@ -165,6 +176,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         r.faults = list(self.faults.injected.values())
         if self.responses is not None:
             r.responses = self.responses.finish(now())
+        self._judge()
         try:
             self._send_control(RunControlCommand.STOP, 0)
         except can.CanError:
@@ -172,6 +184,36 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.port.shutdown()
         self.trace.close()
         r.write(self.out / "conductor.json")
+
+    def _judge(self) -> None:
+        """The conductor's verdict, from what it saw on the bus (hilrig.run.checks)."""
+        r = self.report
+        heard = np.flatnonzero(np.isfinite(self.bus_angle))
+        if heard.size:
+            err = self.bus_angle[heard] - np.asarray(self._angle)[heard]
+            fig = error_figures(heard * self.sc.sample_time, err)
+            r.tracking = BusTracking(
+                samples=int(heard.size), **{k: v if math.isfinite(v) else None for k, v in fig.items()}
+            )
+        checks = conductor_checks(self.sc, r, dry_run=self.dry_run_seen)
+        r.checks = [c.result() for c in checks]
+        r.verdict = run_verdict(checks).value
+
+    @property
+    def exit_code(self) -> int:
+        """The exit code of its verdict, for `hilrig conductor` on its own (hilrig run gives the run's)."""
+        return {Verdict.PASS: EXIT_OK, Verdict.INCONCLUSIVE: EXIT_INCONCLUSIVE}.get(
+            Verdict(self.report.verdict), EXIT_FAILED
+        )
+
+    def _heard_angle(self, f: Frame) -> None:
+        if f.name == self.angle.message.name:
+            self._angle_now = self.angle.to_hilrig(float(f[self.angle.signal]))
+
+    def _record_angle(self, j: int) -> None:
+        """The angle in force when run step j's sensor frame came."""
+        if 0 <= j < self.n:
+            self.bus_angle[j] = self._angle_now
 
     def _send_control(self, command: RunControlCommand, arg: int) -> None:
         self.port.send("RunControl", {"Command": command, "Mode": MODES[self.mode], "Arg": arg})
@@ -308,7 +350,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     f"lockstep stalled at step {self.report.steps}: no frame for {self.platform.timeout:g} s"
                 )
             name = f.name
-            if name == "ServoFeedback":
+            self._heard_angle(f)
+            if name == self.sensor:
+                self._record_angle(self.steps.near(self.stream.raw(f.signals, f.lost)))
+            elif name == "ServoFeedback":
                 # The step's last frame, and one no fault touches: it paces the reference
                 # (a Sensor frame may be dropped on purpose) and ends the run.
                 k = self.steps.advance(int(f["Step"]))
@@ -371,8 +416,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 raise PeerLostError(
                     f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"
                 )
+            self._heard_angle(f)
             if f.name in self.answers:
                 r.commands_seen += 1
+                self.dry_run_seen |= f.name == DRY_RUN
                 step = self.answers[f.name]
                 # A command that carries no step answers the last sensor frame.
                 self.last_answered = self.steps.near(int(f[step])) if step else self.steps.current
@@ -390,6 +437,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     break
                 if j >= 0:
                     responses.sensor(k, host_time(f, self.clock_offset, t))
+                    self._record_angle(j)
                 self._send_reference(k + REALTIME_LEAD)
                 self._record(j)
                 if self.faults and j >= 0:

@@ -207,6 +207,28 @@ class BusResponses(BaseModel):
     misses: list[DeadlineMiss] = Field(default_factory=list)
 
 
+class CheckResult(BaseModel):
+    """One pass/fail check of a run, as written (hilrig.run.checks.Check)."""
+
+    name: str
+    verdict: str
+    passed: bool
+    detail: str
+
+
+class BusTracking(BaseModel):
+    """Tracking as the bus showed it: the platform's own angle sensor against the conductor's reference.
+
+    What a test sequencer on the real rig can judge, where no one knows the true angle.
+    None where the figure does not exist (no sample, or none after 10 s).
+    """
+
+    samples: int = 0
+    rmse_deg: float | None = None
+    rmse_after_10s_deg: float | None = None
+    max_abs_error_after_10s_deg: float | None = None
+
+
 class ConductorReport(NodeReport):
     mode: str = ""
     #: The platform's step at which the run's time zero is (0 in lockstep).
@@ -224,3 +246,9 @@ class ConductorReport(NodeReport):
     faults: list[Injected] = Field(default_factory=list)
     #: Real time: the loop's response times as the bus showed them, the deadline's verdict.
     responses: BusResponses = Field(default_factory=BusResponses)
+    #: Tracking as the bus showed it, run step by run step.
+    tracking: BusTracking = Field(default_factory=BusTracking)
+    #: The conductor's own verdict, from what it saw on the bus: the run's end, the deadline
+    #: (real time) and tracking. `hilrig run` keeps these and adds the rig's own checks.
+    checks: list[CheckResult] = Field(default_factory=list)
+    verdict: str = ""

@@ -1,4 +1,14 @@
-"""Pass/fail checks of a rig run, from its metrics and the scenario's thresholds."""
+"""Pass/fail checks of a rig run, from its metrics and the scenario's thresholds.
+
+Two hands judge a run. The conductor, the test sequencer, judges what it saw on the bus
+(`conductor_checks`): whether the run ran to its end, the deadline as the bus showed it
+(real time), and tracking on the platform's own angle sensor. That is all a sequencer on
+the real rig can know, and `hilrig conductor` on its own gives that verdict. `hilrig run`
+keeps the conductor's checks and adds what only the host knows once every node has
+exited (`run_checks`): the nodes' own ends and frame counts, the frame log's audit, the
+host's stalls (which turn a deadline miss the host caused into an inconclusive verdict),
+and, where an emulator played the platform, tracking on the true angle.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
-from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.scenario import Scenario
@@ -38,6 +48,13 @@ class Check:
 
     def as_dict(self) -> dict[str, Any]:
         return {"name": self.name, "verdict": self.verdict.value, "passed": self.passed, "detail": self.detail}
+
+    def result(self) -> CheckResult:
+        return CheckResult(**self.as_dict())
+
+    @classmethod
+    def of_result(cls, r: CheckResult) -> Check:
+        return cls(r.name, Verdict(r.verdict), r.detail)
 
 
 @dataclass(frozen=True)
@@ -85,18 +102,57 @@ def _finished(rep: PlantReport | ControllerReport) -> bool:
     return rep.outcome in (Outcome.COMPLETED, Outcome.EXTERNAL)
 
 
+def completion_check(cond: ConductorReport) -> Check:
+    return Check.of(
+        "run_completed",
+        cond.outcome is Outcome.COMPLETED and cond.steps == cond.steps_planned,
+        f"conductor {cond.outcome.value} after {cond.steps} of {cond.steps_planned} steps"
+        + "".join(f"; {e}" for e in cond.events if "lost" in e),
+    )
+
+
+def tracking_check(limit: float | None, rmse_after_10s: float | None, of: str, dry_run: bool = False) -> Check | None:
+    """The scenario's acceptance bound on the RMS error after 10 s, *of* the angle named (None: no bound)."""
+    if limit is None:
+        return None
+    if dry_run:
+        # The platform's servo stayed in failsafe: its error says nothing of the controller.
+        return Check("tracking", Verdict.NOT_APPLICABLE, "not applicable: a dry run commands nothing")
+    if rmse_after_10s is None or not math.isfinite(rmse_after_10s):
+        # No samples after 10 s: the figure does not exist, so it neither passes nor fails.
+        return Check("tracking", Verdict.NOT_APPLICABLE, f"not applicable: the run ends before 10 s (limit {limit:g})")
+    return Check.of(
+        "tracking", rmse_after_10s <= limit, f"RMS after 10 s {rmse_after_10s:.4f} deg, {of} (limit {limit:g})"
+    )
+
+
+#: What the conductor's tracking check judges.
+BUS_SENSOR = "the platform's angle sensor on the bus"
+
+
+def conductor_checks(sc: Scenario, cond: ConductorReport, dry_run: bool = False) -> list[Check]:
+    """The conductor's verdict, from the bus alone (the module's doc)."""
+    checks = [completion_check(cond)]
+    if cond.mode == "realtime":
+        checks.append(deadline_check(None, cond.responses.deadline_misses, sc.timing.max_deadline_misses))
+    limit = sc.acceptance.max_rmse_after_10s_deg
+    if cond.tracking.samples == 0 and limit is not None and not dry_run:
+        checks.append(Check.of("tracking", False, "no tracking figure: no sensor frame of the run was heard"))
+    elif (c := tracking_check(limit, cond.tracking.rmse_after_10s_deg, BUS_SENSOR, dry_run)) is not None:
+        checks.append(c)
+    return checks
+
+
 def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
     tm = sc.timing
     cond, plant, ctl, frames = facts.conductor, facts.plant, facts.controller, facts.frames
+    # The conductor's own checks, as it wrote them; made here only if it left none (it died).
+    own = {r.name: Check.of_result(r) for r in cond.checks}
     checks = [
-        Check.of(
-            "run_completed",
-            cond.outcome is Outcome.COMPLETED and cond.steps == cond.steps_planned,
-            f"conductor {cond.outcome.value} after {cond.steps} of {cond.steps_planned} steps"
-            + "".join(f"; {e}" for e in cond.events if "lost" in e),
-        ),
+        own.get("run_completed") or completion_check(cond),
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
+        # Real time: the conductor's own figure, now put to its causes with the host's stall record.
         deadline_check(facts.attribution, facts.timing.deadline_misses, tm.max_deadline_misses),
         Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
@@ -134,19 +190,16 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
                 f"p99 {p99 if p99 is None else round(p99)} us (limit {tm.max_latency_p99_us:g} us)",
             )
         )
-    limit = sc.acceptance.max_rmse_after_10s_deg
-    if limit is not None:
-        e = facts.tracking.get("rmse_after_10s_deg")
-        if facts.dry_run:
-            # The platform's servo stayed in failsafe: its error says nothing of the controller.
-            checks.append(Check("tracking", Verdict.NOT_APPLICABLE, "not applicable: a dry run commands nothing"))
-        elif not facts.tracking:
-            checks.append(Check.of("tracking", False, "no tracking figure: the run produced no trace"))
-        elif e is None or not math.isfinite(e):
-            # No samples after 10 s: the figure does not exist, so it neither passes nor fails.
-            checks.append(
-                Check("tracking", Verdict.NOT_APPLICABLE, f"not applicable: the run ends before 10 s (limit {limit:g})")
-            )
-        else:
-            checks.append(Check.of("tracking", e <= limit, f"RMS after 10 s {e:.4f} deg (limit {limit:g})"))
+    limit, tr = sc.acceptance.max_rmse_after_10s_deg, facts.tracking
+    if tr.get("error_source") == "truth":
+        # The emulator knows the true angle: the paper's figure, finer than any sensor.
+        tracking = tracking_check(limit, tr.get("rmse_after_10s_deg"), "the true angle", facts.dry_run)
+    elif "tracking" in own:
+        tracking = own["tracking"]  # an outside platform: the conductor's figure, from its sensor on the bus
+    elif limit is not None and not tr:
+        tracking = Check.of("tracking", False, "no tracking figure: the run produced no trace")
+    else:
+        tracking = tracking_check(limit, tr.get("rmse_after_10s_deg"), "the angle sensor, from the log", facts.dry_run)
+    if tracking is not None:
+        checks.append(tracking)
     return checks

@@ -12,6 +12,20 @@ from hilrig.observe.trace import Trace
 AFTER_S = 10.0
 
 
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def error_figures(t: np.ndarray, err: np.ndarray) -> dict[str, float]:
+    """The tracking error's RMS over the run, and its RMS and peak after 10 s (NaN where no sample is)."""
+    after = t > AFTER_S
+    return {
+        "rmse_deg": rms(err),
+        "rmse_after_10s_deg": rms(err[after]),
+        "max_abs_error_after_10s_deg": float(np.max(np.abs(err[after]))) if after.any() else float("nan"),
+    }
+
+
 def tracking_metrics(trace: Trace) -> dict[str, Any]:
     """RMS and peak yaw error (true angle - phi_d), over the run and after 10 s.
 
@@ -21,17 +35,10 @@ def tracking_metrics(trace: Trace) -> dict[str, Any]:
     truth = trace["true_angle"]
     source = "truth" if len(truth) == 0 or np.isfinite(truth).any() else "sensor"
     err = (truth if source == "truth" else trace["angle"]) - trace["ref_angle"]
-    after = t > AFTER_S
     finite = bool(np.all(np.isfinite(err)))
-
-    def rms(x: np.ndarray) -> float:
-        return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
-
     du = np.diff(trace["command"])
     return {
-        "rmse_deg": rms(err),
-        "rmse_after_10s_deg": rms(err[after]),
-        "max_abs_error_after_10s_deg": float(np.max(np.abs(err[after]))) if after.any() else float("nan"),
+        **error_figures(t, err),
         "finite": finite,
         "error_source": source,
         "samples": len(t),

@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import BaseModel, Field
 
 from hilrig.faults.spec import Reaction
-from hilrig.nodes.reports import ConductorReport, ControllerReport, PlantReport, Summary
+from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, PlantReport, Summary
 from hilrig.protocol.health import FrameHealth
 
 
@@ -77,13 +77,6 @@ class FrameTotals(BaseModel):
         totals = {k: sum(int(getattr(h, k)) for h in nodes.values()) for k in keys}
         anomalies = {f"{node} saw {key}": n for node, h in nodes.items() for key, n in h.anomalies.items()}
         return cls(**totals, **audit, anomalies=anomalies)
-
-
-class CheckResult(BaseModel):
-    name: str
-    verdict: str
-    passed: bool
-    detail: str
 
 
 class FaultRecord(BaseModel):

@@ -36,7 +36,7 @@ from hilrig.run.checks import Check, RunFacts, Verdict, run_checks, run_verdict
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
-from hilrig.run.results import BusSummary, CheckResult, FrameTotals, Roles, RunMetrics, TimingSummary
+from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, TimingSummary
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 
 EXTERNAL = Outcome.EXTERNAL
@@ -262,7 +262,7 @@ class Orchestrator:
                 self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)]).wait_ready(
                     sc.timing.startup_timeout_s
                 )
-            cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out)]
+            cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised"]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
             if o.controller_node == "internal":
@@ -392,7 +392,7 @@ class Orchestrator:
         if sc.faults:
             metrics.faults = fault_records(sc, cond, plant, ctl, trace)
             checks += fault_checks(sc, metrics.faults)
-        metrics.checks = [CheckResult(**c.as_dict()) for c in checks]
+        metrics.checks = [c.result() for c in checks]
         verdict = Verdict.FAIL if interrupted else run_verdict(checks)
         metrics.verdict = verdict.value
         metrics.verdict_reasons = [

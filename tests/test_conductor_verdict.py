@@ -1,0 +1,132 @@
+"""The conductor's own verdict: what a test sequencer on the real rig judges from the bus alone.
+
+On the real rig the conductor is the one rig-side node besides the controller; started
+on its own (no `hilrig run` around it), it still says whether the run passed, from the
+sensor frames it heard against the reference it sent. `hilrig run` keeps its checks and
+adds the host's.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
+
+from hilrig.nodes.reports import BusTracking, ConductorReport, ControllerReport, Outcome, PlantReport, Summary
+from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
+from hilrig.run.checks import BUS_SENSOR, Check, RunFacts, Verdict, conductor_checks, run_checks
+from hilrig.run.metrics import error_figures
+from hilrig.run.results import FrameTotals, TimingSummary
+from hilrig.scenario import load_scenario
+
+DURATION = 11.0  # the tracking check judges the error after 10 s
+
+
+def _nodes_then_conductor(sc: Path, bus: Path, out: Path) -> subprocess.CompletedProcess[str]:
+    """The emulator and the controller as processes of their own, then `hilrig conductor` alone."""
+    nodes = [
+        subprocess.Popen(hilrig_argv(*argv), stdout=subprocess.PIPE, text=True)
+        for argv in (
+            ["controller", str(sc), "--bus", str(bus), "--out", str(out / "controller")],
+            ["plant", str(sc), "--mode", "lockstep", "--bus", str(bus), "--out", str(out / "plant")],
+        )
+    ]
+    try:
+        for n in nodes:
+            assert n.stdout is not None and n.stdout.readline().startswith("READY")
+        return run_hilrig(
+            "conductor", str(sc), "--mode", "lockstep", "--bus", str(bus), "--out", str(out / "cond"), timeout=120
+        )
+    finally:
+        for n in nodes:
+            try:
+                n.wait(timeout=10)  # the conductor's STOP ends them
+            except subprocess.TimeoutExpired:
+                n.kill()
+                n.wait()
+
+
+def test_the_conductor_on_its_own_judges_the_run_from_the_bus(tmp_path):
+    sc = short_scenario(tmp_path, duration=DURATION)
+    r = _nodes_then_conductor(sc, udp_bus_config(tmp_path), tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "PASS (the conductor's verdict, from the bus)" in r.stdout
+    rep = ConductorReport.read(tmp_path / "cond" / "conductor.json")
+    assert rep.verdict == "pass" and rep.tracking.samples == round(DURATION / 0.01)
+    checks = {c.name: c for c in rep.checks}
+    assert set(checks) == {"run_completed", "tracking"}, "lockstep: the deadline is the emulator's to judge"
+    assert BUS_SENSOR in checks["tracking"].detail
+    # Its figure is the emulator's sensor against the reference, as the DBC rounds it
+    # (0.001 deg steps): the paper scenario's error after 10 s is about 0.02 deg.
+    plant = read_share(tmp_path / "plant" / SHARE_FILES[PlantRow])
+    ref = read_share(tmp_path / "cond" / SHARE_FILES[ReferenceRow])
+    n = min(len(plant["step"]), len(ref["step"]))
+    err = plant["angle"][:n] - ref["ref_angle"][:n]
+    expected = error_figures(ref["step"][:n] * 0.01, err)["rmse_after_10s_deg"]
+    assert rep.tracking.rmse_after_10s_deg == pytest.approx(expected, abs=5e-4)
+    assert 0.005 < expected < 0.05
+
+
+def test_the_conductor_on_its_own_fails_a_run_that_misses_the_bound(tmp_path):
+    sc = short_scenario(tmp_path, duration=DURATION, acceptance={"max_rmse_after_10s_deg": 0.001})
+    r = _nodes_then_conductor(sc, udp_bus_config(tmp_path), tmp_path)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "[fail] tracking" in r.stdout and "(limit 0.001)" in r.stdout
+    assert "Traceback" not in r.stderr
+
+
+TIMING = TimingSummary(
+    cycles=6000,
+    cycles_planned=6000,
+    latency_us=Summary(),
+    period_us=Summary(),
+    jitter_us=Summary(),
+    deadline_misses=0,
+    controller_compute_us=Summary(),
+    failsafe_steps=0,
+    max_unanswered=0,
+)
+
+
+def _facts(cond: ConductorReport, tracking: dict[str, object]) -> RunFacts:
+    done = Outcome.COMPLETED
+    return RunFacts(
+        cond, PlantReport(outcome=done), ControllerReport(outcome=done), FrameTotals(logged=1), TIMING, tracking
+    )
+
+
+@pytest.fixture
+def finished() -> ConductorReport:
+    sc = load_scenario("paper_fig4")
+    cond = ConductorReport(mode="lockstep", steps_planned=6000, steps=6000, outcome=Outcome.COMPLETED)
+    cond.tracking = BusTracking(samples=6000, rmse_deg=0.5, rmse_after_10s_deg=0.2)  # over the 0.05 bound
+    cond.checks = [c.result() for c in conductor_checks(sc, cond)]
+    return cond
+
+
+def test_the_run_keeps_the_conductors_tracking_check_where_no_truth_is_known(finished):
+    # An outside platform: the only figure is the sensor's, and the conductor judged it.
+    sc = load_scenario("paper_fig4")
+    checks = {
+        c.name: c for c in run_checks(sc, _facts(finished, {"error_source": "sensor", "rmse_after_10s_deg": 0.01}))
+    }
+    assert checks["tracking"] == Check("tracking", Verdict.FAIL, finished.checks[1].detail)
+
+
+def test_the_run_judges_the_true_angle_where_the_emulator_knows_it(finished):
+    sc = load_scenario("paper_fig4")
+    checks = {
+        c.name: c for c in run_checks(sc, _facts(finished, {"error_source": "truth", "rmse_after_10s_deg": 0.01}))
+    }
+    assert checks["tracking"].verdict is Verdict.PASS and "the true angle" in checks["tracking"].detail
+
+
+def test_the_run_makes_the_conductors_checks_itself_when_the_conductor_left_none(finished):
+    # A conductor that died writes no verdict: its report reads MISSING, with no checks.
+    sc = load_scenario("paper_fig4")
+    dead = ConductorReport()
+    checks = {c.name: c for c in run_checks(sc, _facts(dead, {}))}
+    assert checks["run_completed"].verdict is Verdict.FAIL
+    assert checks["tracking"].detail == "no tracking figure: the run produced no trace"
