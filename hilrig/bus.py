@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import socket
 from collections.abc import Iterable
@@ -126,6 +127,34 @@ def _hint(interface: str) -> str:
 FrameKey = tuple[int, bool]
 
 
+def open_failure_hint(cfg: BusConfig, exc: BaseException) -> str:
+    """The fix for an adapter that would not open, from what the OS said."""
+    err = exc if isinstance(exc, OSError) else exc.__cause__
+    code = err.errno if isinstance(err, OSError) else None
+    ch = cfg.channel
+    if isinstance(err, PermissionError):
+        return (
+            f" Fix: no permission to open {ch!r}: put your user in the group that owns the device"
+            " (`ls -l` it; dialout for serial adapters), or give a USB adapter a udev rule, then log in again."
+        )
+    if cfg.interface != "socketcan":
+        return _hint(cfg.interface)
+    if code == errno.EAFNOSUPPORT:
+        return (
+            " This kernel has no SocketCAN: on a rig PC load it (sudo modprobe can_raw); here, use a udp bus"
+            " config, or run inside tools/vm-run."
+        )
+    if ch is not None and ch.startswith("vcan"):
+        return (
+            f" Bring it up with `hilrig vcan --channel {ch}` (root), or: sudo modprobe vcan &&"
+            f" sudo ip link add dev {ch} type vcan && sudo ip link set {ch} up"
+        )
+    return (
+        f" Is the adapter plugged in and its driver loaded (`ip link show` lists {ch} then)? Bring it up at the"
+        f" rig's bitrate: sudo ip link set {ch} up type can bitrate {cfg.bitrate}"
+    )
+
+
 def open_bus(
     cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[FrameKey] | None = None
 ) -> can.BusABC:
@@ -153,17 +182,11 @@ def open_bus(
         if cfg.interface == "socketcan":
             hint = " This kernel has no SocketCAN: use a udp_multicast bus config, or run inside tools/vm-run."
         raise BusError(
-            f"interface {cfg.interface!r} is not available here: {exc}.{hint or _hint(cfg.interface)}"
+            f"interface {cfg.interface!r} is not available here: {str(exc).rstrip('.')}.{hint or _hint(cfg.interface)}"
         ) from None
     except (OSError, can.CanError, ValueError, ImportError) as exc:
-        hint = ""
-        if cfg.interface == "socketcan":
-            hint = (
-                f" Bring it up with `hilrig vcan --channel {cfg.channel}` (root), or: sudo modprobe vcan &&"
-                f" sudo ip link add dev {cfg.channel} type vcan && sudo ip link set {cfg.channel} up"
-            )
         raise BusError(
-            f"cannot open {cfg.interface} channel {cfg.channel!r}: {exc}.{hint or _hint(cfg.interface)}"
+            f"cannot open {cfg.interface} channel {cfg.channel!r}: {str(exc).rstrip('.')}.{open_failure_hint(cfg, exc)}"
         ) from None
     except Exception as exc:
         raise BusError(

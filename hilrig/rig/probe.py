@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import itertools
 import statistics
-import time
 from dataclasses import dataclass, field
 
 import can
@@ -26,7 +25,7 @@ from hilrig.doctor import Finding
 from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding, values_of
-from hilrig.protocol.busload import frame_bits
+from hilrig.rig.adapter import Survey, adapter_state, bus_state, survey
 
 #: The bus load above which arming is refused: CAN's latency guarantees erode past it.
 MAX_LOAD = 0.6
@@ -36,56 +35,48 @@ PERIOD_TOLERANCE = 0.2
 
 @dataclass
 class Observed:
-    """What the probe heard."""
+    """What the probe heard: the bus as the doctor surveys it, and the binding's frames on it."""
 
-    seconds: float
+    bus: Survey
     #: The arrival times of each bound sensor message's frames (the trigger's first).
     sensor_times: dict[str, list[float]] = field(default_factory=dict)
     sensor_bad_e2e: int = 0
     implausible: list[str] = field(default_factory=list)
     commands: int = 0
-    bits: int = 0
-    frames: int = 0
-    error_frames: int = 0
     undecodable: int = 0
+
+    @property
+    def seconds(self) -> float:
+        return self.bus.seconds
 
 
 def listen(bus: can.BusABC, seconds: float, codec: Codec, guard: FailsafeConfig, binding: Binding) -> Observed:
     """Listen for *seconds*: the binding's sensor frames, its command frames, the load and the errors."""
-    seen = Observed(seconds, {m.name: [] for m in binding.sensor_messages})
+    seen = Observed(Survey(seconds), {m.name: [] for m in binding.sensor_messages})
     sensors = {frame_key(m): m.name for m in binding.sensor_messages}
-    command = frame_key(binding.servo_command.message)
     limits = {"yaw_angle": guard.max_abs_angle_deg, "yaw_rate": guard.max_abs_rate_deg_s}
-    end = time.perf_counter() + seconds
-    while (left := end - time.perf_counter()) > 0:
-        msg = bus.recv(left)
-        if msg is None:
-            break
-        if msg.is_error_frame:
-            seen.error_frames += 1
-            continue
-        seen.frames += 1
-        seen.bits += frame_bits(len(msg.data))
-        key = (msg.arbitration_id, msg.is_extended_id)
-        if key == command:
-            seen.commands += 1
-        name = sensors.get(key)
+
+    def sensor(msg: can.Message, t: float) -> None:
+        name = sensors.get((msg.arbitration_id, msg.is_extended_id))
         if name is None:
-            continue
-        seen.sensor_times[name].append(time.perf_counter())
+            return
+        seen.sensor_times[name].append(t)
         try:
             f = codec.decode(msg)
         except ProtocolError:
             seen.undecodable += 1
-            continue
+            return
         if not f.status.valid:
             seen.sensor_bad_e2e += 1
-            continue
+            return
         # In hilrig's units, against the controller's own plausibility limits.
         for role, value in values_of(binding, dict(f.signals), name).items():
             if role in limits and not abs(value) <= limits[role]:
                 unit = "deg" if role == "yaw_angle" else "deg/s"
                 seen.implausible.append(f"{role} {value:.1f} {unit} in {name}")
+
+    seen.bus = survey(bus, seconds, sensor)
+    seen.commands = seen.bus.by_id[frame_key(binding.servo_command.message)]
     return seen
 
 
@@ -149,7 +140,7 @@ def judge(
             "" if seen.commands == 0 else "another controller is commanding the servo: stop it before arming this one",
         )
     )
-    load = seen.bits / seen.seconds / bitrate if seen.seconds > 0 else 0.0
+    load = seen.bus.load(bitrate)
     out.append(
         Finding(
             "bus load",
@@ -158,30 +149,8 @@ def judge(
             "" if load <= MAX_LOAD else "too little margin: raise the bitrate or quiet other nodes",
         )
     )
-    if state is None:
-        detail, ok = f"{seen.error_frames} error frames; this interface reports no bus state", seen.error_frames == 0
-    else:
-        ok = seen.error_frames == 0 and state is can.BusState.ACTIVE
-        detail = f"{seen.error_frames} error frames; state {state.name}"
-    out.append(
-        Finding(
-            "adapter state",
-            ok,
-            detail,
-            "" if ok else "error frames or a passive/bus-off adapter: check termination, bitrate and wiring",
-        )
-    )
+    out.append(adapter_state(seen.bus.error_frames, state, bitrate))
     return out
-
-
-def bus_state(bus: can.BusABC) -> can.BusState | None:
-    """The adapter's error state, where its python-can interface reports one."""
-    try:
-        state = bus.state
-    except NotImplementedError:
-        return None
-    # BusABC's default answers ACTIVE without asking anything: that is not a report.
-    return state if type(bus).state is not can.BusABC.state else None
 
 
 def probe_bus(

@@ -1,5 +1,7 @@
 # A real rig's bus, through any python-can interface. Copy it, set what your adapter needs,
-# then `hilrig probe --bus real-rig.yaml` (listen-only) before anything is armed.
+# then `hilrig doctor --bus real-rig.yaml` (the adapter, its driver and state, the frames
+# it sees) and `hilrig probe --bus real-rig.yaml` (the rig's own frames), both listen-only,
+# before anything is armed.
 #
 # interface / channel: python-can's names. SocketCAN `socketcan` + `can0`; PEAK `pcan` +
 #   `PCAN_USBBUS1`; Kvaser `kvaser` + `0`; slcan `slcan` + `/dev/ttyACM0`; IXXAT `ixxat` + `0`.
