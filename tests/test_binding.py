@@ -15,7 +15,7 @@ from hilrig.bus import free_udp_port, loopback_bus, open_bus
 from hilrig.errors import ConfigError, ProtocolError
 from hilrig.nodes.port import Port
 from hilrig.protocol import Codec, E2EStatus
-from hilrig.protocol.binding import BINDING_DIR, FreshValues, hilrig_binding, load_binding
+from hilrig.protocol.binding import BINDING_DIR, FreshValues, describe, hilrig_binding, load_binding
 from hilrig.protocol.steps import RunStart, StreamSteps
 
 RIG = BINDING_DIR / "rig_example.yaml"
@@ -112,6 +112,13 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
         ({"signals.yaw_angle.scale": 0}, "scale must be a finite number other than 0"),
         ({"signals.pitch": {"message": "YawAngleMsg", "signal": "AngleRad"}}, "signals.pitch"),
         ({"dbc": "missing.dbc"}, "dbc: 'missing.dbc' not found"),
+        ({"estop": {"id": 0}}, "estop.id: 0x000 is CANopen's NMT on many rigs"),
+        ({"estop": {"id": 0x900}}, "estop.id: 0x900 does not fit 11 bits: give extended: true"),
+        ({"estop": {"id": 0x100}}, "estop: the emergency stop's 11-bit ID 0x100 is taken by Sensor of hilrig.dbc"),
+        (
+            {"estop": {"id": 0x18EF2010, "extended": True}},
+            "estop: the emergency stop's 29-bit ID 0x18EF2010 is taken by ServoCmd of rig_example.dbc",
+        ),
     ],
 )
 def test_a_bad_binding_names_the_file_the_key_and_the_name_that_is_wrong(tmp_path, changes, message):
@@ -229,3 +236,19 @@ def test_a_stream_with_step_numbers_is_numbered_by_them_and_start_names_the_step
     start.started(RunStart.arg(False, 300, 12))  # run step 0 at platform step 300 (44 mod 256)
     assert stream.next_raw({"Step": 251}, 0, start) == 251  # a numbered stream is never renumbered
     assert start.place(251) == 300
+
+
+def test_the_emergency_stop_goes_where_the_binding_puts_it_and_is_heard_only_there(tmp_path):
+    path = write_binding(tmp_path, estop={"id": 0x005})
+    b = load_binding(path)
+    assert b.estop_key == (0x005, False)
+    assert "EmergencyStop: 11-bit 0x005" in "\n".join(describe(b))
+    node, operator = Codec(binding=b), Codec(binding=b)
+    msg = operator.encode("EmergencyStop", {"Source": 3, "Reason": 0})
+    assert (msg.arbitration_id, msg.is_extended_id) == (0x005, False)
+    assert node.decode(msg).name == "EmergencyStop"
+    # hilrig's default ID is no E-stop on this bus: a frame there is unknown, not obeyed.
+    with pytest.raises(ProtocolError, match="0x10"):
+        node.decode(can.Message(arbitration_id=0x010, data=msg.data, is_extended_id=False))
+    # The shared compiled DBC keeps its own: a codec without the binding still sends it at 0x010.
+    assert Codec(binding=hilrig_binding()).encode("EmergencyStop", {"Source": 3, "Reason": 0}).arbitration_id == 0x010

@@ -19,13 +19,14 @@ import cantools
 import numpy as np
 import pytest
 import yaml
-from helpers import hilrig_argv, run_rig, short_scenario, udp_bus_config
+from helpers import hilrig_argv, run_hilrig, run_rig, short_scenario, udp_bus_config
 from rrd import scalars
+from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
-from hilrig.protocol.binding import BINDING_DIR, load_binding
+from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.steps import RunStart
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 
@@ -212,3 +213,25 @@ def test_a_step_the_log_gives_no_command_reads_the_command_the_servo_held(tmp_pa
     assert first == share["step"][0]
     assert list(share["command"]) == pytest.approx(held, abs=0.006)  # PosMrad: 0.1 mrad = 0.0057 deg
     assert np.all(np.isfinite(share["command"]))
+
+
+def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path, udp_bus, nodes):  # noqa: F811
+    # hilrig's own DBC with the E-stop moved to 0x005 (as on a rig whose DBC has 0x010):
+    # every node hears it there, and `hilrig estop --binding` sends it there.
+    binding = yaml.safe_load((BINDING_DIR / "hilrig.yaml").read_text())
+    binding["dbc"] = str(HILRIG_DBC)
+    binding["estop"] = {"id": 0x005}
+    path = tmp_path / "moved_estop.yaml"
+    path.write_text(yaml.safe_dump(binding))
+    rig = {
+        "controller": nodes("controller", "--binding", str(path)),
+        "plant": nodes("plant", "--mode", "realtime", "--binding", str(path)),
+    }
+    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", str(path))
+    wait_for_frame(udp_bus, "ServoCommand")
+    r = run_hilrig("estop", "--bus", str(udp_bus), "--binding", str(path), timeout=30)
+    assert r.returncode == 0 and "emergency stop sent" in r.stdout and "(ID 0x005)" in r.stdout, r.stdout + r.stderr
+    for name, p in rig.items():
+        assert p.wait(timeout=30) == 4, name
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]

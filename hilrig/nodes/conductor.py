@@ -75,20 +75,19 @@ LOCKSTEP_BATCH_S = 0.002
 #: reference goes out up to a period after the sensor frame it follows; three steps ahead
 #: it still lands a period before the controller needs it.
 REALTIME_LEAD = 3
-#: What the conductor reads, by mode: the fewer frames it decodes, the less CPU it takes
-#: from the loop (on udp_multicast every process receives every frame).
+#: What the conductor reads, by mode, besides the E-stop and the binding's frames: the fewer
+#: frames it decodes, the less CPU it takes from the loop (on udp_multicast every process
+#: receives every frame).
 LISTENS = {
     "lockstep": (
         MessageId.ServoFeedback,
         MessageId.ControllerTelemetry2,
         MessageId.PlantHeartbeat,
         MessageId.ControllerHeartbeat,
-        MessageId.EmergencyStop,
     ),
     "realtime": (  # and the binding's sensor stream and command
         MessageId.DryRunCommand,
         MessageId.ControllerHeartbeat,
-        MessageId.EmergencyStop,
     ),
 }
 #: What answers a sensor frame besides the binding's command: in a dry run, the command it would have been.
@@ -141,7 +140,12 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.bus_angle = np.full(self.n, np.nan)
         self._angle_now = math.nan
         self.dry_run_seen = False  # a controller answered with DryRunCommand: it commanded nothing
-        listens: list[int | FrameKey] = [*LISTENS[mode], frame_key(b.stream), frame_key(self.angle.message)]
+        listens: list[int | FrameKey] = [
+            *LISTENS[mode],
+            b.estop_key,
+            frame_key(b.stream),
+            frame_key(self.angle.message),
+        ]
         if self.realtime:
             listens.append(frame_key(b.servo_command.message))
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)

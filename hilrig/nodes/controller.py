@@ -64,14 +64,13 @@ from hilrig.safety import Arming, SilenceWatch
 from hilrig.scenario import Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
-#: What it listens to besides the binding's sensor messages.
+#: What it listens to besides the binding's sensor messages and the E-stop (where the binding puts it).
 LISTENS = (
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
     MessageId.Reference,
     MessageId.RunControl,
     MessageId.OperatorControl,
-    MessageId.EmergencyStop,
 )
 
 
@@ -153,7 +152,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         # A large receive buffer: on udp_loopback every frame reaches every socket, and a
         # babbling node (2000 frames/s) overflowed the default one while this process was
         # descheduled; a sensor frame was lost and a lockstep run stalled (2 runs in 4).
-        listens: list[int | FrameKey] = [*LISTENS, *(frame_key(b.messages[m]) for m in self.fresh.messages)]
+        listens: list[int | FrameKey] = [
+            *LISTENS,
+            b.estop_key,
+            *(frame_key(b.messages[m]) for m in self.fresh.messages),
+        ]
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)

@@ -51,12 +51,11 @@ from hilrig.protocol.vocabulary import MessageId, RunControlCommand, ServoFeedba
 from hilrig.safety import CommandWatchdog, DeadlineAction, DeadlinePolicy
 from hilrig.scenario import Scenario
 
-#: What the emulator listens to besides the binding's command; the rest is dropped in the kernel on SocketCAN.
+#: What the emulator hears besides the binding's command and E-stop; the rest is dropped in the kernel on SocketCAN.
 LISTENS = (
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
     MessageId.RunControl,
-    MessageId.EmergencyStop,
 )
 #: Real time: a command this many steps late still lands on the servo (older ones are dropped).
 LATE_STEPS = 3
@@ -216,7 +215,9 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self.latency, self.period, self.jitter = Stats(), Stats(), Stats()
         self.trace = ShareWriter(out / SHARE_FILES[PlantRow], PlantRow)
         # Large, as the controller's (see there): a babbling node must not cost it a command.
-        self.port = Port(bus_cfg, self.codec, [*LISTENS, frame_key(b.servo_command.message)], large_buffer=True)
+        self.port = Port(
+            bus_cfg, self.codec, [*LISTENS, b.estop_key, frame_key(b.servo_command.message)], large_buffer=True
+        )
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "PlantHeartbeat", scenario.timing.heartbeat_s)
         self.clock_offset = clock_offset()

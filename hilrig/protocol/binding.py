@@ -29,6 +29,7 @@ from pydantic import Field, field_validator
 from firmware_model.config import StrictModel, load_yaml, validate
 from hilrig.errors import ConfigError
 from hilrig.paths import CONFIG_DIR, resolve_config
+from hilrig.protocol.vocabulary import MessageId
 
 BINDING_DIR = CONFIG_DIR / "bindings"
 HILRIG_DBC = Path(__file__).with_name("hilrig.dbc")
@@ -89,11 +90,21 @@ class Roles(StrictModel):
     servo_feedback: SignalRule | None = None
 
 
+class EstopRule(StrictModel):
+    """Where hilrig's EmergencyStop frame goes on this rig's bus (its layout stays hilrig's DBC's)."""
+
+    id: int = Field(ge=0, le=0x1FFFFFFF, description="its arbitration ID: a low one wins arbitration")
+    extended: bool = Field(default=False, description="a 29-bit ID")
+
+
 class BindingFile(StrictModel):
     dbc: str = Field(description="the DBC, relative to this file")
     trigger: str = Field(description=f"the message whose arrival runs a control step, or {TIMER!r}")
     messages: dict[str, MessageRule]
     signals: Roles
+    estop: EstopRule | None = Field(
+        default=None, description=f"default: hilrig's own, 0x{int(MessageId.EmergencyStop):03X} (11-bit)"
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,6 +159,8 @@ class Binding:
     servo_command: BoundSignal
     servo_feedback: BoundSignal | None
     trigger: BoundMessage | None  # None: the controller's timer
+    #: (ID, 29-bit) of the EmergencyStop frame on this bus: every node sends and hears it there.
+    estop_key: tuple[int, bool] = (int(MessageId.EmergencyStop), False)
 
     @property
     def foreign(self) -> bool:
@@ -257,7 +270,39 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         raise ConfigError(
             f"{where}: trigger: {data.trigger!r} is not a sensor message; give one of: {', '.join(options)}"
         )
-    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger)
+    estop = _estop_key(where, data.estop, db, dbc_path)
+    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger, estop)
+
+
+def _estop_key(where: str, rule: EstopRule | None, db: Database, dbc_path: Path) -> tuple[int, bool]:
+    """The E-stop's (ID, 29-bit), clear of every message of the bound DBC and of hilrig's own."""
+    own = (int(MessageId.EmergencyStop), False)
+    if rule is None:
+        key = own
+    else:
+        key = (rule.id, rule.extended)
+        if not rule.extended and rule.id > 0x7FF:
+            raise ConfigError(
+                f"{where}: estop.id: 0x{rule.id:X} does not fit 11 bits: give extended: true, or an ID up to 0x7FF"
+            )
+        if key == (0, False):
+            raise ConfigError(
+                f"{where}: estop.id: 0x000 is CANopen's NMT on many rigs (it may stop or reset every node), and a"
+                " DBC seldom lists it: give another high-priority ID"
+            )
+    # Every ID on this bus but the EmergencyStop's own: hilrig's messages, then the bound DBC's.
+    hilrig = f"EmergencyStop of {HILRIG_DBC.name}"
+    taken = {(int(i), False): f"{i.name} of {HILRIG_DBC.name}" for i in MessageId}
+    taken.update({(m.frame_id, bool(m.is_extended_frame)): f"{m.name} of {dbc_path.name}" for m in db.messages})
+    if taken.get(own) == hilrig:
+        del taken[own]
+    if key in taken:
+        width = "29-bit" if key[1] else "11-bit"
+        raise ConfigError(
+            f"{where}: estop: the emergency stop's {width} ID 0x{key[0]:X} is taken by {taken[key]}:"
+            " give a free one under estop: {id: ...}"
+        )
+    return key
 
 
 def _compile_message(where: str, name: str, rule: MessageRule, m: Message) -> BoundMessage:
@@ -336,6 +381,8 @@ def describe(b: Binding) -> list[str]:
     for m in b.messages.values():
         width = "29-bit" if m.extended else "11-bit"
         lines.append(f"  {m.name}: {width} 0x{m.frame_id:X}, every {m.period_s * 1000:g} ms, {m.protection.value}")
+    i, ext = b.estop_key
+    lines.append(f"  EmergencyStop: {'29-bit' if ext else '11-bit'} 0x{i:03X}, hilrig's layout, sent by any node")
     for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback):
         if s is not None:
             conv = f" x {s.scale:g}" + (f" + {s.offset:g}" if s.offset else "")

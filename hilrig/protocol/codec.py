@@ -7,6 +7,7 @@ little more than call cantools.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -111,7 +112,18 @@ class Codec:
         self._by_id[key] = spec
 
     def _bind(self, binding: Binding, own: Path) -> None:
-        """Join the bound DBC's messages (unless it is this codec's own) with the binding's protection."""
+        """Join the bound DBC's messages (unless it is this codec's own) with the binding's protection.
+
+        The EmergencyStop moves to the binding's ID (checked free when the binding loaded);
+        its layout stays this DBC's.
+        """
+        estop = self._by_name.get("EmergencyStop")
+        if estop is not None and (estop.message.frame_id, bool(estop.message.is_extended_frame)) != binding.estop_key:
+            del self._by_id[(estop.message.frame_id, bool(estop.message.is_extended_frame))]
+            moved = copy.copy(estop.message)  # the shared database keeps its own
+            moved.frame_id, moved.is_extended_frame = binding.estop_key
+            estop.message = moved
+            self._by_id[binding.estop_key] = estop
         if binding.dbc_path.resolve() != own.resolve():
             for m in binding.db.messages:
                 self._add(m, _Spec(m, False, None, _ranges(m)), binding.dbc_path.name)
