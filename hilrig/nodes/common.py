@@ -56,9 +56,19 @@ def install_signal_handlers() -> None:
     signal.signal(signal.SIGINT, handler)
 
 
-#: Signals with which `hilrig run` tells the conductor that a node's process died: it sees
-#: the exit at once, where the conductor would need its silence timeout to be sure.
-PEER_DIED_SIGNALS = {"plant": signal.SIGUSR1, "controller": signal.SIGUSR2}
+def peer_died_signals() -> dict[str, signal.Signals]:
+    """Signals with which `hilrig run` tells the conductor that a node's process died.
+
+    It sees the exit at once, where the conductor would need its silence timeout to be
+    sure. Windows has no SIGUSR1/2: there the silence timeout alone tells.
+    """
+    names = {"plant": "SIGUSR1", "controller": "SIGUSR2"}
+    return {node: getattr(signal, sig) for node, sig in names.items() if hasattr(signal, sig)}
+
+
+PEER_DIED_SIGNALS = peer_died_signals()
+#: Said in a node's report where this OS has none of Linux's scheduling controls.
+NOT_LINUX = "CPU pinning and nice are Linux's: skipped on this OS"
 
 
 def announce_ready(name: str) -> None:
@@ -152,7 +162,9 @@ def realtime_setup(cpu: int | None = None) -> str:
     gc.freeze()
     gc.disable()
     got = "SCHED_OTHER, gc off"
-    if cpu is not None and hasattr(os, "sched_setaffinity"):
+    if cpu is not None and not hasattr(os, "sched_setaffinity"):
+        return f"{got}; {NOT_LINUX}"  # macOS and Windows: the loop runs where the OS puts it
+    if cpu is not None:
         cpus = sorted(os.sched_getaffinity(0))
         if len(cpus) >= 2:
             os.sched_setaffinity(0, {cpus[cpu % len(cpus)]})
@@ -166,5 +178,6 @@ def background_setup() -> None:
     Threads created afterwards (Rerun's) inherit it. Their large receive buffers absorb
     the bursts they then fall behind by.
     """
-    with contextlib.suppress(OSError):
-        os.nice(10)
+    if hasattr(os, "nice"):  # not on Windows, where the listeners simply run at normal priority
+        with contextlib.suppress(OSError):
+            os.nice(10)
