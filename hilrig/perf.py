@@ -37,7 +37,7 @@ import can
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bus
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
-from hilrig.protocol.busload import frame_bits
+from hilrig.protocol.busload import frame_bits, run_frames
 
 PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
 
@@ -255,14 +255,13 @@ def step_costs(repeats: int) -> dict[str, float]:
 def bus_loads() -> dict[str, Any]:
     """Worst-case load of the rig's frames at each loop rate on classic CAN, from the DBC.
 
-    The control path is the messages cycling at the sample rate (GenMsgCycleTime 10 ms at
-    100 Hz); heartbeats stay at 10 Hz whatever the rate.
+    The control path is the messages cycling once a step (hilrig.protocol.busload.run_frames);
+    heartbeats stay at 10 Hz whatever the rate.
     """
-    db = Codec().db
-    cyclic = [m for m in db.messages if m.cycle_time == 10]
-    heartbeats = [m for m in db.messages if m.cycle_time == 100]
-    per_cycle = sum(frame_bits(m.length) for m in cyclic)
-    per_s_fixed = sum(frame_bits(m.length) * 10 for m in heartbeats)
+    frames = run_frames(1.0, 0.1)  # per step at 1 Hz: the bits of one cycle; heartbeats at 10 Hz
+    cyclic = [f for f in frames if f.rate_hz == 1.0]
+    per_cycle = sum(frame_bits(f.data_bytes, extended=f.extended) for f in cyclic)
+    per_s_fixed = sum(frame_bits(f.data_bytes, extended=f.extended) * f.rate_hz for f in frames if f not in cyclic)
     rows = [
         {"rate_hz": rate, "bitrate": bitrate, "load": (per_cycle * rate + per_s_fixed) / bitrate}
         for rate, _, _ in RATES

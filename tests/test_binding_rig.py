@@ -97,6 +97,8 @@ def test_the_monitor_shows_the_rigs_frames_where_hilrigs_would_be(rig_run):
     _, out, _ = rig_run
     s = scalars(out / "recording.rrd")
     assert len(s["/tracking/yaw_angle"]) >= CYCLES and len(s["/actuator/command"]) >= CYCLES
+    # One servo, one series: the rig's ServoFb (every 20 ms), not hilrig's ServoFeedback beside it too.
+    assert 0.4 < len(s["/actuator/feedback"]) / len(s["/tracking/yaw_angle"]) < 0.6
     # Converted to deg: the paper's reference ends at 10 deg.
     assert s["/tracking/yaw_angle"][-1] == pytest.approx(10.0, abs=0.5)
 

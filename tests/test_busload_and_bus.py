@@ -5,7 +5,8 @@ from helpers import PAPER
 
 from hilrig.bus import BusConfig, has_socketcan, open_bus, pick_bus
 from hilrig.errors import BusError
-from hilrig.protocol.busload import bus_load, frame_bits
+from hilrig.protocol.binding import load_binding
+from hilrig.protocol.busload import Periodic, bus_load, frame_bits
 from hilrig.run.supervisor import bus_load_figures
 from hilrig.scenario import load_scenario
 
@@ -20,7 +21,28 @@ def test_paper_scenario_load_at_500_kbit():
     fig = bus_load_figures(load_scenario(PAPER), 500_000)
     # 7 eight-byte frames per 10 ms plus two 2-byte heartbeats at 10 Hz, all worst-case stuffed.
     assert fig["worst_case_load"] == pytest.approx((700 * 135 + 20 * frame_bits(2)) / 500_000)
-    assert bus_load([(8, 1000.0)], 1_000_000) == pytest.approx(0.135)
+    assert fig["frames_per_s"] == pytest.approx(720)
+    assert bus_load([Periodic(8, 1000.0)], 1_000_000) == pytest.approx(0.135)
+
+
+def test_a_29_bit_frame_carries_20_bits_more_before_stuffing():
+    assert frame_bits(8, worst_case_stuffing=False, extended=True) == 131
+    assert frame_bits(4, extended=True) == 54 + 32 + (54 + 32 - 1) // 4 + 13
+
+
+def test_a_rigs_own_dbc_counts_its_own_frames_in_place_of_hilrigs_sensor_and_command():
+    fig = bus_load_figures(load_scenario(PAPER), 500_000, load_binding("rig_example"))
+    # hilrig's Reference, ServoFeedback, PlantTelemetry and the two controller telemetries
+    # (8 bytes, 11-bit) each step; the rig's YawAngleMsg (4 bytes), YawRateMsg (2) and
+    # ServoCmd (3) each step and its ServoFb (2) every 20 ms, all 29-bit; two heartbeats.
+    bits = (
+        500 * frame_bits(8)
+        + 100 * (frame_bits(4, extended=True) + frame_bits(2, extended=True) + frame_bits(3, extended=True))
+        + 50 * frame_bits(2, extended=True)
+        + 20 * frame_bits(2)
+    )
+    assert fig["worst_case_load"] == pytest.approx(bits / 500_000)
+    assert fig["frames_per_s"] == pytest.approx(500 + 300 + 50 + 20)
 
 
 def test_pick_bus_names_its_reason():

@@ -14,8 +14,12 @@ from pathlib import Path
 import pytest
 from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
+from hilrig.bus import load_bus_config, open_bus
+from hilrig.nodes.port import Port
 from hilrig.nodes.reports import BusTracking, ConductorReport, ControllerReport, Outcome, PlantReport, Summary
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
+from hilrig.protocol import Codec
+from hilrig.protocol.vocabulary import MessageId
 from hilrig.run.checks import BUS_SENSOR, Check, RunFacts, Verdict, conductor_checks, run_checks
 from hilrig.run.metrics import error_figures
 from hilrig.run.results import FrameTotals, TimingSummary
@@ -130,3 +134,25 @@ def test_the_run_makes_the_conductors_checks_itself_when_the_conductor_left_none
     checks = {c.name: c for c in run_checks(sc, _facts(dead, {}))}
     assert checks["run_completed"].verdict is Verdict.FAIL
     assert checks["tracking"].detail == "no tracking figure: the run produced no trace"
+
+
+def test_a_port_keeps_deferred_frames_unread_in_order_and_counts_them_when_read(tmp_path):
+    # The lockstep conductor's sensor frames: kept while the run goes, decoded after it.
+    cfg = load_bus_config(udp_bus_config(tmp_path))
+    port = Port(cfg, Codec(), [MessageId.Sensor, MessageId.ServoFeedback])
+    port.defer = frozenset({(int(MessageId.Sensor), False)})
+    tx = Codec()
+    try:
+        with open_bus(cfg) as bus:
+            for k in range(5):
+                bus.send(tx.encode("Sensor", {"Status": 0, "Step": k, "YawAngle": 0.5 * k, "YawRate": 0.0}))
+            bus.send(tx.encode("ServoFeedback", {"Status": 0, "Step": 4, "Position": 1.0}))
+            f = port.recv(5.0)
+            assert f is not None and f.name == "ServoFeedback", "the deferred frames were passed over, not returned"
+        assert port.deferred == 5 and port.health.received == 1
+        frames = list(port.decode_deferred())
+        assert [int(f["Step"]) for f in frames] == [0, 1, 2, 3, 4]
+        assert [f["YawAngle"] for f in frames] == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0])
+        assert port.deferred == 0 and port.health.received == 6 and port.health.unhealthy == 0
+    finally:
+        port.shutdown()

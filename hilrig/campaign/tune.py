@@ -162,7 +162,7 @@ def tune(
     # One pool for every trial: a pool's start would cost each trial more than its cases.
     pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 and len(points) > 1 else None
     try:
-        results = _tune_each(t, scenario, points, rows, progress, workers, pool)
+        results = _tune_each(t, scenario, points, rows, progress, pool)
     finally:
         if pool is not None:
             pool.shutdown()
@@ -179,9 +179,9 @@ def _tune_each(
     points: list[dict[str, Any]],
     rows: list[dict[str, Any]],
     progress: Callable[[str, int, float], None] | None,
-    workers: int,
     pool: Executor | None,
 ) -> list[Tuned]:
+    """Each controller tuned in turn; a trial's draws run on *pool*, or in this process without one."""
     import optuna
 
     results = []
@@ -193,7 +193,7 @@ def _tune_each(
                 Job(Case(i, ctl, {**p, **params}), f"{ctl}-{trial.number}-{i}", scenario, t.base_dir)
                 for i, p in enumerate(points)
             ]
-            trial_rows = [{**row, "trial": trial.number} for row in execute(jobs, workers, pool)]
+            trial_rows = [{**row, "trial": trial.number} for row in execute(jobs, 1, pool)]
             rows.extend(trial_rows)
             value = score(trial_rows, t.objective, t.quantile)
             if progress is not None:

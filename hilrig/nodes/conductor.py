@@ -95,6 +95,8 @@ DRY_RUN = "DryRunCommand"
 #: Real time: the run starts this long after ARM, so that the controller's real-time set-up
 #: (a full garbage collection, then CPU pinning) is done before its first deadline.
 ARM_SETTLE_S = 0.1
+#: Lockstep: the sensor frames kept unread at most (100 s at 100 Hz, about 3 MB), then read.
+DEFER_FRAMES = 10_000
 #: Lockstep: after the last step's feedback, how long to wait for the controller's last telemetry.
 END_GRACE_S = 1.0
 
@@ -149,6 +151,11 @@ class ConductorNode(ReportingNode[ConductorReport]):
         if self.realtime:
             listens.append(frame_key(b.servo_command.message))
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
+        if not self.realtime:
+            # Lockstep paces the run by ServoFeedback: the sensor frames are read for the
+            # verdict only, once the run is over, and cost the loop no decoding meanwhile.
+            self.port.defer = frozenset({frame_key(b.stream), frame_key(self.angle.message)})
+        self._sensor_steps = StepClock()
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.steps = StepClock()
         self.s0 = 0  # platform step (unwrapped, in this node's count) of the run's time zero
@@ -192,6 +199,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
     def _judge(self) -> None:
         """The conductor's verdict, from what it saw on the bus (hilrig.run.checks)."""
         r = self.report
+        self._read_deferred()
         heard = np.flatnonzero(np.isfinite(self.bus_angle))
         if heard.size:
             err = self.bus_angle[heard] - np.asarray(self._angle)[heard]
@@ -209,6 +217,13 @@ class ConductorNode(ReportingNode[ConductorReport]):
         return {Verdict.PASS: EXIT_OK, Verdict.INCONCLUSIVE: EXIT_INCONCLUSIVE}.get(
             Verdict(self.report.verdict), EXIT_FAILED
         )
+
+    def _read_deferred(self) -> None:
+        """Lockstep: the sensor frames kept unread, in the order they came (their steps count on from the last)."""
+        for f in self.port.decode_deferred():
+            self._heard_angle(f)
+            if f.name == self.sensor:
+                self._record_angle(self._sensor_steps.advance(self.stream.raw(f.signals, f.lost)))
 
     def _heard_angle(self, f: Frame) -> None:
         if f.name == self.angle.message.name:
@@ -354,10 +369,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     f"lockstep stalled at step {self.report.steps}: no frame for {self.platform.timeout:g} s"
                 )
             name = f.name
-            self._heard_angle(f)
-            if name == self.sensor:
-                self._record_angle(self.steps.near(self.stream.raw(f.signals, f.lost)))
-            elif name == "ServoFeedback":
+            if name == "ServoFeedback":
                 # The step's last frame, and one no fault touches: it paces the reference
                 # (a Sensor frame may be dropped on purpose) and ends the run.
                 k = self.steps.advance(int(f["Step"]))
@@ -370,6 +382,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     self._send_reference(min(k + LOCKSTEP_LEAD, self.n))
                 if self.report.steps == self.n and end_by is None:
                     end_by = t + END_GRACE_S
+                if self.port.deferred >= DEFER_FRAMES:
+                    self._read_deferred()  # a long run's frames are read as it goes, memory bounded
             elif name == "ControllerTelemetry2":
                 telemetry += 1
                 self.report.commands_seen += 1

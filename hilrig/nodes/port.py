@@ -10,7 +10,7 @@ Every node talks through one Port, so three rules live in one place:
 from __future__ import annotations
 
 import time
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 
 import can
 
@@ -34,6 +34,10 @@ class Port:
         #: Messages whose frames are returned even when their E2E check fails (status not
         #: valid): lockstep must step past a cycle whose frame came but cannot be used.
         self.pass_invalid: frozenset[str] = frozenset()
+        #: Frames kept unread until the node asks for them (decode_deferred): what it needs
+        #: only once the run is over costs it no decoding while the loop runs.
+        self.defer: frozenset[FrameKey] = frozenset()
+        self._deferred: list[can.Message] = []
         self.bus: can.BusABC = open_bus(bus_cfg, filters=self.accept)
         if large_buffer:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
@@ -62,16 +66,38 @@ class Port:
             if msg.is_error_frame:
                 self.health.error_frames += 1
                 continue
-            if (msg.arbitration_id, msg.is_extended_id) not in self.accept:
+            key = (msg.arbitration_id, msg.is_extended_id)
+            if key not in self.accept:
                 continue
-            try:
-                f = self.codec.decode(msg)
-            except ProtocolError:
-                self.health.undecodable += 1
+            if key in self.defer:
+                self._deferred.append(msg)
                 continue
-            self.health.count(f.name, f.status, f.lost)
-            if f.status.valid or f.name in self.pass_invalid:
+            f = self._decode(msg)
+            if f is not None and (f.status.valid or f.name in self.pass_invalid):
                 return f
+
+    def _decode(self, msg: can.Message) -> Frame | None:
+        """*msg* decoded and counted; None (counted as undecodable) if it does not fit the DBC."""
+        try:
+            f = self.codec.decode(msg)
+        except ProtocolError:
+            self.health.undecodable += 1
+            return None
+        self.health.count(f.name, f.status, f.lost)
+        return f
+
+    @property
+    def deferred(self) -> int:
+        """How many frames are kept unread."""
+        return len(self._deferred)
+
+    def decode_deferred(self) -> Iterator[Frame]:
+        """The deferred frames whose data may be used, in the order they came, each counted as recv counts it."""
+        frames, self._deferred = self._deferred, []
+        for msg in frames:
+            f = self._decode(msg)
+            if f is not None and f.status.valid:
+                yield f
 
     def recv_batched(self, timeout: float, batch_s: float) -> Frame | None:
         """As recv, but sleeping *batch_s* between looks at the queue instead of blocking on it.

@@ -87,6 +87,10 @@ class ChannelMapper:
         self.binding = binding
         #: A rig's own messages (not hilrig's DBC, whose frames have branches of their own).
         self.bound = {m.name for m in binding.messages.values()} if binding is not None and binding.foreign else set()
+        #: Whether hilrig's ServoFeedback carries the position shown: not where the rig's own feedback
+        #: does (the emulator playing a rig sends both, and one servo is one series).
+        fb = binding.servo_feedback if binding is not None else None
+        self._hilrig_position = fb is None or fb.message.name not in self.bound
         stream = binding.stream if binding is not None else None
         self.stream = StreamSteps(stream.step if stream is not None else "Step")
         self.start = RunStart(self.stream.counted)
@@ -157,7 +161,8 @@ class ChannelMapper:
                 emit(k, "/timing/deadline_misses", self.deadline_misses)
         elif name == "ServoFeedback":
             k = self.clock.near(int(s["Step"]))
-            emit(k, BOUND_PATHS["servo_feedback"], s["Position"])
+            if self._hilrig_position:
+                emit(k, BOUND_PATHS["servo_feedback"], s["Position"])
             emit(k, "/actuator/failsafe", int(s["Status"]) & 1)
         elif name == "PlantTelemetry":
             k = max(self.clock.current, 0)

@@ -1,23 +1,65 @@
 """Classic-CAN bus load for a set of periodic frames, with worst-case bit stuffing.
 
 Frame length follows the Linux kernel's can/length.h field sizes: the 34 + 8n bits from
-SOF to the CRC are stuffed (at worst one bit per four after the first), and the 13 bits
-of CRC delimiter, ACK, EOF and intermission are not. An 8-byte frame is 111 bits
-unstuffed and 135 at worst.
+SOF to the CRC (54 + 8n with a 29-bit ID: SRR, IDE and 18 more ID bits) are stuffed (at
+worst one bit per four after the first), and the 13 bits of CRC delimiter, ACK, EOF and
+intermission are not. An 8-byte frame is 111 bits unstuffed and 135 at worst.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING, NamedTuple
+
+if TYPE_CHECKING:
+    from hilrig.protocol.binding import Binding
+
+#: hilrig's DBC cycles its control-path messages at this GenMsgCycleTime (ms): once a control
+#: step at 100 Hz, so at a scenario's sample time they go once a step, whatever it is.
+CONTROL_CYCLE_MS = 10
 
 
-def frame_bits(data_bytes: int, worst_case_stuffing: bool = True) -> int:
-    stuffed = 34 + 8 * data_bytes
+class Periodic(NamedTuple):
+    """A periodic frame: its data bytes, how often it goes (per second), and whether its ID is 29-bit."""
+
+    data_bytes: int
+    rate_hz: float
+    extended: bool = False
+
+
+def frame_bits(data_bytes: int, worst_case_stuffing: bool = True, extended: bool = False) -> int:
+    stuffed = (54 if extended else 34) + 8 * data_bytes
     extra = (stuffed - 1) // 4 if worst_case_stuffing else 0
     return stuffed + extra + 13
 
 
-def bus_load(frames: Iterable[tuple[int, float]], bitrate: int) -> float:
-    """Fraction of *bitrate* used by periodic frames given as (data bytes, frames per second)."""
-    bits = sum(frame_bits(n) * r for n, r in frames)
+def bus_load(frames: Iterable[Periodic], bitrate: int) -> float:
+    """Fraction of *bitrate* used by periodic *frames*."""
+    bits = sum(frame_bits(f.data_bytes, extended=f.extended) * f.rate_hz for f in frames)
     return bits / bitrate
+
+
+def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None = None) -> list[Periodic]:
+    """The periodic frames of a rig run, from the DBCs: what its bus must carry.
+
+    hilrig's own cyclic messages go once a control step (those at CONTROL_CYCLE_MS in its
+    DBC) or once a heartbeat period (the heartbeats). With a rig's own DBC bound, its
+    sensor and command messages take the place of hilrig's Sensor and ServoCommand: the
+    trigger and the command once a step, the others at their own periods.
+    """
+    from hilrig.protocol.binding import hilrig_binding
+
+    own = hilrig_binding()
+    b = binding if binding is not None else own
+    replaced = {"Sensor", "ServoCommand"} if b.foreign else set()
+    frames = [
+        Periodic(m.length, 1.0 / sample_time if m.cycle_time == CONTROL_CYCLE_MS else 1.0 / heartbeat_s)
+        for m in own.db.messages
+        if m.cycle_time and m.name not in replaced
+    ]
+    if b.foreign:
+        per_step = {b.stream.name, b.servo_command.message.name}
+        for bound in b.messages.values():
+            rate = 1.0 / sample_time if bound.name in per_step else 1.0 / bound.period_s
+            frames.append(Periodic(b.db.get_message_by_name(bound.name).length, rate, bound.extended))
+    return frames

@@ -28,8 +28,8 @@ from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
 from hilrig.observe.viewer import ViewerSpec
 from hilrig.protocol import Codec
-from hilrig.protocol.binding import hilrig_binding, load_binding
-from hilrig.protocol.busload import bus_load
+from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
+from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
 from hilrig.run.attribution import attribute, read_stalls
 from hilrig.run.checks import Check, RunFacts, Verdict, run_checks, run_verdict
@@ -47,9 +47,6 @@ CHECK_MARK = {
     Verdict.INCONCLUSIVE: "INCONCLUSIVE",
 }
 
-#: Frames on the bus per control sample (all 8 bytes): Sensor, Reference, ServoCommand,
-#: ServoFeedback, PlantTelemetry, ControllerTelemetry, ControllerTelemetry2.
-FRAMES_PER_SAMPLE = 7
 FRAME_LOG = "frames.log"  # candump -L format: python-can, can-utils and cantools all read it
 LISTENER_BATCH_MS = 20
 #: Exits that are no crash: done, an emergency stop, a Ctrl-C or SIGTERM that reached the node too.
@@ -111,11 +108,10 @@ class ChildProcess:
                 return
 
 
-def bus_load_figures(sc: Scenario, bitrate: int) -> dict[str, Any]:
-    rate = 1.0 / sc.sample_time
-    frames = [(8, FRAMES_PER_SAMPLE * rate), (2, 2.0 / sc.timing.heartbeat_s)]
+def bus_load_figures(sc: Scenario, bitrate: int, binding: Binding | None = None) -> dict[str, Any]:
+    frames = run_frames(sc.sample_time, sc.timing.heartbeat_s, binding)
     load = bus_load(frames, bitrate)
-    return {"bitrate": bitrate, "frames_per_s": sum(r for _, r in frames), "worst_case_load": load}
+    return {"bitrate": bitrate, "frames_per_s": sum(f.rate_hz for f in frames), "worst_case_load": load}
 
 
 class Orchestrator:
@@ -221,7 +217,7 @@ class Orchestrator:
     def run(self) -> int:
         o, sc = self.opts, self.sc
         scen = str(o.scenario)
-        load = bus_load_figures(sc, o.bus.config.bitrate)
+        load = bus_load_figures(sc, o.bus.config.bitrate, self.binding)
         if not o.quiet:
             print(f"hilrig run: bus {o.bus.config.interface} {o.bus.config.channel or ''} ({o.bus.reason})")
             print(
@@ -348,7 +344,10 @@ class Orchestrator:
             dry_run=o.dry_run,
             binding=str(o.binding) if o.binding is not None else "hilrig",
             bus=BusSummary(
-                interface=bus.interface, channel=bus.channel, reason=o.bus.reason, **bus_load_figures(sc, bus.bitrate)
+                interface=bus.interface,
+                channel=bus.channel,
+                reason=o.bus.reason,
+                **bus_load_figures(sc, bus.bitrate, self.binding),
             ),
             provenance=provenance(self.opts.scenario, self.controller_path, bus),
             tracking=tracking,
