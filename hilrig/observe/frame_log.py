@@ -157,8 +157,9 @@ def _held(values: dict[int, float], steps: list[int]) -> np.ndarray:
     until the next. A command whose message carries no step belongs to the sensor frame
     before it in the log, as the platform takes it; on a loaded host a step can have none:
     the controller's timer ran the step before its late sensor frame came, and that frame
-    went unanswered (a reproduction under load: the frame 8 ms late, the timer's command 2 ms before it), or a
-    command held up past the next sensor frame. The step ran on the command before.
+    went unanswered (a reproduction under load: the frame 8 ms late, the timer's command
+    2 ms before it), or a command was held up past the next sensor frame. The step ran on
+    the command before.
     """
     out = np.full(len(steps), NAN)
     last = NAN
