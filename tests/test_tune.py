@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from helpers import run_hilrig
 
 from firmware_model import ConfigError
 from hilrig.campaign.tune import load_tuning, tune
@@ -89,3 +90,15 @@ def test_a_robust_tuning_scores_a_quantile_over_the_campaigns_draws_and_writes_t
     ctl = build_controller(tuned)
     assert ctl.config.estimator_gain == pytest.approx(r.best_params["estimator_gain"])
     assert ctl.config.observer_gain == pytest.approx(r.best_params["observer_gain"])
+
+
+def test_the_cli_tunes_only_the_controllers_named_and_names_an_unknown_one(tmp_path):
+    _tuning(tmp_path)
+    spec, out = tmp_path / "tune.yaml", tmp_path / "out"
+    r = run_hilrig("tune", str(spec), "--controller", "baseline_mfac", "--trials", "2", "--out", str(out), timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert [t["controller"] for t in json.loads((out / "tune.json").read_text())] == ["baseline_mfac"]
+    assert (out / "baseline_mfac.yaml").exists() and not (out / "enhanced_mfac.yaml").exists()
+    r = run_hilrig("tune", str(spec), "--controller", "pid", "--out", str(out))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--controller pid: not a controller of" in r.stderr and "it tunes baseline_mfac, enhanced_mfac" in r.stderr

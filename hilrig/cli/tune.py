@@ -13,6 +13,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=int, help="trials per controller (default: the YAML's)")
     p.add_argument("--out", help="directory (default: runs/tune-<name>)")
     p.add_argument("--workers", type=int, default=1, help="processes for a robust trial's draws (default 1)")
+    p.add_argument(
+        "--controller",
+        action="append",
+        help="tune only this one of the YAML's controllers (repeatable); each keeps the same budget and objective",
+    )
+    p.add_argument("--campaign", help="judge each trial over this campaign's draws instead of the YAML's (robust)")
     p.set_defaults(func=run)
 
 
@@ -27,6 +33,18 @@ def run(args: argparse.Namespace) -> int:
         t = t.model_copy(update={"trials": args.trials})
     if args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: give 1 or more")
+    if args.controller:
+        unknown = [c for c in args.controller if c not in t.controllers]
+        if unknown:
+            raise ConfigError(
+                f"--controller {unknown[0]}: not a controller of {args.tuning}; it tunes {', '.join(t.controllers)}"
+            )
+        t = t.model_copy(update={"controllers": {c: t.controllers[c] for c in args.controller}})
+    if args.campaign is not None:
+        campaign = Path(args.campaign).resolve()
+        if not campaign.is_file():
+            raise ConfigError(f"--campaign {args.campaign}: no such file")
+        t = t.model_copy(update={"campaign": str(campaign)})
     out = Path(args.out or Path("runs") / f"tune-{t.name}")
 
     def progress(ctl: str, n: int, value: float) -> None:
