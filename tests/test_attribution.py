@@ -81,3 +81,21 @@ def test_a_frame_that_waits_while_the_controller_finishes_its_last_step_is_the_c
     # That wait is the controller's own (backlog), not a stall of the host.
     backlog = [SlowStep(step=1, t_rx=10.008, compute_s=0.0002, backlog_s=0.008, queued_s=0.0, cpu_s=0.0002)]
     assert attribute([miss(1, 10.0)], backlog, [], DEADLINE).causes == [Cause.CONTROLLER]
+
+
+def test_a_frame_held_up_by_a_previous_step_the_host_preempted_is_the_hosts():
+    # Seen in a 60 s series here: a frame waited 8.2 ms behind the step before, which took
+    # 8.4 ms of wall time for 0.2 ms of CPU; this step computed in 0.2 ms.
+    held = [SlowStep(step=1, t_rx=10.008, compute_s=0.0002, backlog_s=0.0082, cpu_s=0.0002, backlog_host_s=0.0080)]
+    assert attribute([miss(1, 10.0)], held, [], DEADLINE).causes == [Cause.HOST_STALL]
+
+
+def test_the_cpu_a_send_takes_is_the_transports_not_the_laws():
+    # 5.3 ms of CPU in a 6.8 ms step, 5 ms of it in sending the command: the law took 0.3 ms.
+    sending = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0068, cpu_s=0.0053, write_cpu_s=0.005)]
+    assert attribute([miss(1, 10.0)], sending, [], DEADLINE).causes == [Cause.HOST_STALL]  # 1.5 ms preempted too
+    sent_only = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005)]
+    assert attribute([miss(1, 10.0)], sent_only, [], DEADLINE).causes == [Cause.TRANSPORT]
+    # The same step with the 5 ms in the law: the controller's.
+    law = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.0001)]
+    assert attribute([miss(1, 10.0)], law, [], DEADLINE).causes == [Cause.CONTROLLER]

@@ -148,6 +148,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
         #: When its last step's work ran: from reading its frame to its telemetry sent.
         self._busy = (0.0, 0.0)
+        #: Of that, the time the host did not run it (its wall time over its CPU time).
+        self._busy_preempted = 0.0
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
         # A large receive buffer: on udp_loopback every frame reaches every socket, and a
         # babbling node (2000 frames/s) overflowed the default one while this process was
@@ -288,8 +290,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 busy_from, busy_until = self._busy
                 backlog = max(min(busy_until, t_read) - max(busy_from, arrived), 0.0)
                 queued = max(t_read - arrived - backlog, 0.0)
+                # Of the backlog, what the host took from that previous step is the host's.
+                backlog_host = min(backlog, self._busy_preempted)
                 # The freshest valid values, each within its age (bound by the binding), or none.
-                self.sample(raw, self.fresh.sample(arrived).usable, queued, backlog)
+                self.sample(raw, self.fresh.sample(arrived).usable, queued, backlog, backlog_host)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -399,7 +403,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.sensors += 1
         self.sample(step, None)
 
-    def sample(self, step: int, sample: tuple[float, float] | None, queued: float = 0.0, backlog: float = 0.0) -> None:
+    def sample(
+        self,
+        step: int,
+        sample: tuple[float, float] | None,
+        queued: float = 0.0,
+        backlog: float = 0.0,
+        backlog_host: float = 0.0,
+    ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
         *queued*, *backlog*: how long the frame waited in the socket before this process
@@ -410,7 +421,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.interval.add(t_rx - self.plant.last)
         self.plant.heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog)
+        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog, backlog_host=backlog_host)
 
     def step(
         self,
@@ -419,6 +430,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         received: float,
         queued: float = 0.0,
         backlog: float = 0.0,
+        backlog_host: float = 0.0,
     ) -> None:
         """read → update → write for one sample period."""
         t_rx = received
@@ -445,18 +457,29 @@ class ControllerNode(ReportingNode[ControllerReport]):
             while now() < spin_end:
                 pass
         u = self._update(j, sample, ref, t_rx)
+        cpu_law = time.thread_time()
         self._write(step, j, u)
         self.report.commands += 1
         compute = now() - t_rx
-        cpu = time.thread_time() - cpu0
+        cpu_end = time.thread_time()
+        cpu = min(cpu_end - cpu0, compute)
         self.compute.add(compute)
         if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
             slow = SlowStep(
-                step=step, t_rx=t_rx, compute_s=compute, queued_s=queued, backlog_s=backlog, cpu_s=min(cpu, compute)
+                step=step,
+                t_rx=t_rx,
+                compute_s=compute,
+                queued_s=queued,
+                backlog_s=backlog,
+                cpu_s=cpu,
+                write_cpu_s=min(cpu_end - cpu_law, cpu),
+                backlog_host_s=backlog_host,
             )
             self.report.slow_steps.append(slow)
         self._telemetry(step, j, compute)
-        self._busy = (t_rx, now())
+        end = now()
+        self._busy = (t_rx, end)
+        self._busy_preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
 
     def _update(self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float) -> float:
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""

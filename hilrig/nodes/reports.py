@@ -148,6 +148,11 @@ class SlowStep(BaseModel):
     #: The CPU time the step itself used (time.thread_time): compute_s less what the host
     #: took while it preempted the step. None in reports written before it was measured.
     cpu_s: float | None = None
+    #: Of cpu_s, what sending the command took (encoding and the send's syscall, where a
+    #: udp bus's kernel delivers the frame to every socket): the transport's, not the law's.
+    write_cpu_s: float | None = None
+    #: Of backlog_s, what the host took from the previous step by preempting it.
+    backlog_host_s: float = 0.0
 
 
 class GuardChange(BaseModel):

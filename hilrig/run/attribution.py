@@ -7,8 +7,9 @@ signals, in this order. The misses judged are the conductor's, timed on the bus
 woke, which counts as a stall too.
 
 1. **controller**, when its own compute for that step (measured from reading the Sensor
-   frame to sending the command) exceeds what a stall of the host explains by half the
-   deadline or more: a slow controller cannot hide behind a stall;
+   frame to sending the command, less the CPU the send took, and with the wait behind its
+   previous step less what the host took from that one) exceeds what a stall of the host
+   explains by half the deadline or more: a slow controller cannot hide behind a stall;
 2. **host stall**, when the platform's own loop woke late for that step, or the sentinel
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
@@ -16,7 +17,9 @@ woke, which counts as a stall too.
    host preempted the step mid-compute (its wall time over its own CPU time): the
    sentinel, on the other vCPU, cannot see a stall of one process;
 3. **controller** again when it was slow at all, else **transport**: the frames were
-   late on the bus itself, or in the platform's or the conductor's queue.
+   late on the bus itself, or in the platform's or the conductor's queue, or the send
+   itself took the time (on a udp bus the sender's kernel delivers the frame to every
+   socket).
 
 Only controller and transport misses count against the limits. A run whose only trouble
 was host stalls is *inconclusive*: it could not judge those cycles.
@@ -85,8 +88,11 @@ def attribute(
         # The controller's slow step with this 8-bit step number, whose frame arrived close to
         # this one's send (its read, less the time it sat queued: a long stall reads late).
         mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < deadline_s + 0.05]
-        # Its own cost: the step's compute, and the backlog of the step before still running.
-        compute = max([s.compute_s + s.backlog_s for s in mine], default=0.0)
+        # Its own cost: the step's compute less the send's CPU (the transport's), and the
+        # backlog of the step before still running less what the host took from that step.
+        compute = max(
+            [s.compute_s - (s.write_cpu_s or 0.0) + s.backlog_s - s.backlog_host_s for s in mine], default=0.0
+        )
         # The host stalled for this step: a node's own loop woke late, the sentinel slept
         # through the window, or the controller's process let the frame sit in its queue.
         host_late = max(
@@ -94,6 +100,7 @@ def attribute(
             + [s.late for s in stalls if s.t < end and s.t + s.late > start]
             + [s.queued_s for s in mine]
             + [s.compute_s - s.cpu_s for s in mine if s.cpu_s is not None]  # preempted mid-step
+            + [s.backlog_host_s for s in mine]  # the step before, preempted, held this frame up
         )
         if compute and compute - host_late >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
