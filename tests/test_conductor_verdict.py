@@ -9,6 +9,7 @@ adds the host's.
 from __future__ import annotations
 
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -156,3 +157,17 @@ def test_a_port_keeps_deferred_frames_unread_in_order_and_counts_them_when_read(
         assert port.deferred == 0 and port.health.received == 6 and port.health.unhealthy == 0
     finally:
         port.shutdown()
+
+
+def test_a_failsafe_latched_during_a_held_stall_makes_tracking_inconclusive_not_failed(finished):
+    # A 60 s series run here: one 38 ms stall of the live controller, held by the conductor;
+    # the platform's watchdog latched its failsafe, and the error after 10 s read 13.97 deg.
+    sc = load_scenario("paper_fig4")
+    truth = {"error_source": "truth", "rmse_after_10s_deg": 13.97}
+    latched = PlantReport(outcome=Outcome.COMPLETED, watchdog_latches=1)
+    stalled = replace(_facts(finished.model_copy(update={"controller_silences": 1}), truth), plant=latched)
+    tracking = {c.name: c for c in run_checks(sc, stalled)}["tracking"]
+    assert tracking.verdict is Verdict.INCONCLUSIVE and "held as host stalls" in tracking.detail
+    # The same error with no held silence is the controller's: it fails.
+    plain = replace(_facts(finished, truth), plant=latched)
+    assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL

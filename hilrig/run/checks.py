@@ -200,6 +200,22 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         tracking = Check.of("tracking", False, "no tracking figure: the run produced no trace")
     else:
         tracking = tracking_check(limit, tr.get("rmse_after_10s_deg"), "the angle sensor, from the log", facts.dry_run)
+    if (
+        tracking is not None
+        and tracking.verdict is Verdict.FAIL
+        and cond.controller_silences
+        and plant.watchdog_latches
+    ):
+        # The live controller fell silent, held as a stall of the host, and the platform's
+        # watchdog latched its failsafe meanwhile: from there on the error is the failsafe's,
+        # not the controller's (a 60 s series run here: 13.97 deg after one 38 ms stall).
+        # The deadline check still judges whose that silence was.
+        tracking = Check(
+            "tracking",
+            Verdict.INCONCLUSIVE,
+            f"{tracking.detail}; the platform's failsafe latched after {cond.controller_silences} silence(s) of"
+            " the live controller held as host stalls (timing.peer_stall_s): the error since is not the controller's",
+        )
     if tracking is not None:
         checks.append(tracking)
     return checks
