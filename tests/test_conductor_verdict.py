@@ -12,12 +12,14 @@ import subprocess
 from dataclasses import replace
 from pathlib import Path
 
+import can
 import pytest
 from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
 from hilrig.bus import load_bus_config, open_bus
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import BusTracking, ConductorReport, ControllerReport, Outcome, PlantReport, Summary
+from hilrig.observe.frame_log import audit_frame_log
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import MessageId
@@ -171,3 +173,20 @@ def test_a_failsafe_latched_during_a_held_stall_makes_tracking_inconclusive_not_
     # The same error with no held silence is the controller's: it fails.
     plain = replace(_facts(finished, truth), plant=latched)
     assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL
+
+
+def test_the_frame_log_check_names_the_message_whose_counter_broke(tmp_path):
+    # A log with one Sensor frame twice (a repeated counter): the audit says which message.
+    codec = Codec()
+    frames = [codec.encode("Sensor", {"Status": 0, "Step": k, "YawAngle": 0.0, "YawRate": 0.0}) for k in range(4)]
+    frames.insert(2, frames[1])
+    log = tmp_path / "frames.log"
+    with can.Logger(str(log)) as writer:
+        for i, f in enumerate(frames):
+            f.timestamp, f.channel = 1.0 + i, "vcan0"
+            writer.on_message_received(f)
+    audit = audit_frame_log(log)
+    assert (audit.logged, audit.log_gaps, audit.anomalies) == (5, 1, {"Sensor:REPEATED": 1})
+    facts = replace(_facts(ConductorReport(), {}), frames=FrameTotals.of({}, audit))
+    check = {c.name: c for c in run_checks(load_scenario("paper_fig4"), facts)}["frame_log"]
+    assert check.verdict is Verdict.FAIL and "the frame log has Sensor:REPEATED x1" in check.detail

@@ -86,7 +86,7 @@ def test_a_killed_plant_or_controller_ends_the_run_within_a_second_and_the_log_i
         assert sensors >= m["controller_node"]["frames"]["by_name"]["Sensor"]
     else:
         assert commands >= m["plant"]["frames"]["by_name"]["ServoCommand"]
-    assert audit_frame_log(log)["log_errors"] == 0
+    assert audit_frame_log(log).log_errors == 0
 
 
 def test_a_killed_logger_is_restarted_and_its_log_is_whole_up_to_the_kill(tmp_path, udp_bus):

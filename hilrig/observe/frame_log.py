@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
@@ -52,22 +53,35 @@ def read_frame_log(path: str | Path) -> Iterator[can.Message]:
         )
 
 
-def audit_frame_log(path: Path, binding: Binding | None = None) -> dict[str, int]:
+@dataclass(frozen=True)
+class LogAudit:
+    """A frame log decoded as a third party would: its frames, its counter breaks and what they were."""
+
+    logged: int = 0
+    log_gaps: int = 0
+    log_errors: int = 0
+    #: "Message:STATUS" -> count, for each frame whose counter or CRC did not follow: names the message.
+    anomalies: dict[str, int] = field(default_factory=dict)
+
+
+def audit_frame_log(path: Path, binding: Binding | None = None) -> LogAudit:
     """Decode a frame log with the DBC (and a binding's) and check every counter, as a third party would."""
-    out = {"logged": 0, "log_gaps": 0, "log_errors": 0}
     if not path.exists():
-        return out
+        return LogAudit()
     dec = FrameDecoder(binding)
+    errors = 0
     try:
         for msg in read_frame_log(path):
             dec.decode(msg)
     except FrameLogError:
-        out["log_errors"] += 1
+        errors += 1
     health = dec.tally
-    out["logged"] = health.received + health.undecodable
-    out["log_gaps"] = health.unhealthy
-    out["log_errors"] += health.undecodable
-    return out
+    return LogAudit(
+        logged=health.received + health.undecodable,
+        log_gaps=health.unhealthy,
+        log_errors=errors + health.undecodable,
+        anomalies=dict(health.anomalies),
+    )
 
 
 def plant_share_from_log(

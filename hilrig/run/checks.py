@@ -169,7 +169,8 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         Check.of(
             "frame_log",
             frames.logged > 0 and frames.log_gaps == 0 and frames.log_errors == 0,
-            f"{frames.logged} frames logged, {frames.log_gaps} counter gaps, {frames.log_errors} undecodable",
+            f"{frames.logged} frames logged, {frames.log_gaps} counter gaps, {frames.log_errors} undecodable"
+            + "".join(f"; {k} x{v}" for k, v in frames.anomalies.items() if k.startswith("the frame log has")),
         ),
     ]
     if any(f.kind in FRAME_EVIDENCE_KINDS for f in sc.faults):

@@ -13,6 +13,7 @@ from pydantic import BaseModel, Field
 
 from hilrig.faults.spec import Reaction
 from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, PlantReport, Summary
+from hilrig.observe.frame_log import LogAudit
 from hilrig.protocol.health import FrameHealth
 
 
@@ -71,12 +72,15 @@ class FrameTotals(BaseModel):
     anomalies: dict[str, int] = Field(default_factory=dict)
 
     @classmethod
-    def of(cls, nodes: dict[str, FrameHealth], audit: dict[str, int]) -> FrameTotals:
+    def of(cls, nodes: dict[str, FrameHealth], audit: LogAudit) -> FrameTotals:
         # The counts FrameHealth and this model share, by name: one list, the model's own fields.
         keys = [k for k in cls.model_fields if k in FrameHealth.__dataclass_fields__ and k != "anomalies"]
         totals = {k: sum(int(getattr(h, k)) for h in nodes.values()) for k in keys}
         anomalies = {f"{node} saw {key}": n for node, h in nodes.items() for key, n in h.anomalies.items()}
-        return cls(**totals, **audit, anomalies=anomalies)
+        anomalies.update({f"the frame log has {key}": n for key, n in audit.anomalies.items()})
+        return cls(
+            **totals, logged=audit.logged, log_gaps=audit.log_gaps, log_errors=audit.log_errors, anomalies=anomalies
+        )
 
 
 class FaultRecord(BaseModel):
