@@ -166,3 +166,27 @@ def test_a_guard_change_the_fault_cannot_cause_is_not_credited_to_it():
     drop = load_scenario("faults/sensor_drop_burst", {"faults.0.start": 3.96})
     (rec,) = fault_records(drop, ConductorReport(), PlantReport(), ctl, None)
     assert rec.detected and rec.detected_by == "controller" and rec.coincident_guard_changes == 0
+
+
+def test_a_reorder_sends_each_frame_after_the_next_and_the_receiver_sees_it_come_from_the_past():
+    """Swapped pairs over a 3-step span: the last held frame goes out after the span's end."""
+    fault = {"kind": "reorder", "target": "Sensor", "start": 0.1, "duration": 0.03}
+    sc = load_scenario("paper_fig4", {"faults": [fault]})
+    book = FaultBook(Owner.PLANT, sc.faults)
+    book.schedule_all(sc.sample_time)
+    tx, rx = Codec(), Codec()
+    faults = FrameFaults(book, tx)
+    order, statuses, intact = [], [], []
+    for k in range(8, 15):
+        msg = tx.encode("Sensor", {"Status": 0, "Step": k, "YawAngle": 1.0, "YawRate": 0.0})
+        out = faults.outgoing(k, "Sensor", msg)
+        intact.append(out.intact)
+        for m in out.frames:
+            f = rx.decode(m)
+            order.append(int(f["Step"]))
+            statuses.append(f.status.value)
+    # Steps 10..12 faulted: 10 held, sent after 11; 12 held, sent after 13 (past the span).
+    assert order == [8, 9, 11, 10, 13, 12, 14]
+    assert statuses == ["INITIAL", "OK", "OKSOMELOST", "WRONGSEQUENCE", "OKSOMELOST", "WRONGSEQUENCE", "OKSOMELOST"]
+    # A step whose own frame was held has none on time (in lockstep, a missed cycle).
+    assert intact == [True, True, False, True, False, True, True]

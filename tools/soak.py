@@ -29,6 +29,7 @@ KINDS = [
     {"kind": "drop", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
     {"kind": "corrupt", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
     {"kind": "counter_skip", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
+    {"kind": "reorder", "target": "Sensor", "duration": 0.04, "expect": {"reaction": "hold"}},
     {"kind": "out_of_range", "target": "yaw_rate", "duration": 0.02, "expect": {"reaction": "hold"}},
     {
         "kind": "bias",

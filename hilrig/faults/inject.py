@@ -41,6 +41,7 @@ from hilrig.faults.spec import (
     Noise,
     OutOfRange,
     Owner,
+    Reorder,
     Replay,
     ServoReversed,
     ServoSaturated,
@@ -151,7 +152,7 @@ class FaultBook:
 SIGNALS = {"yaw_angle": "YawAngle", "yaw_rate": "YawRate"}
 SENSOR_KINDS = (Stuck, OutOfRange, Garbage, Bias, Noise)
 SERVO_KINDS = (ServoStuck, ServoSaturated, ServoSlowed, ServoReversed)
-FRAME_KINDS = (Drop, Slow, Corrupt, CounterFreeze, CounterSkip, Replay, Duplicate, WrongDlc)
+FRAME_KINDS = (Drop, Slow, Corrupt, CounterFreeze, CounterSkip, Replay, Duplicate, Reorder, WrongDlc)
 
 
 class SensorFaults:
@@ -237,6 +238,7 @@ class Outgoing:
 class _History:
     frames: deque[can.Message] = field(default_factory=lambda: deque(maxlen=256))
     counter: int | None = None  # the counter a freeze holds
+    held: can.Message | None = None  # the frame a reorder holds back, to go out after the next
 
 
 class DelayFaults:
@@ -273,7 +275,7 @@ class FrameFaults:
         if not faults:
             hist.counter = None
             hist.frames.append(msg)
-            return Outgoing([msg], True)
+            return Outgoing(self._release(hist, [msg]), True)
         frames = [msg]
         intact = True
         for f in faults:
@@ -300,6 +302,11 @@ class FrameFaults:
                 frames = [old[-spec.age]] if hit else frames
             elif isinstance(spec, Duplicate):
                 frames = frames + frames[-1:]
+            elif isinstance(spec, Reorder):
+                if hist.held is None:
+                    hist.held, frames = (frames[-1], frames[:-1]) if frames else (None, frames)
+                else:
+                    frames = self._release(hist, frames)
             elif isinstance(spec, WrongDlc):
                 frames = [
                     can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data[: spec.dlc]), is_extended_id=False)
@@ -307,9 +314,17 @@ class FrameFaults:
                 ]
             if hit:
                 self.book.hit(f.index, k)
-                intact = intact and isinstance(spec, Duplicate)
+                intact = intact and isinstance(spec, Duplicate | Reorder)  # the genuine frame, if sent, is whole
         hist.frames.append(msg)
         return Outgoing(frames, intact and any(m is msg for m in frames))
+
+    @staticmethod
+    def _release(hist: _History, frames: list[can.Message]) -> list[can.Message]:
+        """*frames*, then the frame a reorder held back, if any: the older one goes out last."""
+        if hist.held is None:
+            return frames
+        held, hist.held = hist.held, None
+        return [*frames, held]
 
     def _flip(self, m: can.Message, bits: int, index: int) -> can.Message:
         data = bytearray(m.data)

@@ -132,6 +132,17 @@ class Duplicate(_MessageFault):
     kind: Literal["duplicate"]
 
 
+class Reorder(_MessageFault):
+    """Frames go out in swapped pairs: each is held back and sent after the next one.
+
+    The receiver sees a counter jump (a frame lost, OKSOMELOST) and then a frame from the
+    past (WRONGSEQUENCE), which it must not use: the period of the held frame has no
+    sample. A frame still held when the fault ends goes out after the next one.
+    """
+
+    kind: Literal["reorder"]
+
+
 class WrongDlc(_MessageFault):
     """Frames with the wrong data length: the receiver must count them undecodable."""
 
@@ -271,6 +282,7 @@ FaultSpec = Annotated[
     | CounterSkip
     | Replay
     | Duplicate
+    | Reorder
     | WrongDlc
     | Delay
     | Stuck
@@ -295,6 +307,7 @@ MESSAGE_KINDS = (
     "counter_skip",
     "replay",
     "duplicate",
+    "reorder",
     "wrong_dlc",
     "delay",
 )

@@ -252,6 +252,18 @@ class ControllerNode(ReportingNode[ControllerReport]):
             if code is not None:
                 return code
 
+    def _newer(self, raw: int) -> bool:
+        """Whether platform step *raw* comes after the last sample taken (mod 256)."""
+        return self._last_step is None or 0 < (raw - self._last_step) % STEP_MODULO <= STEP_MODULO // 2
+
+    def _from_the_past(self, f: Frame) -> bool:
+        """Whether a frame the E2E check put out of sequence carries an older step than the last taken.
+
+        Its CRC held, so its step can be read; a stream with no step of its own cannot tell.
+        """
+        step = self.stream.signal
+        return f.status is E2EStatus.WRONGSEQUENCE and step is not None and not self._newer(int(f.signals[step]))
+
     def handle(self, f: Frame) -> int | None:
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
@@ -270,11 +282,15 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 # one after a long loss. Its data, Step included, is not trusted: the step is
                 # the next one, run with no sample. A repeated counter is a copy of a frame
                 # already taken (or one the platform said it broke): nothing to run.
-                if self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
+                if self._from_the_past(f):
+                    # Out of sequence, with a step not newer than the last one taken: a frame
+                    # that was reordered or held up, not the next one. Stale; no step to run.
+                    self.port.health.stale += 1
+                elif self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
                     self._missed((self._last_step + 1) & 0xFF)
             elif self.arming.armed:
                 last = self._last_step
-                if last is not None and not 0 < (raw - last) % STEP_MODULO <= STEP_MODULO // 2:
+                if last is not None and not self._newer(raw):
                     # Not newer than the sample last taken: a replayed or delayed frame.
                     # E2E alone passes a replayed run of consecutive counters; the step does not.
                     self.port.health.stale += 1

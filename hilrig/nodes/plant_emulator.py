@@ -130,6 +130,12 @@ class CanLink:
                 # counter is a copy of one already taken.
                 if f.status is E2EStatus.REPEATED:
                     continue
+                if f.status is E2EStatus.WRONGSEQUENCE and node.command_step and int(f[node.command_step]) != raw:
+                    # Out of sequence and answering another step (its CRC held): a reordered
+                    # or held-up command, stale, not this cycle's.
+                    if self.judging:
+                        node.report.frames.stale += 1
+                    continue
                 skipped = True
                 break
             # A command whose message carries no step answers the last sensor frame sent.
