@@ -12,9 +12,10 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
-from rrd import scalars, verify
+from rrd import recording_ids, scalars, series, verify
 from test_rig_processes import node_pid, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
@@ -123,17 +124,29 @@ def _last_step(path) -> int:
     return last
 
 
-def test_a_killed_monitor_leaves_a_readable_recording_and_the_run_passes(tmp_path, udp_bus):
+def test_a_killed_monitor_leaves_a_readable_recording_is_restarted_and_the_run_passes(tmp_path, udp_bus):
     m = _run_and_kill(tmp_path, udp_bus, "monitor")
     assert any(e.startswith("monitor died (exit code -9)") for e in m["events"]), m["events"]
+    assert any(e.startswith("monitor restarted, recording to recording.2.rrd") for e in m["events"]), m["events"]
     assert m["_returncode"] == 0 and m["verdict"] == "pass", m["verdict_reasons"]
     # Killed, the monitor could not write the recording's footer (`rerun rrd verify` says
     # so), but every chunk it flushed reads back with the rerun CLI.
-    path = m["_out"] / "recording.rrd"
-    r = verify(path)
+    first, second = m["_out"] / "recording.rrd", m["_out"] / "recording.2.rrd"
+    r = verify(first)
     assert r.returncode == 0 or "footer" in r.stdout + r.stderr, r.stdout + r.stderr
-    values = scalars(path)
-    assert len(values.get("/tracking/reference", [])) > 0, sorted(values)
+    assert len(scalars(first).get("/tracking/reference", [])) > 0
+    # The restarted monitor's file is whole, holds the rest of the run, and is under the
+    # same recording id, so that a viewer opening both shows one recording.
+    r = verify(second)
+    assert r.returncode == 0, r.stdout + r.stderr
+    # It took the run up from the frame log: its reference is on the run's own sim time,
+    # every step from before the death to the end of the run, with no gap at the seam
+    # between the logged frames and the live ones.
+    t_before = [t for t, _ in series(first)["/tracking/reference"]]
+    t_after = np.array([t for t, _ in series(second)["/tracking/reference"]])
+    assert t_after[0] < t_before[-1] and t_after[-1] == pytest.approx(60.0)
+    assert np.allclose(np.diff(t_after), 0.01), np.unique(np.round(np.diff(t_after), 4))
+    assert recording_ids(first) == recording_ids(second) != set()
 
 
 def test_a_killed_hilrig_run_leaves_no_process_behind(tmp_path, udp_bus):

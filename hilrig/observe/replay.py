@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -15,13 +16,20 @@ from hilrig.observe.recorder import Recorder
 from hilrig.protocol.decoding import FrameDecoder
 
 
-def pump(messages: Iterable[can.Message], mapper: ChannelMapper, recorder: Recorder) -> dict[str, Any]:
-    """Decode (with the mapper's binding), map and record every message; returns the decoder's tally."""
+def pump(
+    messages: Iterable[can.Message], mapper: ChannelMapper, recorder: Recorder, record_from: float = -math.inf
+) -> dict[str, Any]:
+    """Decode (with the mapper's binding), map and record every message; returns the decoder's tally.
+
+    Messages stamped before *record_from* are mapped (they set its step count) but not recorded.
+    """
     dec = FrameDecoder(mapper.binding)
     for msg in messages:
         f = dec.decode(msg)
         if not isinstance(f, ProtocolError):
-            recorder.add(mapper.feed(f, msg.timestamp, len(msg.data)))
+            samples = mapper.feed(f, msg.timestamp, len(msg.data))
+            if msg.timestamp >= record_from:
+                recorder.add(samples)
     recorder.flush()
     return dec.tally.as_dict()
 

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -53,6 +54,8 @@ LISTENER_BATCH_MS = 20
 ORDERLY_EXITS = (EXIT_OK, EXIT_ESTOP, EXIT_INTERRUPTED)
 #: How often the supervisor looks at its children while the run goes on.
 WATCH_S = 0.02
+#: A restarted monitor records from this long before its predecessor died was seen.
+MONITOR_OVERLAP_S = 1.0
 #: The nodes that read or write the frames a binding maps.
 BOUND_NODES = ("plant", "controller", "conductor", "monitor")
 
@@ -145,6 +148,8 @@ class Orchestrator:
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
         self.t0 = time.monotonic()
         self.crashed_at: float | None = None
+        self.recording_id = f"hilrig-{uuid.uuid4()}"  # every monitor of the run records under it
+        self.monitor_restarts = 0
         self.ended_at = 0.0
 
     def _spawn(self, name: str, args: list[str], on_bus: bool = True) -> ChildProcess:
@@ -167,7 +172,8 @@ class Orchestrator:
         The plant or the controller: the conductor is told (PEER_DIED_SIGNALS) and ends the
         run within a poll, where its silence timeout would take up to lockstep_timeout_s.
         The logger: restarted, appending to the frame log; the gap is the audit's to find.
-        The monitor: its recording is kept as it is; the run goes on without live traces.
+        The monitor: its recording is kept as it is, and it is restarted into a recording file
+        of its own under the same recording id, so the viewer shows one recording.
         """
         seen: set[int] = set()
         while (code := conductor.proc.poll()) is None:
@@ -182,6 +188,8 @@ class Orchestrator:
                     conductor.proc.send_signal(PEER_DIED_SIGNALS[n.name])
                 elif n.name == "logger":
                     self._restart_logger()
+                elif n.name == "monitor":
+                    self._restart_monitor()
             time.sleep(WATCH_S)
         return code
 
@@ -195,6 +203,35 @@ class Orchestrator:
             self.events.append(f"logger could not be restarted ({exc}): the frame log ends here")
             return
         self.events.append("logger restarted, appending to the frame log: frames meanwhile are missing from it")
+
+    def _monitor_args(self, recording: str, viewer: ViewerSpec, *extra: str) -> list[str]:
+        scen = str(self.opts.scenario)
+        return [
+            "monitor",
+            *("--out", str(self.out), "--scenario", scen, "--recording", recording),
+            *("--recording-id", self.recording_id),
+            *viewer_argv(viewer),
+            *self._listener_args(),
+            *extra,
+        ]
+
+    def _restart_monitor(self) -> None:
+        self.monitor_restarts += 1
+        name = f"recording.{self.monitor_restarts + 1}.rrd"
+        v = self.opts.viewer
+        # The viewer the first monitor spawned or served outlives it: the new one streams to it.
+        viewer = v if v.kind == "none" else ViewerSpec("connect", v.url, v.grpc_port, v.web_port)
+        # It takes up the run from the frame log, and records the last second before the death
+        # from there: the dead monitor flushed its recording every 0.25 s at most.
+        since = time.time() - MONITOR_OVERLAP_S  # the death was seen within WATCH_S
+        resume = ("--resume-from", str(self.out / FRAME_LOG), "--record-from", f"{since:.6f}")
+        mon = self._spawn("monitor", self._monitor_args(name, viewer, *resume))
+        try:
+            mon.wait_ready(self.sc.timing.startup_timeout_s)
+        except HilrigError as exc:
+            self.events.append(f"monitor could not be restarted ({exc}): the recording ends here")
+            return
+        self.events.append(f"monitor restarted, recording to {name} under the same recording id")
 
     def _listener_args(self) -> list[str]:
         # Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
@@ -241,8 +278,7 @@ class Orchestrator:
                 # Watches the host for stalls, so that a miss it caused is not blamed on the controller.
                 starting.append(self._spawn("sentinel", ["sentinel", "--out", str(self.out)], on_bus=False))
             if o.monitor:
-                mon_args = ["monitor", "--out", str(self.out), "--scenario", scen, *viewer_argv(o.viewer), *background]
-                starting.append(self._spawn("monitor", mon_args))
+                starting.append(self._spawn("monitor", self._monitor_args("recording.rrd", o.viewer)))
             if o.controller_node == "internal":
                 ctl_args = ["controller", scen, "--out", str(self.out)]
                 if o.controller:
