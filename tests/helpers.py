@@ -56,3 +56,37 @@ def short_scenario(tmp_path: Path, **overrides: object) -> Path:
     p = tmp_path / "scenario.yaml"
     p.write_text(yaml.safe_dump(data))
     return p
+
+
+def realtime_fault_mix(dt: float, watchdog_s: float) -> list[dict]:
+    """One of each kind of input fault the controller must catch, a second apart, for a real-time run.
+
+    Each lasts two periods and is held (detected within the issue's bound of 3 periods, the
+    command released without a bump), and the last, a loss past the watchdog, latches the
+    failsafe: the rule for short and long losses, on the clock of a real bus.
+    """
+    hold = {"reaction": "hold", "within_periods": 3, "max_release_step_deg": 0.5}
+    short = 2 * dt
+    faults: list[dict] = [
+        {"kind": "drop", "target": "Sensor", "duration": short, "expect": hold},
+        {"kind": "corrupt", "target": "Sensor", "duration": short, "expect": hold},
+        {"kind": "counter_skip", "target": "Sensor", "duration": short, "expect": hold},
+        {"kind": "reorder", "target": "Sensor", "duration": 4 * dt, "expect": hold},
+        {"kind": "out_of_range", "target": "yaw_rate", "duration": short, "expect": hold},
+        {"kind": "drop", "target": "Sensor", "duration": watchdog_s + 5 * dt, "expect": {"reaction": "failsafe"}},
+    ]
+    return [{**f, "start": 1.5 + i} for i, f in enumerate(faults)]
+
+
+def judge_realtime_faults(m: dict) -> None:
+    """Every fault check of a real-time run passed, and no other check failed but the deadline's.
+
+    The deadline verdict on a host that stalls is the real-time issue's to judge (its misses
+    attributed, a host stall inconclusive); here the faults' detection and reaction are judged.
+    """
+    faults = [c for c in m["checks"] if c["name"].startswith("fault_")]
+    assert len(faults) == len(m["faults"]) > 0, m["checks"]
+    assert all(c["passed"] for c in faults), [c["detail"] for c in faults if not c["passed"]]
+    others = [c["name"] for c in m["checks"] if c["verdict"] == "fail" and not c["name"].startswith("fault_")]
+    assert set(others) <= {"deadline_misses"}, [c for c in m["checks"] if c["name"] in others]
+    assert m["conductor"]["outcome"] == "completed", m["conductor"]

@@ -91,6 +91,7 @@ def test_an_implausible_sample_is_not_fed_to_the_law():
         ({"kind": "corrupt"}, False, "WRONGCRC"),
         ({"kind": "counter_freeze"}, False, "REPEATED"),
         ({"kind": "counter_skip", "by": 5}, False, "WRONGSEQUENCE"),
+        ({"kind": "counter_value", "value": 0}, False, "WRONGSEQUENCE"),  # after counter 9: a jump of 6
         ({"kind": "replay", "age": 8}, False, "WRONGSEQUENCE"),
         ({"kind": "duplicate"}, True, "REPEATED"),
         ({"kind": "wrong_dlc", "dlc": 4}, False, "undecodable"),

@@ -59,6 +59,17 @@ costs. A frame duplicated with its counter repeated is ignored by E2E, so there 
 to react to. A short loss of commands is held by the platform's watchdog without a
 failsafe; a loss past 30 ms latches it (`command_drop_long`).
 
+**What each kind covers.** The E2E counter is disturbed as CANoe does it: frozen
+(`counter_freeze`), offset (`counter_skip`), set to a value (`counter_value`) and random
+(`counter_random`, where a draw within the receiver's max delta passes as frames lost, and
+its data, being genuine, is used). A reordered frame comes from the past and is stale
+(`sensor_reorder`); a reordered command for another step is dropped by the platform
+(`command_reorder`). Delay and jitter are on the command path (`command_delay`): a late
+Sensor frame is, to the controller, a loss (its timer runs the step without it), which the
+drop faults cover. A NaN cannot reach the bus: the DBC's signals are scaled integers, so
+a broken sensor shows as garbage or out-of-range values, and the controller's guard
+refuses a NaN as well (tests/test_faults.py).
+
 **What needs a real bus.** vcan and udp_multicast have no bitrate and no arbitration: a
 babbling node (`bus_babble`) delays no frame there, so the matrix shows only that every
 node ignores what it does not listen to; starving lower-priority IDs, and a bus-load step,

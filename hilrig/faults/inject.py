@@ -31,7 +31,9 @@ from hilrig.faults.spec import (
     Bias,
     Corrupt,
     CounterFreeze,
+    CounterRandom,
     CounterSkip,
+    CounterValue,
     Delay,
     Drop,
     Duplicate,
@@ -54,6 +56,7 @@ from hilrig.faults.spec import (
 from hilrig.model.emulator import SensorSample
 from hilrig.model.servo import Servo, ServoOverride
 from hilrig.protocol.codec import Codec
+from hilrig.protocol.e2e import COUNTER_MODULO
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,7 +155,19 @@ class FaultBook:
 SIGNALS = {"yaw_angle": "YawAngle", "yaw_rate": "YawRate"}
 SENSOR_KINDS = (Stuck, OutOfRange, Garbage, Bias, Noise)
 SERVO_KINDS = (ServoStuck, ServoSaturated, ServoSlowed, ServoReversed)
-FRAME_KINDS = (Drop, Slow, Corrupt, CounterFreeze, CounterSkip, Replay, Duplicate, Reorder, WrongDlc)
+FRAME_KINDS = (
+    Drop,
+    Slow,
+    Corrupt,
+    CounterFreeze,
+    CounterSkip,
+    CounterValue,
+    CounterRandom,
+    Replay,
+    Duplicate,
+    Reorder,
+    WrongDlc,
+)
 
 
 class SensorFaults:
@@ -296,6 +311,11 @@ class FrameFaults:
             elif isinstance(spec, CounterSkip):
                 self.codec.skip_counter(name, spec.by - 1)
                 frames = [self.codec.with_counter(m, self.codec.counter_of(m) + spec.by - 1) for m in frames]
+            elif isinstance(spec, CounterValue):
+                frames = [self.codec.with_counter(m, spec.value) for m in frames]
+            elif isinstance(spec, CounterRandom):
+                rng = self.book.rng(f.index)
+                frames = [self.codec.with_counter(m, int(rng.integers(0, COUNTER_MODULO))) for m in frames]
             elif isinstance(spec, Replay):
                 old = list(hist.frames)
                 hit = len(old) >= spec.age

@@ -119,6 +119,24 @@ class CounterSkip(_MessageFault):
     by: int = Field(default=5, ge=2, le=14)
 
 
+class CounterValue(_MessageFault):
+    """The alive counter set to *value* in every frame (CANoe's E2E disturbance "value"); REPEATED after the first."""
+
+    kind: Literal["counter_value"]
+    value: int = Field(default=0, ge=0, le=14)
+
+
+class CounterRandom(_MessageFault):
+    """A random alive counter in every frame (CANoe's "random").
+
+    A draw that lands within the receiver's max delta passes E2E as a frame or two lost:
+    the data is the genuine frame's, so it is used. The others are REPEATED or
+    WRONGSEQUENCE, and their period has no sample.
+    """
+
+    kind: Literal["counter_random"]
+
+
 class Replay(_MessageFault):
     """An old frame, recorded *age* frames ago, is sent again in place of the fresh one."""
 
@@ -280,6 +298,8 @@ FaultSpec = Annotated[
     | Corrupt
     | CounterFreeze
     | CounterSkip
+    | CounterValue
+    | CounterRandom
     | Replay
     | Duplicate
     | Reorder
@@ -305,6 +325,8 @@ MESSAGE_KINDS = (
     "corrupt",
     "counter_freeze",
     "counter_skip",
+    "counter_value",
+    "counter_random",
     "replay",
     "duplicate",
     "reorder",

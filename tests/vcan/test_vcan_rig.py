@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from candump import Candump, CaptureReport, check_capture, read_capture
-from helpers import hilrig_argv, run_rig, short_scenario
+from helpers import hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import DBC_PATH
@@ -215,6 +215,28 @@ def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp
     assert rep.counts["ServoFb"] == pytest.approx(rep.counts["YawAngleMsg"] / 2, abs=1), rep.counts
     heard = m["controller_node"]["frames"]["by_name"]
     assert heard["YawAngleMsg"] >= 100, "the controller heard them through its extended-ID filters"
+
+
+def test_input_faults_in_real_time_on_socketcan_are_held_or_latch_as_the_rule_says(vcan0, tmp_path, findings):
+    # The mix tests/test_faults_realtime.py runs on the host's udp bus, here at the VM's
+    # 20 Hz: each fault's detection bound is in periods, and the watchdog is the VM's 1 s.
+    dt = 0.05
+    timing = {**STARTUP, **VM_REALTIME}
+    sc = short_scenario(
+        tmp_path,
+        acceptance={"max_rmse_after_10s_deg": None},
+        timing=timing,
+        sample_time=dt,
+        faults=realtime_fault_mix(dt, timing["watchdog_s"]),
+    )
+    out = tmp_path / "run"
+    r = run_rig(sc, "realtime", VCAN_BUS, out, "--duration", "9", "--no-monitor", timeout=900)
+    m = json.loads((out / "metrics.json").read_text())
+    seen = [f"{f['kind']} {f['target']}: {f['reaction']} after {f['detection_s'] or 0:.3f} s" for f in m["faults"]]
+    findings.append("real-time faults on socketcan: " + "; ".join(seen))
+    assert m["bus"]["interface"] == "socketcan"
+    assert r.returncode in (0, 1, 5), r.stdout + r.stderr
+    judge_realtime_faults(m)
 
 
 def test_an_interface_taken_down_mid_run_takes_every_node_to_its_safe_state(vcan0, tmp_path, findings):
