@@ -191,3 +191,23 @@ def test_a_reorder_sends_each_frame_after_the_next_and_the_receiver_sees_it_come
     assert statuses == ["INITIAL", "OK", "OKSOMELOST", "WRONGSEQUENCE", "OKSOMELOST", "WRONGSEQUENCE", "OKSOMELOST"]
     # A step whose own frame was held has none on time (in lockstep, a missed cycle).
     assert intact == [True, True, False, True, False, True, True]
+
+
+def test_a_bus_load_step_sends_the_frames_that_fill_its_share_of_the_bitrate():
+    """30 % of 500 kbit/s in 8-byte frames of 135 bits (worst-case stuffing): 1111 a second."""
+    from hilrig.faults.inject import BusFaults
+
+    fault = {"kind": "bus_load", "start": 1.0, "duration": 1.0, "load": 0.3}
+    sc = load_scenario("paper_fig4", {"faults": [fault]})
+    book = FaultBook(Owner.CONDUCTOR, sc.faults)
+    book.schedule_all(sc.sample_time)
+    sent: list = []
+    faults = BusFaults(book, sent.append, sc.sample_time, bitrate=500_000)
+    for j in range(300):
+        faults.apply(j)
+    assert len(sent) == 1111 and {m.arbitration_id for m in sent} == {0x7F0}
+    assert book.injected[0].first_step == 100 and book.injected[0].last_step == 199
+    # At 125 kbit/s the same share is a quarter of the frames.
+    assert BusFaults(book, sent.append, sc.sample_time, bitrate=125_000).rate_hz(sc.faults[0]) == pytest.approx(
+        277.8, abs=0.1
+    )

@@ -71,9 +71,10 @@ a broken sensor shows as garbage or out-of-range values, and the controller's gu
 refuses a NaN as well (tests/test_faults.py).
 
 **What needs a real bus.** vcan and udp_multicast have no bitrate and no arbitration: a
-babbling node (`bus_babble`) delays no frame there, so the matrix shows only that every
-node ignores what it does not listen to; starving lower-priority IDs, and a bus-load step,
-need a real bus. Error frames (`bus_error_frames`) are counted by every node, but on these
+babbling node (`bus_babble`) and a load step (`bus_load_step`, 1111 frames a second for 30 %
+of 500 kbit/s) delay no frame there, so the matrix shows only that every node ignores what
+it does not listen to. Starved lower-priority IDs, and the rig's frames waiting behind the
+load, show only on a real bus; the same scenarios run there through `--bus`. Error frames (`bus_error_frames`) are counted by every node, but on these
 transports they are frames like any other: error-passive and bus-off are states only a
 real adapter shows, and `hilrig probe` reads them where python-can reports them.
 """

@@ -29,6 +29,7 @@ from hilrig.faults.spec import (
     MESSAGE_KINDS,
     Babble,
     Bias,
+    BusLoad,
     Corrupt,
     CounterFreeze,
     CounterRandom,
@@ -55,6 +56,7 @@ from hilrig.faults.spec import (
 )
 from hilrig.model.emulator import SensorSample
 from hilrig.model.servo import Servo, ServoOverride
+from hilrig.protocol.busload import frame_bits
 from hilrig.protocol.codec import Codec
 from hilrig.protocol.e2e import COUNTER_MODULO
 
@@ -377,20 +379,27 @@ class FrameFaultPair:
 
 
 class BusFaults:
-    """Faults on the bus itself, sent by a rig-side node: error frames and a babbling ID."""
+    """Faults on the bus itself, sent by a rig-side node: error frames, a babbling ID, a load step."""
 
-    def __init__(self, book: FaultBook, send: Callable[[can.Message], None], dt: float) -> None:
+    def __init__(self, book: FaultBook, send: Callable[[can.Message], None], dt: float, bitrate: int) -> None:
         self.book = book
         self.send = send
         self.dt = dt
+        self.bitrate = bitrate
         self._owed: dict[int, float] = {}
+
+    def rate_hz(self, spec: ErrorFrames | Babble | BusLoad) -> float:
+        """Frames a second the fault puts on the bus."""
+        if isinstance(spec, BusLoad):
+            return spec.load * self.bitrate / frame_bits(8)
+        return spec.rate_hz
 
     def apply(self, j: int) -> None:
         """Run step *j*: the frames each active bus fault owes for one period."""
-        for f in self.book.active(j, (ErrorFrames, Babble)):
+        for f in self.book.active(j, (ErrorFrames, Babble, BusLoad)):
             spec = f.spec
-            assert isinstance(spec, ErrorFrames | Babble)
-            owed = self._owed.get(f.index, 0.0) + spec.rate_hz * self.dt
+            assert isinstance(spec, ErrorFrames | Babble | BusLoad)
+            owed = self._owed.get(f.index, 0.0) + self.rate_hz(spec) * self.dt
             n = int(owed)
             self._owed[f.index] = owed - n
             for _ in range(n):

@@ -292,6 +292,19 @@ class Babble(_BusFault):
     rate_hz: float = Field(default=2000.0, gt=0.0, le=20_000.0)
 
 
+class BusLoad(_BusFault):
+    """A step in bus load: low-priority frames taking *load* of the bus's bitrate.
+
+    Its frames are 8-byte frames at *frame_id*, as many a second as fill *load* of the bit
+    time at the bus's configured bitrate (worst-case stuffing). On a real adapter the rig's
+    own frames then wait for the bus; vcan and udp_multicast carry them at no cost.
+    """
+
+    kind: Literal["bus_load"]
+    load: float = Field(gt=0.0, le=1.0, description="fraction of the bitrate")
+    frame_id: int = Field(default=0x7F0, ge=0, le=0x7FF)
+
+
 FaultSpec = Annotated[
     Drop
     | Slow
@@ -315,7 +328,8 @@ FaultSpec = Annotated[
     | ServoSlowed
     | ServoReversed
     | ErrorFrames
-    | Babble,
+    | Babble
+    | BusLoad,
     Field(discriminator="kind"),
 ]
 
@@ -334,4 +348,4 @@ MESSAGE_KINDS = (
     "delay",
 )
 #: Faults whose evidence is in the frames themselves: the frame-health checks do not judge them.
-FRAME_EVIDENCE_KINDS = (*MESSAGE_KINDS, "error_frames", "babble")
+FRAME_EVIDENCE_KINDS = (*MESSAGE_KINDS, "error_frames", "babble", "bus_load")

@@ -164,7 +164,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         # The bus's own faults are the conductor's to inject (the others it only schedules).
         self.faults = FaultBook(Owner.CONDUCTOR, scenario.faults)
         self.faults.schedule_all(scenario.sample_time)
-        self.bus_faults = BusFaults(self.faults, self.port.bus.send, scenario.sample_time)
+        self.bus_faults = BusFaults(self.faults, self.port.bus.send, scenario.sample_time, bus_cfg.bitrate)
         #: Run steps whose commands the rig itself drops or breaks: not the controller's silence.
         self.command_faulted = faulted_steps(scenario.faults, scenario.sample_time, "ServoCommand")
         self.sensor_faulted = faulted_steps(scenario.faults, scenario.sample_time, "Sensor")
