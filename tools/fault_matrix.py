@@ -74,9 +74,10 @@ refuses a NaN as well (tests/test_faults.py).
 babbling node (`bus_babble`) and a load step (`bus_load_step`, 1111 frames a second for 30 %
 of 500 kbit/s) delay no frame there, so the matrix shows only that every node ignores what
 it does not listen to. Starved lower-priority IDs, and the rig's frames waiting behind the
-load, show only on a real bus; the same scenarios run there through `--bus`. Error frames (`bus_error_frames`) are counted by every node, but on these
-transports they are frames like any other: error-passive and bus-off are states only a
-real adapter shows, and `hilrig probe` reads them where python-can reports them.
+load, show only on a real bus; the same scenarios run there through `--bus`. Error
+frames (`bus_error_frames`) are counted by every node, but on these transports they are
+frames like any other: error-passive and bus-off are states only a real adapter shows,
+and `hilrig probe` reads them where python-can reports them.
 """
 
 
