@@ -1,8 +1,11 @@
 """Each deadline miss is put to its cause, and only the controller's and the transport's count."""
 
-from hilrig.nodes.reports import DeadlineMiss, SlowStep
-from hilrig.run.attribution import Cause, Stall, attribute
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
+from hilrig.run.attribution import Cause, Stall, attribute, host_latch
 from hilrig.run.checks import Verdict, deadline_check, run_verdict
+from hilrig.run.faults import fault_checks
+from hilrig.run.results import FaultRecord
+from hilrig.scenario import load_scenario
 
 DEADLINE = 0.002
 
@@ -99,3 +102,39 @@ def test_the_cpu_a_send_takes_is_the_transports_not_the_laws():
     # The same step with the 5 ms in the law: the controller's.
     law = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.0001)]
     assert attribute([miss(1, 10.0)], law, [], DEADLINE).causes == [Cause.CONTROLLER]
+
+
+def _latch(silence_ms: float, t: float = 100.0, step: int = 12078) -> GuardChange:
+    return GuardChange(step=step, state="latched", cause="missing", command=9.56, held=9.76, silence_ms=silence_ms, t=t)
+
+
+def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts():
+    # A 10-minute soak here: two stalls of 23.5 and 27.2 ms back to back left the sensors
+    # silent 52 ms at the controller, past its 30 ms hold, and latched its failsafe.
+    latch = _latch(52.2)
+    stalls = [Stall(t=100.0 - 0.050, late=0.0235), Stall(t=100.0 - 0.0265, late=0.0272)]
+    never = lambda j: False  # noqa: E731 - no fault of the rig's own
+    assert host_latch([latch], stalls, 0.03, never) is latch
+    # Without the stalls the platform really went silent: the latch stands, and is judged.
+    assert host_latch([latch], [], 0.03, never) is None
+    # Stalls that explain only part of it: less them, the silence is still past the hold.
+    assert host_latch([_latch(90.0)], stalls, 0.03, never) is None
+    # A latch the rig's own injected loss caused is the fault's.
+    assert host_latch([latch], stalls, 0.03, lambda j: j == 12078) is None
+
+
+def test_a_fault_after_a_host_latch_is_not_judged_and_one_before_it_is():
+    sc = load_scenario(
+        "paper_fig4",
+        {"faults": [{"kind": "drop", "target": "Sensor", "start": s, "duration": 0.02} for s in (10.0, 30.0)]},
+    )
+    missed = {"detected": False, "detected_by": None, "detection_s": None, "reaction": "none"}
+    recs = [
+        FaultRecord(
+            index=i, kind="drop", target="Sensor", owner="plant", start_s=s, end_s=s + 0.02, injected=2, **missed
+        )
+        for i, s in enumerate((10.0, 30.0))
+    ]
+    first, second = fault_checks(sc, recs, _latch(52.2, step=2078))
+    assert first.verdict is Verdict.FAIL, first.detail
+    assert second.verdict is Verdict.INCONCLUSIVE and "latched at 20.78 s" in second.detail, second.detail

@@ -23,6 +23,7 @@ from helpers import hilrig_argv, run_hilrig, run_rig, short_scenario, udp_bus_co
 from rrd import scalars
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
+from hilrig.nodes.conductor import ARM_SETTLE_S
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
@@ -110,15 +111,44 @@ def test_lockstep_on_a_stream_without_step_numbers_is_refused_with_the_fix(tmp_p
     assert "use --mode realtime" in r.stderr
 
 
-def test_a_timer_trigger_is_refused_by_the_nodes_not_taken_silently(tmp_path, udp_bus):
+def _timer_binding(tmp_path):
+    """rig_example with `trigger: timer`: the controller's own clock runs its steps."""
     binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
     binding["trigger"] = "timer"
     binding["dbc"] = str(RIG_DBC)
     path = tmp_path / "timer.yaml"
     path.write_text(yaml.safe_dump(binding))
-    r = run_rig(short_scenario(tmp_path), "realtime", udp_bus, tmp_path / "run", "--binding", str(path))
+    return path
+
+
+def test_a_timer_trigger_in_lockstep_is_refused_with_the_fix(tmp_path, udp_bus):
+    path = _timer_binding(tmp_path)
+    r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--binding", str(path))
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "trigger: 'timer' is not run by hilrig's nodes yet" in r.stderr
+    assert "trigger: timer runs the controller on its own clock" in r.stderr and "use --mode realtime" in r.stderr
+
+
+def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tmp_path, udp_bus):
+    # The timer starts half a period after the first angle frame and keeps its own clock;
+    # each tick takes the freshest angle and gyro within their ages. The emulator's servo
+    # takes the last command of each period, and the deadline is judged on the ticks.
+    path = _timer_binding(tmp_path)
+    sc = short_scenario(tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": CYCLES // 100})
+    out = tmp_path / "run"
+    r = run_rig(sc, "realtime", udp_bus, out, "--duration", str(DURATION), "--binding", str(path), "--no-monitor")
+    m = json.loads((out / "metrics.json").read_text())
+    assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
+    checks = {c["name"]: c for c in m["checks"]}
+    assert checks["tracking"]["verdict"] == "pass", checks["tracking"]
+    ctl = m["controller_node"]
+    # The steps were its timer's (a frame-triggered controller counts no ticks): one a
+    # period from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's first step, to STOP.
+    lead = round(ARM_SETTLE_S / 0.01)
+    assert CYCLES <= ctl["ticks"] <= CYCLES + lead + 3, ctl["ticks"]
+    assert ctl["sent"]["ServoCmd"] == ctl["ticks"], (ctl["ticks"], ctl["sent"])
+    cond = {c["name"]: c for c in m["conductor"]["checks"]}
+    assert cond["deadline_misses"]["verdict"] == "not_applicable", cond["deadline_misses"]
+    assert m["timing"]["deadline_misses"] == ctl["tick_miss_count"]
 
 
 def test_an_outside_platform_in_its_own_dbc_is_driven_and_its_trace_read_from_the_log(tmp_path, udp_bus):

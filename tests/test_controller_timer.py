@@ -11,11 +11,13 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+import yaml
 
 import hilrig.nodes.controller as controller_module
 from hilrig.bus import BusConfig
 from hilrig.nodes.controller import ControllerNode
 from hilrig.protocol import Codec, Frame
+from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
 from hilrig.scenario import build_controller, load_scenario
 
@@ -69,3 +71,61 @@ def test_a_replayed_old_frame_does_not_move_the_timer(node):
         frame(codec, "Sensor", expected + 0.9 * dt, node.clock_offset, Status=0, Step=1, YawAngle=5.0, YawRate=0.0)
     )
     assert node.port.health.stale == 1 and node._expected == pytest.approx(expected + dt, abs=1e-6)
+
+
+@pytest.fixture
+def timer_node(monkeypatch, tmp_path):
+    """hilrig's own DBC bound with `trigger: timer`: the steps run on the node's own clock."""
+    monkeypatch.setattr(controller_module, "realtime_setup", lambda cpu=None: "skipped in this test process")
+    data = yaml.safe_load((BINDING_DIR / "hilrig.yaml").read_text())
+    data["trigger"], data["dbc"] = "timer", str(HILRIG_DBC)
+    path = tmp_path / "timer.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc = load_scenario("paper_fig4")
+    bus = BusConfig(interface="virtual", channel="timer-trigger-test")
+    n = ControllerNode(sc, build_controller(sc, None), bus, None, binding=load_binding(path))
+    yield n
+    n.close()
+
+
+def test_on_its_own_timer_a_step_runs_at_the_tick_with_the_freshest_values(timer_node):
+    node, codec, dt = timer_node, Codec(), timer_node.sc.sample_time
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    t0 = controller_module.now() - 0.5  # made-up arrivals, in the recent past (host_time takes those)
+
+    def sensor(step: int, at: float) -> None:
+        node.handle(frame(codec, "Sensor", at, node.clock_offset, Status=0, Step=step, YawAngle=5.0, YawRate=0.0))
+
+    # A frame runs no step; the timer starts half a period after it, and the tick runs it.
+    sensor(0, t0)
+    assert node.report.commands == 0 and node._expected == pytest.approx(t0 + 0.5 * dt)
+    node._tick(t0 + 0.5 * dt)
+    assert node.report.commands == 1 and node._last_step == 0
+    # No newer frame by the next tick: the next step, on the values still within their age.
+    node._tick(t0 + 1.5 * dt)
+    assert node.report.commands == 2 and node._last_step == 1 and node.guard.bad_samples == 0
+    # Frame 1 comes late, after its step ran: it runs nothing and is no fault.
+    sensor(1, t0 + 1.7 * dt)
+    assert node.report.commands == 2 and node.port.health.stale == 0
+    # Two frames between ticks: the freshest is taken.
+    sensor(2, t0 + 2.0 * dt)
+    sensor(3, t0 + 2.4 * dt)
+    node._tick(t0 + 2.5 * dt)
+    assert node._last_step == 3 and node.report.ticks == 3
+    assert node.report.tick_miss_count == 0
+    # A tick that fires three periods late (the host stalled): a deadline miss, put down to
+    # how late it woke, and the grid starts again from now rather than running three in a burst.
+    late = t0 + 6.5 * dt
+    node._tick(late)
+    assert node.report.tick_miss_count == 1
+    assert node.report.tick_misses[0].wake_late_s == pytest.approx(3 * dt, abs=1e-6)
+    assert node._expected == pytest.approx(late + dt)
+    # The values are past their age by then (2.5 periods): the step ran with no sample.
+    assert node.guard.bad_samples == 1
+
+
+def test_on_its_own_timer_the_controller_will_not_arm_in_lockstep(timer_node):
+    codec = Codec()
+    timer_node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.LOCKSTEP, Arg=9))
+    assert not timer_node.arming.armed

@@ -134,7 +134,9 @@ class ConductorNode(ReportingNode[ConductorReport]):
             self.ref.command.tolist(),
         )
         self.codec = Codec(binding=b)
-        self.report = ConductorReport(mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING)
+        self.report = ConductorReport(
+            mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING, controller_timer=b.timer
+        )
         self.trace = ShareWriter(out / SHARE_FILES[ReferenceRow], ReferenceRow)
         #: The platform's angle sensor as the bus carries it, by run step: the tracking the
         #: conductor judges (NaN: no frame of that step heard).

@@ -46,7 +46,15 @@ from hilrig.nodes.common import (
 )
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MAX_EVENTS, ControllerReport, GuardChange, Outcome, SlowStep, Stats
+from hilrig.nodes.reports import (
+    MAX_EVENTS,
+    ControllerReport,
+    DeadlineMiss,
+    GuardChange,
+    Outcome,
+    SlowStep,
+    Stats,
+)
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
@@ -126,6 +134,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.fresh = FreshValues(b)
         trigger = b.stream
         self.trigger = trigger.name
+        #: `trigger: timer`: steps run on its own clock, with the freshest values; the stream's
+        #: frames (the angle's) only say which platform step is the freshest.
+        self.timer = b.timer
+        self._freshest: int | None = None  # timer: the 8-bit step of the freshest stream frame
         self.stream = StreamSteps(trigger.step)
         self.start = RunStart(self.stream.counted)
         self.ctl = controller
@@ -229,17 +241,31 @@ class ControllerNode(ReportingNode[ControllerReport]):
             expected = self._expected
             if self.mode == RunControlMode.REALTIME and expected is not None:
                 # Sleep until shortly before the next sensor frame is due, then poll for it;
-                # half a period after it was due, the period is taken with no sample.
-                dt = self.sc.sample_time
+                # half a period after it was due, the period is taken with no sample. On its
+                # own timer, the step is due at the tick.
+                due = expected if self.timer else expected + 0.5 * self.sc.sample_time
+                if self.timer and self.arming.armed and t >= due:
+                    self._tick(t)
+                    continue
                 to_spin = expected - tm.spin_s - t
-                timeout = min(timeout, to_spin) if to_spin > 0 else min(timeout, max(expected + 0.5 * dt - t, 0.0))
+                if to_spin > 0:
+                    timeout = min(timeout, to_spin)
+                else:
+                    # Its own tick is woken by no frame: it is polled for, as a sleep to it woke
+                    # about 1.4 ms late here (the tick's deadline misses, 20 s at 100 Hz: 24).
+                    timeout = 0.0 if self.timer else min(timeout, max(due - t, 0.0))
             f = self.port.recv(timeout)
             if f is None:
                 # Checked only when nothing is queued: if this process stalled, the frames
                 # that arrived meanwhile are read first and the plant is not blamed.
                 t = now()
                 if self.mode == RunControlMode.REALTIME:
-                    if expected is not None and self.arming.armed and t >= expected + 0.5 * self.sc.sample_time:
+                    if (
+                        not self.timer
+                        and expected is not None
+                        and self.arming.armed
+                        and t >= expected + 0.5 * self.sc.sample_time
+                    ):
                         self._missed_realtime(t)
                 elif self.arming.armed and self._expects_sensors() and self.plant.lost(t):
                     self.outcome = Outcome.PLANT_LOST
@@ -272,6 +298,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 t_read = now()
                 arrived = host_time(f, self.clock_offset, t_read)
                 if not self.fresh.update(name, f.signals, arrived):
+                    if self.timer and name == self.trigger:
+                        self._stream_frame(f, arrived)
                     return None  # a value for the next step, not a step
                 renumbering = self.start.renumbering
                 raw = self.stream.next_raw(f.signals, f.lost, self.start)
@@ -358,8 +386,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
         return None
 
     def arm(self, source: str, mode: RunControlMode) -> None:
+        if self.timer and mode == RunControlMode.LOCKSTEP:
+            print(
+                "hilrig controller: not armed: the binding's trigger is its own timer, and lockstep runs the"
+                " controller on the platform's frames (arm it in real time)",
+                flush=True,
+            )
+            return
         if self.arming.armed or not self.arming.arm(now(), source):
             return
+        self._freshest = None
         self.mode = mode
         self.guard.rearm()
         self._last_step = self._expected = self.plant_lost_at = None
@@ -395,6 +431,64 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.plant.heard(arrived)
         self._expected = arrived + self.sc.sample_time
 
+    def _stream_frame(self, f: Frame, arrived: float) -> None:
+        """Timer: a valid frame of the stream says which platform step is the freshest; it runs none.
+
+        The timer starts half a period after the first one, and runs on its own clock from
+        there: the frames' jitter, up to half a period either way, does not move its ticks.
+        """
+        if not self.arming.armed:
+            return
+        raw = self.stream.next_raw(f.signals, f.lost, self.start)
+        if self.plant.last is not None:
+            self.interval.add(arrived - self.plant.last)
+        self.plant.heard(arrived)
+        self._freshest = raw
+        if self._expected is None:
+            self._expected = arrived + 0.5 * self.sc.sample_time
+
+    def _tick(self, t: float) -> None:
+        """Timer: one control step at its tick, with the freshest valid values (or none, if too old).
+
+        Its step is the freshest stream frame's, or the one after the last step run when no
+        newer frame came since. A tick that fires late is judged against the deadline with
+        its compute, as the platform judges a command; one late by whole periods starts the
+        grid again from now, rather than running the missed ticks in a burst.
+        """
+        assert self._expected is not None
+        dt, deadline = self.sc.sample_time, self.sc.timing.deadline_s
+        scheduled = self._expected
+        late = t - scheduled
+        self._expected = scheduled + dt if late < dt else t + dt
+        latest, last = self._freshest, self._last_step
+        if last is None and latest is None:
+            return
+        if latest is not None and (last is None or self._newer(latest)):
+            step = latest
+        else:
+            assert last is not None
+            step = (last + 1) & 0xFF
+        latched_before = self.guard.state is LossState.LATCHED
+        self.sensors += 1
+        self.report.ticks += 1
+        began = now()
+        self.step(step, self.fresh.sample(t).usable, received=t, queued=late)
+        self._note_latch(latched_before, t)
+        took = late + now() - began  # from the tick it was due at to its command and telemetry sent
+        if took > deadline:
+            self.report.tick_miss_count += 1
+            if len(self.report.tick_misses) < MAX_EVENTS:
+                self.report.tick_misses.append(
+                    DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
+                )
+
+    def _note_latch(self, latched_before: bool, t: float) -> None:
+        """Say so when a loss of sensor frames has just latched the failsafe."""
+        if self.guard.state is LossState.LATCHED and not latched_before:
+            silence = self.plant.silence(t) * 1000
+            self.plant_lost_at = silence
+            print(f"hilrig controller: plant lost: no sensor frame for {silence:.0f} ms; failsafe latched", flush=True)
+
     def _missed_realtime(self, t: float) -> None:
         """Real time: the sample due half a period ago has not come; the period is run without it.
 
@@ -407,10 +501,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._expected += self.sc.sample_time
         self._timed_out = (self._last_step + 1) & 0xFF
         self.step(self._timed_out, None, received=t)
-        if self.guard.state is LossState.LATCHED and not latched_before:
-            silence = self.plant.silence(t) * 1000
-            self.plant_lost_at = silence
-            print(f"hilrig controller: plant lost: no sensor frame for {silence:.0f} ms; failsafe latched", flush=True)
+        self._note_latch(latched_before, t)
 
     def _missed(self, step: int) -> None:
         """Lockstep: the cycle of *step* had no usable sample; run it once, however often that is said."""
@@ -512,6 +603,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     command=e.command,
                     held=e.held,
                     silence_ms=self.plant.silence(t_rx) * 1000,
+                    t=t_rx,
                 )
             )
         return u

@@ -59,6 +59,9 @@ LISTENS = (
 )
 #: Real time: a command this many steps late still lands on the servo (older ones are dropped).
 LATE_STEPS = 3
+#: Real time, a controller on its own timer: the share of each period the platform listens
+#: for its commands before the next step (the rest is the step's own work).
+TIMER_LISTEN = 0.8
 #: LockstepSkip's Skipped: the low byte of the broken message's ID.
 SKIPPED_SENSOR, SKIPPED_COMMAND = MessageId.Sensor & 0xFF, MessageId.ServoCommand & 0xFF
 
@@ -93,6 +96,8 @@ class CanLink:
         t_sent = now()
         self._sent_at[raw] = t_sent
         self.last_sent = (step, t_sent)
+        if self.realtime and node.binding.timer:
+            return self._timer_commands(t_sent)
         command: float | None = None
         latency: float | None = None
         spin_until = t_sent + self.spin
@@ -188,6 +193,29 @@ class CanLink:
             return Reply(None, failsafe=True)
         # The servo holds the previous command until this one lands: the physics sees the latency.
         return Reply(command, landed or 0.0)
+
+    def _timer_commands(self, t_sent: float) -> Reply:
+        """A controller on its own timer: its commands answer no frame; the servo takes the last of the period.
+
+        They come at the controller's rate and phase, so a response time from the sensor
+        frame means nothing, and the deadline is judged on the controller's own ticks. The
+        platform listens until shortly before its next step (TIMER_LISTEN of the period) and
+        applies the last command that came, from when it came; with none, the servo holds,
+        under its watchdog.
+        """
+        node, now = self.node, self.node.now
+        until = t_sent + TIMER_LISTEN * node.sc.sample_time
+        command: float | None = None
+        landed = 0.0
+        while not node.stopping and (remaining := until - now()) > 0:
+            f = node.recv(remaining)
+            if f is None:
+                break
+            if f.name == node.command_message and f.status.valid:
+                command = node.binding.servo_command.to_hilrig(float(f[node.binding.servo_command.signal]))
+                landed = now() - t_sent
+        self.unanswered = 0 if command is not None else self.unanswered + 1
+        return Reply(command, landed)
 
 
 class PlantEmulatorNode(ReportingNode[PlantReport]):

@@ -164,6 +164,7 @@ class GuardChange(BaseModel):
     command: float
     held: float
     silence_ms: float = 0.0  # since the last good sensor frame was read
+    t: float | None = None  # when its step ran, host monotonic clock (real time: to set beside the host's stalls)
 
 
 class PlantReport(NodeReport):
@@ -196,6 +197,11 @@ class ControllerReport(NodeReport):
     bad_samples: int = 0
     guard: list[GuardChange] = Field(default_factory=list)
     faults: list[Injected] = Field(default_factory=list)
+    #: `trigger: timer`: the steps its own timer ran, and those that missed the deadline (how
+    #: late the tick fired plus the step's compute), as the platform's misses are recorded.
+    ticks: int = 0
+    tick_misses: list[DeadlineMiss] = Field(default_factory=list)
+    tick_miss_count: int = 0
 
 
 class BusResponses(BaseModel):
@@ -236,6 +242,9 @@ class BusTracking(BaseModel):
 
 class ConductorReport(NodeReport):
     mode: str = ""
+    #: The controller runs on its own timer (the binding's `trigger: timer`): its commands
+    #: answer no frame, so the bus's response times judge no deadline; its own ticks do.
+    controller_timer: bool = False
     #: The platform's step at which the run's time zero is (0 in lockstep).
     first_step: int = 0
     steps_planned: int = 0

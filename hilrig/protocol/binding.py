@@ -168,18 +168,19 @@ class Binding:
         return self.dbc_path.resolve() != HILRIG_DBC.resolve()
 
     @property
-    def stream(self) -> BoundMessage:
-        """The message whose frames are the platform's steps: the trigger.
+    def timer(self) -> bool:
+        """Whether the controller runs its steps on its own timer (`trigger: timer`), not on a message."""
+        return self.trigger is None
 
-        The controller's own timer (`trigger: timer`) is checked here but not run by the
-        nodes yet, and is refused with that said.
+    @property
+    def stream(self) -> BoundMessage:
+        """The message whose frames are the platform's steps: the trigger, or under a timer the angle's.
+
+        The nodes that count the platform's steps (the emulator, the conductor, the monitor,
+        the frame log) count its frames; under a timer, the controller's steps take the
+        number of the freshest one.
         """
-        if self.trigger is None:
-            raise ConfigError(
-                f"{self.source}: trigger: {TIMER!r} is not run by hilrig's nodes yet: name the sensor message"
-                f" whose arrival runs a step ({self.yaw_angle.message.name} here)"
-            )
-        return self.trigger
+        return self.trigger if self.trigger is not None else self.yaw_angle.message
 
     @property
     def sensor_messages(self) -> tuple[BoundMessage, ...]:

@@ -158,7 +158,6 @@ def probe_bus(
 ) -> list[Finding]:
     """Open *bus_cfg*, listen for *seconds*, and judge what was heard (through *binding*, hilrig's by default)."""
     b = binding or hilrig_binding()
-    _ = b.stream  # a trigger the controller runs, or the error that says so
     with open_bus(bus_cfg) as bus:
         seen = listen(bus, seconds, Codec(binding=b), guard, b)
         return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus), b)

@@ -29,10 +29,11 @@ from __future__ import annotations
 
 import enum
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hilrig.nodes.reports import DeadlineMiss, SlowStep
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
 
 #: The emulator's loop waking this late for a step is a stall of the host.
 WAKE_LATE_S = 0.001
@@ -111,3 +112,24 @@ def attribute(
             cause = Cause.CONTROLLER if compute > 0.5 * deadline_s else Cause.TRANSPORT
         out.causes.append(cause)
     return out
+
+
+def host_latch(
+    guard: list[GuardChange], stalls: list[Stall] | None, hold_s: float, rig_broke: Callable[[int], bool]
+) -> GuardChange | None:
+    """The first latch of the controller's failsafe that a stall of the host explains, if any.
+
+    A sensor silence past the hold time (the watchdog's) latches the failsafe until the rig
+    is re-armed, as it must on a real rig. Here it is the host's doing when, less the time
+    the host stalled within it, the silence would have been short enough to be held: then
+    what the run shows from there on is the failsafe's, and cannot be judged. One that
+    the rig's own fault caused (*rig_broke* says so of its run step) is the fault's.
+    """
+    for g in guard:
+        if g.state != "latched" or g.cause != "missing" or g.t is None or rig_broke(g.step):
+            continue
+        start = g.t - g.silence_ms / 1000
+        stalled = sum(max(min(s.t + s.late, g.t) - max(s.t, start), 0.0) for s in stalls or ())
+        if g.silence_ms / 1000 - stalled <= hold_s:
+            return g
+    return None

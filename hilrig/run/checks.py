@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
-from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.scenario import Scenario
@@ -69,6 +69,16 @@ class RunFacts:
     tracking: dict[str, Any]
     attribution: Attribution | None = None  # real time only
     dry_run: bool = False  # no command reached the platform
+    #: Real time: the controller's failsafe latched on a sensor silence the host's stalls explain.
+    host_latch: GuardChange | None = None
+
+
+def host_latch_reason(g: GuardChange, dt: float) -> str:
+    """Why what a run shows after *g* is not judged (hilrig.run.attribution.host_latch)."""
+    return (
+        f"the controller's failsafe latched at {g.step * dt:.2f} s on a sensor silence of {g.silence_ms:.0f} ms"
+        " that the host's stalls explain: from there on the run shows the failsafe, not the controller"
+    )
 
 
 def deadline_check(att: Attribution | None, misses: int, limit: int) -> Check:
@@ -133,7 +143,15 @@ BUS_SENSOR = "the platform's angle sensor on the bus"
 def conductor_checks(sc: Scenario, cond: ConductorReport, dry_run: bool = False) -> list[Check]:
     """The conductor's verdict, from the bus alone (the module's doc)."""
     checks = [completion_check(cond)]
-    if cond.mode == "realtime":
+    if cond.mode == "realtime" and cond.controller_timer:
+        checks.append(
+            Check(
+                "deadline_misses",
+                Verdict.NOT_APPLICABLE,
+                "not applicable on the bus: the controller runs on its own timer, and its ticks judge the deadline",
+            )
+        )
+    elif cond.mode == "realtime":
         checks.append(deadline_check(None, cond.responses.deadline_misses, sc.timing.max_deadline_misses))
     limit = sc.acceptance.max_rmse_after_10s_deg
     if cond.tracking.samples == 0 and limit is not None and not dry_run:
@@ -181,7 +199,15 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             else Check(c.name, Verdict.NOT_APPLICABLE, c.detail + "; frames broken on purpose: see the fault checks")
             for c in checks[4:8]
         ]
-    if tm.max_latency_p99_us is not None:
+    if tm.max_latency_p99_us is not None and cond.mode == "realtime" and cond.controller_timer:
+        checks.append(
+            Check(
+                "latency_p99",
+                Verdict.NOT_APPLICABLE,
+                "not applicable: a controller on its own timer answers no frame; its ticks judge the deadline",
+            )
+        )
+    elif tm.max_latency_p99_us is not None:
         # Real time: the response on the bus, which an outside platform has too.
         p99 = (facts.timing.response_us if cond.mode == "realtime" else plant.latency_us).p99
         checks.append(
@@ -216,6 +242,12 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             Verdict.INCONCLUSIVE,
             f"{tracking.detail}; the platform's failsafe latched after {cond.controller_silences} silence(s) of"
             " the live controller held as host stalls (timing.peer_stall_s): the error since is not the controller's",
+        )
+    if tracking is not None and tracking.verdict is Verdict.FAIL and facts.host_latch is not None:
+        tracking = Check(
+            "tracking",
+            Verdict.INCONCLUSIVE,
+            f"{tracking.detail}; {host_latch_reason(facts.host_latch, sc.sample_time)}",
         )
     if tracking is not None:
         checks.append(tracking)

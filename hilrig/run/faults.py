@@ -16,7 +16,7 @@ from hilrig.faults.inject import Injected, span_of
 from hilrig.faults.spec import ErrorFrames, FaultSpec, Owner, Reaction
 from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
 from hilrig.observe.trace import Trace
-from hilrig.run.checks import Check
+from hilrig.run.checks import Check, Verdict, host_latch_reason
 from hilrig.run.results import FaultRecord
 from hilrig.scenario import Scenario
 
@@ -96,8 +96,12 @@ def fault_records(
     return records
 
 
-def fault_checks(sc: Scenario, records: list[FaultRecord]) -> list[Check]:
-    """One check per fault: injected, detected (or not) within its bound, the reaction and recovery it expects."""
+def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChange | None = None) -> list[Check]:
+    """One check per fault: injected, detected (or not) within its bound, the reaction and recovery it expects.
+
+    A fault that began after the host's stalls latched the controller's failsafe (*host_latch*)
+    and did not show what it expects is not judged: the failsafe was answering it.
+    """
     checks = []
     dt = sc.sample_time
     for rec, spec in zip(records, sc.faults, strict=True):
@@ -134,5 +138,9 @@ def fault_checks(sc: Scenario, records: list[FaultRecord]) -> list[Check]:
                 else ""
             )
         )
-        checks.append(Check.of(name, not problems, detail + "".join(f"; {p}" for p in problems)))
+        detail += "".join(f"; {p}" for p in problems)
+        if problems and host_latch is not None and rec.start_s >= host_latch.step * dt:
+            checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
+            continue
+        checks.append(Check.of(name, not problems, detail))
     return checks

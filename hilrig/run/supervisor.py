@@ -23,6 +23,7 @@ from typing import IO, Any
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
+from hilrig.faults.inject import faulted_steps
 from hilrig.nodes.common import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, PEER_DIED_SIGNALS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
@@ -32,8 +33,8 @@ from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
-from hilrig.run.attribution import attribute, read_stalls
-from hilrig.run.checks import Check, RunFacts, Verdict, run_checks, run_verdict
+from hilrig.run.attribution import attribute, host_latch, read_stalls
+from hilrig.run.checks import Check, RunFacts, Verdict, host_latch_reason, run_checks, run_verdict
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
@@ -134,7 +135,12 @@ class Orchestrator:
                 " commands a dry run never sends, and an outside controller is not hilrig's to hold back"
             )
         self.binding = load_binding(opts.binding) if opts.binding is not None else hilrig_binding()
-        _ = self.binding.stream  # a trigger the nodes run, or the error that says so
+        if opts.mode == "lockstep" and self.binding.timer:
+            raise HilrigError(
+                f"--binding {opts.binding}: trigger: timer runs the controller on its own clock, and lockstep"
+                " runs it on the platform's frames: use --mode realtime, or name the sensor message that"
+                f" triggers a step ({self.binding.yaw_angle.message.name}, say)"
+            )
         if opts.mode == "lockstep" and not self.binding.lockstep_capable:
             raise HilrigError(
                 f"--binding {opts.binding}: lockstep pairs each command with its sensor frame by step, and"
@@ -372,6 +378,11 @@ class Orchestrator:
 
             plot_run(trace, self.out / "figure.png", f"{sc.name}: {self.controller.type_name}, {o.mode} over CAN")
         bus = o.bus.config
+        # The deadline's misses: as the bus's response times showed them, or, for a controller
+        # on its own timer (whose commands answer no frame), as its ticks did.
+        timer = o.mode == "realtime" and cond.controller_timer
+        miss_count = ctl.tick_miss_count if timer else cond.responses.deadline_misses
+        misses = ctl.tick_misses if timer else cond.responses.misses
         metrics = RunMetrics(
             scenario=sc.name,
             mode=o.mode,
@@ -393,7 +404,7 @@ class Orchestrator:
                 latency_us=plant.latency_us,
                 period_us=plant.period_us,
                 jitter_us=plant.jitter_us,
-                deadline_misses=cond.responses.deadline_misses if o.mode == "realtime" else plant.deadline_misses,
+                deadline_misses=miss_count if o.mode == "realtime" else plant.deadline_misses,
                 response_us=cond.responses.response_us,
                 platform_deadline_misses=plant.deadline_misses if o.plant == "emulator" else None,
                 controller_compute_us=ctl.compute_us,
@@ -413,20 +424,24 @@ class Orchestrator:
             events=self.events,
             crash_to_end_s=None if self.crashed_at is None else self.ended_at - self.crashed_at,
         )
-        attribution = None
+        attribution = host = None
         if o.mode == "realtime":
             stalls = read_stalls(self.out / "sentinel.json")
             # The conductor's misses, as the bus showed them: the verdict does not rest on
             # the emulator, which an outside platform does not have.
-            attribution = attribute(cond.responses.misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
+            attribution = attribute(misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
+            sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
+            host = host_latch(ctl.guard, stalls, sc.guard.hold_s, sensor_faulted)
+            if host is not None:
+                self.events.append(host_latch_reason(host, sc.sample_time))
         checks = run_checks(
-            sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run)
+            sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run, host)
         )
         if sc.faults:
             metrics.faults = fault_records(sc, cond, plant, ctl, trace)
-            checks += fault_checks(sc, metrics.faults)
+            checks += fault_checks(sc, metrics.faults, host)
         metrics.checks = [c.result() for c in checks]
         verdict = Verdict.FAIL if interrupted else run_verdict(checks)
         metrics.verdict = verdict.value
@@ -465,7 +480,14 @@ def print_summary(m: RunMetrics, checks: list[Check], out: Path) -> None:
         )
     )
     print(f"  latency    p50 {f(lat.p50)} us   p99 {f(lat.p99)} us   max {f(lat.max)} us   (the platform's)")
-    if m.mode == "realtime":
+    if m.mode == "realtime" and m.conductor.controller_timer:
+        rsp = tm.response_us
+        print(
+            f"  ticks      {m.controller_node.ticks} on the controller's own timer,"
+            f" deadline misses {tm.deadline_misses}"
+            f"   (sensor frame to command on the bus: p50 {f(rsp.p50)} us, its phase, not a deadline)"
+        )
+    elif m.mode == "realtime":
         rsp = tm.response_us
         print(
             f"  response   p50 {f(rsp.p50)} us   p99 {f(rsp.p99)} us   max {f(rsp.max)} us   (on the bus)"

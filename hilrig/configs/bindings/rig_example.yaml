@@ -7,8 +7,8 @@
 # sample, under the controller's input guard (held, then failsafe).
 dbc: rig_example.dbc
 # A control step runs when the angle's frame arrives, with the freshest gyro value (its
-# own message, sent just before). `trigger: timer` (the controller's own clock at the
-# scenario's sample time) is checked but not run by the nodes yet.
+# own message, sent just before). `trigger: timer` runs them on the controller's own
+# clock at the scenario's sample time instead, in real time (docs/bindings.md).
 #
 # The gyro must come at the control rate: with it every 20 ms (every other step, its
 # value held in between), the enhanced MFAC oscillates. Measured on this binding, paper
