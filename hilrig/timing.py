@@ -27,6 +27,10 @@ class TimingConfig(StrictModel):
         ge=0.0,
         description="lockstep and offline: the command lands this long after its sensor sample (real time: measured)",
     )
+    pin_cpus: bool = Field(
+        default=True,
+        description="real time: pin the emulator and the controller each to a CPU of its own, when there are two",
+    )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
     peer_stall_s: float = Field(
         default=0.25,

@@ -22,15 +22,16 @@ def scalars(path: Path) -> dict[str, list[float]]:
     return {entity: [v for _, v in rows] for entity, rows in series(path).items()}
 
 
-ISO_DURATION = re.compile(r"^P(?:(\d+)D)?(?:T(?:(\d+)H)?(?:(\d+)M)?(?:([\d.]+)S)?)?$")
+ISO_DURATION = re.compile(r"^(-?)P(?:(\d+)D)?(?:T(?:(\d+)H)?(?:(\d+)M)?(?:([\d.]+)S)?)?$")
 
 
 def _duration_s(cell: str) -> float:
-    """An ISO 8601 duration as the CLI prints a sim_time (PT16.97S, P0D, PT1M2.5S), in s."""
+    """An ISO 8601 duration as the CLI prints a sim_time (PT16.97S, P0D, PT1M2.5S, -PT0.09S before run step 0), in s."""
     m = ISO_DURATION.match(cell)
     assert m, f"not a duration: {cell!r}"
-    d, h, mi, sec = (float(g) if g else 0.0 for g in m.groups())
-    return ((d * 24 + h) * 60 + mi) * 60 + sec
+    sign = -1.0 if m.group(1) else 1.0
+    d, h, mi, sec = (float(g) if g else 0.0 for g in m.groups()[1:])
+    return sign * (((d * 24 + h) * 60 + mi) * 60 + sec)
 
 
 def series(path: Path) -> dict[str, list[tuple[float, float]]]:

@@ -31,6 +31,9 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--rate-hz", type=float, default=100.0, help="sample rate (the scenario's is 100 Hz)")
     ap.add_argument("--out", type=Path, default=Path("runs/realtime-series"))
+    ap.add_argument(
+        "--no-pin", action="store_true", help="timing.pin_cpus false: the emulator and the controller not pinned"
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -42,7 +45,9 @@ def main() -> int:
             "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
             "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
             "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
-            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0}\n"
+            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0"
+            + (", pin_cpus: false" if args.no_pin else "")
+            + "}\n"
         )
         for i in range(args.runs):
             out = args.out / f"run-{i:02d}"
@@ -71,6 +76,7 @@ def main() -> int:
                 "controller_silences": m["conductor"]["controller_silences"],
                 "jitter_max_us": t["jitter_us"]["max"],
                 "failsafe_steps": t["failsafe_steps"],
+                "scheduling": m["controller_node"]["scheduling"],
             }
             rows.append(row)
             print(
@@ -87,7 +93,15 @@ def main() -> int:
     for r in rows:
         causes.update(r["by_cause"])
     early = sum(r["cycles"] < r["planned"] for r in rows)
-    summary = {"runs": len(rows), "verdicts": dict(verdicts), "misses_by_cause": dict(causes), "ended_early": early}
+    stalls = sorted(r["host_stalls"] for r in rows if r["host_stalls"] is not None)
+    summary = {
+        "runs": len(rows),
+        "pinned": not args.no_pin,
+        "verdicts": dict(verdicts),
+        "misses_by_cause": dict(causes),
+        "ended_early": early,
+        "host_stalls_median": stalls[len(stalls) // 2] if stalls else None,
+    }
     print(f"summary: {summary}")
     (args.out / "series.json").write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
     return 0

@@ -406,7 +406,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.plant.last = None
         if mode == RunControlMode.REALTIME:
             self.plant.timeout = self.sc.timing.peer_timeout_periods * self.sc.sample_time
-            self.report.scheduling = realtime_setup(cpu=1)
+            self.report.scheduling = realtime_setup(cpu=1 if self.sc.timing.pin_cpus else None)
         else:
             self.plant.timeout = self.sc.timing.lockstep_timeout_s
             self.port.pass_invalid = frozenset({self.trigger})

@@ -412,7 +412,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             raise bus_lost("plant", exc) from None
 
     def _run(self) -> int:
-        self.report.scheduling = realtime_setup(cpu=0 if self.realtime else None)
+        self.report.scheduling = realtime_setup(cpu=0 if self.realtime and self.sc.timing.pin_cpus else None)
         self.port.discard_backlog()
         self.hb.state = HeartbeatState.OPERATIONAL
         if self.realtime:
