@@ -435,7 +435,7 @@ class Orchestrator:
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
             host = host_latch(ctl.guard, stalls, sc.guard.hold_s, sensor_faulted)
             if host is not None:
-                self.events.append(host_latch_reason(host, sc.sample_time))
+                metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
         checks = run_checks(
             sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run, host)
         )
