@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 import socket
 import subprocess
 import sys
@@ -42,6 +44,33 @@ def run_rig(
     """`hilrig run` of *scenario* on *bus* into *out*, quietly; *extra* are further options."""
     argv = ["run", str(scenario), "--mode", mode, "--bus", str(bus), "--out", str(out), "--quiet", *extra]
     return run_hilrig(*argv, timeout=timeout)
+
+
+#: Real-time runs of a test that asserts tracking: how many, at most, until one is judged.
+JUDGED_TRIES = 3
+
+
+def run_rig_judged(
+    scenario: Path, bus: Path, out: Path, *extra: str, tries: int = JUDGED_TRIES
+) -> tuple[subprocess.CompletedProcess[str], dict]:
+    """A real-time `hilrig run` whose tracking the rig could judge; again, up to *tries* times, if not.
+
+    A stall of the host past the controller's 30 ms hold latches its failsafe, as it must,
+    and the run says its tracking is inconclusive (hilrig.run.attribution.host_latch): then
+    there is nothing to assert about the loop. Every 10-minute soak here latched within
+    about 4 minutes, and one CI run of a 12 s test did. Each try's reason is kept: all of
+    them inconclusive fails, so a rig that made every run inconclusive would not pass.
+    """
+    reasons = []
+    for _ in range(tries):
+        shutil.rmtree(out, ignore_errors=True)
+        r = run_rig(scenario, "realtime", bus, out, *extra, timeout=300)
+        m = json.loads((out / "metrics.json").read_text())
+        tracking = {c["name"]: c for c in m["checks"]}.get("tracking")
+        if tracking is None or tracking["verdict"] != "inconclusive":
+            return r, m
+        reasons.append(tracking["detail"])
+    raise AssertionError(f"{tries} runs, none with its tracking judged: {reasons}")
 
 
 def short_scenario(tmp_path: Path, **overrides: object) -> Path:

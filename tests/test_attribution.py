@@ -121,6 +121,10 @@ def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts()
     assert host_latch([_latch(90.0)], stalls, 0.03, never) is None
     # A latch the rig's own injected loss caused is the fault's.
     assert host_latch([latch], stalls, 0.03, lambda j: j == 12078) is None
+    # No stall overlaps it: nothing of the host's explains it, however short the silence
+    # it names (a CI run's said 2 ms: the trigger's, while the gyro's message had stopped).
+    assert host_latch([_latch(2.0)], [], 0.03, never) is None
+    assert host_latch([_latch(2.0)], [Stall(t=100.5, late=0.05)], 0.03, never) is None
 
 
 def test_a_fault_after_a_host_latch_is_not_judged_and_one_before_it_is():

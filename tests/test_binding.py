@@ -164,6 +164,8 @@ def test_fresh_values_take_the_freshest_of_each_role_and_refuse_one_past_its_age
     fresh.update("YawAngleMsg", {"AngleRad": 0.3, "Alive": 2, "Status": 0}, 0.025)
     late = fresh.sample(0.025)
     assert late.usable is None and late.too_old == ("yaw_rate",) and fresh.too_old == 2
+    # The silence a latch names is the stalest value's, the gyro's, not the trigger's 0 ms.
+    assert fresh.oldest(0.025) == pytest.approx(0.025)
 
 
 def test_a_port_tells_a_29_bit_frame_from_an_11_bit_one_of_the_same_number():

@@ -19,7 +19,7 @@ import cantools
 import numpy as np
 import pytest
 import yaml
-from helpers import hilrig_argv, run_hilrig, run_rig, short_scenario, udp_bus_config
+from helpers import hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scenario, udp_bus_config
 from rrd import scalars
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
@@ -44,8 +44,8 @@ def rig_run(tmp_path_factory):
     # binding is what is tested here, not how noisy the shared machine is.
     sc = short_scenario(tmp, timing={"deadline_s": 0.004, "max_deadline_misses": CYCLES // 100})
     out = tmp / "run"
-    r = run_rig(sc, "realtime", bus, out, "--duration", str(DURATION), "--binding", "rig_example", "--viewer", "none")
-    return r, out, json.loads((out / "metrics.json").read_text())
+    r, m = run_rig_judged(sc, bus, out, "--duration", str(DURATION), "--binding", "rig_example", "--viewer", "none")
+    return r, out, m
 
 
 def test_the_loop_closes_on_the_rigs_own_frames(rig_run):
@@ -135,8 +135,7 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     path = _timer_binding(tmp_path)
     sc = short_scenario(tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": CYCLES // 100})
     out = tmp_path / "run"
-    r = run_rig(sc, "realtime", udp_bus, out, "--duration", str(DURATION), "--binding", str(path), "--no-monitor")
-    m = json.loads((out / "metrics.json").read_text())
+    r, m = run_rig_judged(sc, udp_bus, out, "--duration", str(DURATION), "--binding", str(path), "--no-monitor")
     assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
     checks = {c["name"]: c for c in m["checks"]}
     assert checks["tracking"]["verdict"] == "pass", checks["tracking"]

@@ -365,7 +365,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self.disarm("conductor")
             elif cmd == RunControlCommand.STOP:
                 self.disarm("conductor (end of run)")
-                silent = self.plant.silence(now()) > self.sc.guard.hold_s
+                silent = self._silence(now()) > self.sc.guard.hold_s
                 if self.plant_lost_at is not None and self.guard.state is LossState.LATCHED and silent:
                     self.outcome = Outcome.PLANT_LOST  # the run ended with the platform silent
                     return EXIT_PEER_LOST
@@ -482,10 +482,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
                 )
 
+    def _silence(self, t: float) -> float:
+        """How long the step's inputs have been silent at *t*: the trigger's stream, or the stalest value it needs."""
+        return max(self.plant.silence(t), self.fresh.oldest(t))
+
     def _note_latch(self, latched_before: bool, t: float) -> None:
         """Say so when a loss of sensor frames has just latched the failsafe."""
         if self.guard.state is LossState.LATCHED and not latched_before:
-            silence = self.plant.silence(t) * 1000
+            silence = self._silence(t) * 1000
             self.plant_lost_at = silence
             print(f"hilrig controller: plant lost: no sensor frame for {silence:.0f} ms; failsafe latched", flush=True)
 
@@ -602,7 +606,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     cause=e.cause.value if e.cause is not None else None,
                     command=e.command,
                     held=e.held,
-                    silence_ms=self.plant.silence(t_rx) * 1000,
+                    silence_ms=self._silence(t_rx) * 1000,
                     t=t_rx,
                 )
             )

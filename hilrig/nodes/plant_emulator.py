@@ -39,8 +39,9 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, Outcome, PlantReport, Stats
+from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, LateWake, Outcome, PlantReport, Stats
 from hilrig.nodes.responses import clock_offset, host_time
+from hilrig.nodes.sentinel import STALL_S
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, BoundMessage, frame_key, hilrig_binding
@@ -442,6 +443,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                 self.jitter.add(abs(t - last - dt))
             last = t
             self.link.wake_late = t - tick
+            if t - tick > STALL_S and len(self.report.late_wakes) < MAX_EVENTS:
+                self.report.late_wakes.append(LateWake(t=tick, late_s=t - tick))
             self._tick(k)
             self.hb.poll(self.now())
             k += 1

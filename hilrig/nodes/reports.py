@@ -167,6 +167,13 @@ class GuardChange(BaseModel):
     t: float | None = None  # when its step ran, host monotonic clock (real time: to set beside the host's stalls)
 
 
+class LateWake(BaseModel):
+    """A step of a node's own loop that woke late: a stall of its host (nothing of the node's was running)."""
+
+    t: float  # when the step was due, host monotonic clock (the sentinel's and the controller's)
+    late_s: float
+
+
 class PlantReport(NodeReport):
     mode: str = ""
     steps: int = 0
@@ -183,6 +190,9 @@ class PlantReport(NodeReport):
     #: Times a loss of commands latched the platform's failsafe after the run began.
     watchdog_latches: int = 0
     faults: list[Injected] = Field(default_factory=list)
+    #: Real time: its steps that woke later than the sentinel's stall threshold. The sentinel
+    #: alone does not see a stall of this process: with the platform stopped, its frames stop.
+    late_wakes: list[LateWake] = Field(default_factory=list)
 
 
 class ControllerReport(NodeReport):

@@ -449,6 +449,14 @@ class FreshValues:
             self.too_old += 1
         return Sample(self._value.get("yaw_angle"), self._value.get("yaw_rate"), old)
 
+    def oldest(self, t: float) -> float:
+        """How long ago at *t* the stalest value a step needs came; 0 before any came.
+
+        With the angle and the gyro in messages of their own, either one's silence leaves
+        the step without a sample: a latch names the longer one, not the trigger's alone.
+        """
+        return max((t - self._at[s.role] for s in self.binding.sensors if s.role in self._at), default=0.0)
+
     def clear(self) -> None:
         self._value.clear()
         self._at.clear()

@@ -130,6 +130,6 @@ def host_latch(
             continue
         start = g.t - g.silence_ms / 1000
         stalled = sum(max(min(s.t + s.late, g.t) - max(s.t, start), 0.0) for s in stalls or ())
-        if g.silence_ms / 1000 - stalled <= hold_s:
+        if stalled > 0.0 and g.silence_ms / 1000 - stalled <= hold_s:
             return g
     return None

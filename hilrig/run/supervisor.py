@@ -33,7 +33,7 @@ from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
-from hilrig.run.attribution import attribute, host_latch, read_stalls
+from hilrig.run.attribution import Stall, attribute, host_latch, read_stalls
 from hilrig.run.checks import Check, RunFacts, Verdict, host_latch_reason, run_checks, run_verdict
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
@@ -433,7 +433,10 @@ class Orchestrator:
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
-            host = host_latch(ctl.guard, stalls, sc.guard.hold_s, sensor_faulted)
+            # The platform's own late wakes are stalls too: a stopped emulator sends nothing,
+            # and the sentinel, still running, sees no stall of its own.
+            woke_late = [Stall(w.t, w.late_s) for w in plant.late_wakes]
+            host = host_latch(ctl.guard, (stalls or []) + woke_late, sc.guard.hold_s, sensor_faulted)
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
         checks = run_checks(
