@@ -258,10 +258,10 @@ def bus_loads() -> dict[str, Any]:
     The control path is the messages cycling once a step (hilrig.protocol.busload.run_frames);
     heartbeats stay at 10 Hz whatever the rate.
     """
-    frames = run_frames(1.0, 0.1)  # per step at 1 Hz: the bits of one cycle; heartbeats at 10 Hz
-    cyclic = [f for f in frames if f.rate_hz == 1.0]
+    frames = run_frames(1.0, 0.1)  # heartbeats at 10 Hz
+    cyclic = [f for f in frames if f.per_step]
     per_cycle = sum(frame_bits(f.data_bytes, extended=f.extended) for f in cyclic)
-    per_s_fixed = sum(frame_bits(f.data_bytes, extended=f.extended) * f.rate_hz for f in frames if f not in cyclic)
+    per_s_fixed = sum(frame_bits(f.data_bytes, extended=f.extended) * f.rate_hz for f in frames if not f.per_step)
     rows = [
         {"rate_hz": rate, "bitrate": bitrate, "load": (per_cycle * rate + per_s_fixed) / bitrate}
         for rate, _, _ in RATES

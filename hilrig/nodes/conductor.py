@@ -229,7 +229,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
 
     def _heard_angle(self, f: Frame) -> None:
         if f.name == self.angle.message.name:
-            self._angle_now = self.angle.to_hilrig(float(f[self.angle.signal]))
+            self._angle_now = self.angle.read(f.signals)
 
     def _record_angle(self, j: int) -> None:
         """The angle in force when run step j's sensor frame came."""

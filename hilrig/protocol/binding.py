@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -141,6 +142,10 @@ class BoundSignal:
 
     def to_hilrig(self, value: float) -> float:
         return value * self.scale + self.offset
+
+    def read(self, signals: Mapping[str, Any]) -> float:
+        """This role's value in a decoded frame's *signals*, in hilrig's units."""
+        return self.to_hilrig(float(signals[self.signal]))
 
     def from_hilrig(self, value: float) -> float:
         return (value - self.offset) / self.scale
@@ -394,7 +399,7 @@ def describe(b: Binding) -> list[str]:
 def values_of(b: Binding, signals: dict[str, Any], message: str) -> dict[str, float]:
     """The roles a decoded frame of *message* carries, in hilrig's units."""
     return {
-        s.role: s.to_hilrig(float(signals[s.signal]))
+        s.role: s.read(signals)
         for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback)
         if s is not None and s.message.name == message
     }
@@ -438,7 +443,7 @@ class FreshValues:
     def update(self, message: str, signals: Any, t: float) -> bool:
         """Take the values a valid frame of *message* carries, heard at *t*; whether it triggers a step."""
         for s in self._by_message.get(message, ()):
-            self._value[s.role] = s.to_hilrig(float(signals[s.signal]))
+            self._value[s.role] = s.read(signals)
             self._at[s.role] = t
         trigger = self.binding.trigger
         return trigger is not None and trigger.name == message

@@ -20,11 +20,15 @@ CONTROL_CYCLE_MS = 10
 
 
 class Periodic(NamedTuple):
-    """A periodic frame: its data bytes, how often it goes (per second), and whether its ID is 29-bit."""
+    """A periodic frame: its data bytes, how often it goes (per second), and whether its ID is 29-bit.
+
+    *per_step*: it goes once a control step, so its rate is the loop's (the rest keep their own).
+    """
 
     data_bytes: int
     rate_hz: float
     extended: bool = False
+    per_step: bool = False
 
 
 def frame_bits(data_bytes: int, worst_case_stuffing: bool = True, extended: bool = False) -> int:
@@ -53,13 +57,18 @@ def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None =
     b = binding if binding is not None else own
     replaced = {"Sensor", "ServoCommand"} if b.foreign else set()
     frames = [
-        Periodic(m.length, 1.0 / sample_time if m.cycle_time == CONTROL_CYCLE_MS else 1.0 / heartbeat_s)
+        Periodic(m.length, 1.0 / sample_time, per_step=True)
+        if m.cycle_time == CONTROL_CYCLE_MS
+        else Periodic(m.length, 1.0 / heartbeat_s)
         for m in own.db.messages
         if m.cycle_time and m.name not in replaced
     ]
     if b.foreign:
         per_step = {b.stream.name, b.servo_command.message.name}
         for bound in b.messages.values():
-            rate = 1.0 / sample_time if bound.name in per_step else 1.0 / bound.period_s
-            frames.append(Periodic(b.db.get_message_by_name(bound.name).length, rate, bound.extended))
+            length = b.db.get_message_by_name(bound.name).length
+            if bound.name in per_step:
+                frames.append(Periodic(length, 1.0 / sample_time, bound.extended, per_step=True))
+            else:
+                frames.append(Periodic(length, 1.0 / bound.period_s, bound.extended))
     return frames
