@@ -5,8 +5,9 @@ with a fake clock and no process; the node loops only feed them what they read f
 the bus and act on what they answer.
 
 - `Arming`: may the controller command the servo? Disarmed until an explicit arm; an
-  emergency stop latches until it is cleared by hand; it says how long it has been armed,
-  for the maximum run time.
+  emergency stop latches until it is cleared by hand, and a loss of the sensors past the
+  hold latches its failsafe (the safe command only) until it is re-armed by hand; it says
+  how long it has been armed, for the maximum run time.
 - `CommandWatchdog`: the platform's own rule, the one the controller keeps for its
   sensors: with no valid command the servo holds the last one for the timeout, then its
   failsafe latches until the platform is re-armed.
@@ -31,6 +32,9 @@ EPS = 1e-9
 class ArmState(enum.Enum):
     DISARMED = "disarmed"
     ARMED = "armed"
+    #: Latched on a loss of its sensors past the hold: it commands its safe command (trim)
+    #: and nothing else, until it is re-armed by hand or disarmed.
+    FAILSAFE = "failsafe"
     ESTOPPED = "estopped"  # latched: only clear_estop() leaves it
 
 
@@ -47,26 +51,32 @@ class ArmEvent:
 class Arming:
     state: ArmState = ArmState.DISARMED
     events: list[ArmEvent] = field(default_factory=list)
+    _armed_at: float = 0.0
 
     @property
     def armed(self) -> bool:
-        return self.state is ArmState.ARMED
+        """Whether it commands the servo: its law when ARMED, its safe command when latched in FAILSAFE."""
+        return self.state in (ArmState.ARMED, ArmState.FAILSAFE)
 
-    def arm(self, t: float, source: str) -> bool:
-        """Arm, unless an emergency stop is latched. Returns whether the rig is armed now."""
-        if self.state is ArmState.DISARMED:
+    def arm(self, t: float, source: str, by_hand: bool = False) -> bool:
+        """Arm, unless an emergency stop is latched; out of a latched failsafe only *by_hand*. Whether armed now."""
+        if self.state is ArmState.DISARMED or (self.state is ArmState.FAILSAFE and by_hand):
+            self._armed_at = t
             self._set(t, ArmState.ARMED, source)
         return self.armed
 
-    def disarm(self, t: float, source: str) -> None:
+    def latch_failsafe(self, t: float, source: str) -> None:
+        """A loss past the hold: what the E-stop, a bus failure and an adapter unplugged also lead to, a latch."""
         if self.state is ArmState.ARMED:
+            self._set(t, ArmState.FAILSAFE, source)
+
+    def disarm(self, t: float, source: str) -> None:
+        if self.armed:
             self._set(t, ArmState.DISARMED, source)
 
     def armed_for(self, t: float) -> float:
-        """How long it has been armed at time *t*; 0 when it is not armed."""
-        if not self.armed or not self.events:
-            return 0.0
-        return t - self.events[-1].t
+        """How long it has been armed at time *t*, a latched failsafe included; 0 when it is not armed."""
+        return t - self._armed_at if self.armed else 0.0
 
     def estop(self, t: float, source: str) -> None:
         if self.state is not ArmState.ESTOPPED:

@@ -141,9 +141,11 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     assert checks["tracking"]["verdict"] == "pass", checks["tracking"]
     ctl = m["controller_node"]
     # The steps were its timer's (a frame-triggered controller counts no ticks): one a
-    # period from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's first step, to STOP.
+    # period from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's first step, to STOP,
+    # but for those a stall of a period or more passed (a CI run counted 1196 ticks in 1200 periods).
     lead = round(ARM_SETTLE_S / 0.01)
-    assert CYCLES <= ctl["ticks"] <= CYCLES + lead + 3, ctl["ticks"]
+    periods = ctl["ticks"] + ctl["tick_regrid_s"] / 0.01
+    assert CYCLES - 1 <= periods <= CYCLES + lead + 3, (ctl["ticks"], ctl["tick_regrid_s"])
     assert ctl["sent"]["ServoCmd"] == ctl["ticks"], (ctl["ticks"], ctl["sent"])
     cond = {c["name"]: c for c in m["conductor"]["checks"]}
     assert cond["deadline_misses"]["verdict"] == "not_applicable", cond["deadline_misses"]

@@ -9,12 +9,15 @@ from __future__ import annotations
 import math
 
 import pytest
+from pydantic import TypeAdapter
 
 from firmware_model.failsafe import FailsafeConfig, InputGuard, LossLatch, LossState
+from hilrig.errors import ConfigError
 from hilrig.faults.inject import FaultBook, FrameFaults
-from hilrig.faults.spec import Owner
+from hilrig.faults.spec import FaultSpec, Owner, check_targets
 from hilrig.offline.simulation import simulate
 from hilrig.protocol import Codec
+from hilrig.protocol.binding import hilrig_binding, load_binding
 from hilrig.protocol.vocabulary import ControllerTelemetryGuard
 from hilrig.scenario import build_controller, load_scenario
 
@@ -211,3 +214,16 @@ def test_a_bus_load_step_sends_the_frames_that_fill_its_share_of_the_bitrate():
     assert BusFaults(book, sent.append, sc.sample_time, bitrate=125_000).rate_hz(sc.faults[0]) == pytest.approx(
         277.8, abs=0.1
     )
+
+
+def test_a_fault_on_a_rigs_own_sensor_message_runs_in_real_time_only():
+    # Its values' ages are judged on the host's clock: lockstep, which runs faster than
+    # real time, would make a frame 20 ms old in a millisecond.
+    b = load_binding("rig_example")
+    faults = TypeAdapter(list[FaultSpec]).validate_python([{"kind": "drop", "target": "YawRateMsg", "start": 1.0}])
+    check_targets(faults, b, "realtime", "scenario 'x'")
+    with pytest.raises(ConfigError, match=r"scenario 'x': faults\[0\] \(drop\) target 'YawRateMsg': .*--mode realtime"):
+        check_targets(faults, b, "lockstep", "scenario 'x'")
+    # With hilrig's own DBC the gyro rides in the Sensor frame: there is no other to name.
+    with pytest.raises(ConfigError, match=r"not a message of hilrig.yaml's sensors.*by its DBC name: none"):
+        check_targets(faults, hilrig_binding(), "realtime", "scenario 'x'")

@@ -7,6 +7,7 @@ import os
 import re
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import can
@@ -15,6 +16,7 @@ import pytest
 import yaml
 from helpers import PAPER, hilrig_argv
 
+from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig, open_bus
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
@@ -231,3 +233,45 @@ def test_a_plant_killed_mid_run_ends_the_run_and_its_trace_survives_aligned_to_t
     assert len(trace) >= 200
     assert trace["t"][0] == 0.0
     assert np.all(np.isfinite(trace["ref_angle"])) and np.all(np.isfinite(trace["ppd"]))
+
+
+def _wait_for_guard(bus_yaml: Path, state: LossState, timeout: float = 30.0) -> None:
+    """Listen until the controller's telemetry says its input guard is in *state*."""
+    codec = Codec()
+    telemetry = codec.frame_id("ControllerTelemetry")
+    with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
+        while True:
+            msg = bus.recv(timeout)
+            assert msg is not None, f"no telemetry with the guard {state.name} within {timeout} s"
+            if msg.arbitration_id == telemetry and int(codec.decode(msg, check_sequence=False)["Guard"]) == state:
+                return
+
+
+def test_a_sensor_loss_latches_the_controller_in_failsafe_until_an_operator_rearms_it(tmp_path, udp_bus, nodes):
+    # The platform stopped past the controller's 30 ms hold (its process stopped for 80 ms):
+    # the controller latches its failsafe and says so in its arming log. The conductor's
+    # ARM of a run would not clear it; the operator's re-arm does, and its law runs again.
+    rig = start_rig(nodes)
+    wait_for_frame(udp_bus, "ServoCommand")
+    os.kill(rig["plant"].pid, signal.SIGSTOP)
+    time.sleep(0.08)  # the stall itself, not a wait for something
+    os.kill(rig["plant"].pid, signal.SIGCONT)
+    _wait_for_guard(udp_bus, LossState.LATCHED)
+    arm = subprocess.run(
+        hilrig_argv("arm", "--bus", str(udp_bus), "--yes", "--no-probe"), capture_output=True, text=True, timeout=60
+    )
+    assert arm.returncode == 0, arm.stderr
+    _wait_for_guard(udp_bus, LossState.OK)
+    rig["controller"].send_signal(signal.SIGINT)  # the operator's Ctrl-C: an E-stop, and its report
+    out, _ = rig["controller"].communicate(timeout=30)
+    assert "re-armed by the operator after its failsafe latched" in out, out
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    states = [line.split(" ", 2)[1:] for line in ctl["arming"]]
+    assert states[:3] == [
+        ["armed", "by conductor"],
+        ["failsafe", "by its input guard (missing samples past the hold)"],
+        ["armed", "by operator"],
+    ], ctl["arming"]
+    # The guard's changes are its own (a re-arm resets it, as at the ARM of a run): the bus
+    # showed it OK again, above.
+    assert [g["state"] for g in ctl["guard"]][-1] == "latched", ctl["guard"]

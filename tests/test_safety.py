@@ -59,6 +59,38 @@ def test_an_emergency_stop_latches_until_it_is_cleared_by_hand():
     assert a.arm(6.0, "operator")
 
 
+def test_a_failsafe_latched_on_a_sensor_loss_is_left_only_by_a_rearm_by_hand():
+    a = Arming()
+    a.arm(0.0, "conductor")
+    a.latch_failsafe(1.0, "its input guard (missing samples past the hold)")
+    # Still commanding, its safe command only: the servo is not left to chance.
+    assert a.state is ArmState.FAILSAFE and a.armed
+    a.arm(2.0, "conductor")  # the conductor's ARM of a new run does not clear it
+    assert a.state is ArmState.FAILSAFE
+    assert a.armed_for(3.0) == 3.0, "the maximum run time counts on from the arm"
+    assert a.arm(4.0, "operator", by_hand=True) and a.state is ArmState.ARMED
+    assert a.armed_for(5.0) == 1.0, "a re-arm starts its own count"
+    a.latch_failsafe(6.0, "its input guard (implausible samples past the hold)")
+    a.disarm(7.0, "operator")
+    assert a.state is ArmState.DISARMED
+    a.latch_failsafe(8.0, "its input guard (missing samples past the hold)")
+    assert a.state is ArmState.DISARMED, "a disarmed controller has nothing to latch"
+    a.arm(9.0, "conductor")
+    a.latch_failsafe(10.0, "its input guard (missing samples past the hold)")
+    a.estop(11.0, "operator")
+    assert a.state is ArmState.ESTOPPED and not a.arm(12.0, "operator", by_hand=True)
+    assert [e.state for e in a.events] == [
+        ArmState.ARMED,
+        ArmState.FAILSAFE,
+        ArmState.ARMED,
+        ArmState.FAILSAFE,
+        ArmState.DISARMED,
+        ArmState.ARMED,
+        ArmState.FAILSAFE,
+        ArmState.ESTOPPED,
+    ]
+
+
 def test_command_watchdog_starts_latched_holds_a_short_loss_and_latches_a_long_one():
     w = CommandWatchdog(0.03)
     assert w.expired(0.0), "a platform never armed holds its failsafe"

@@ -26,7 +26,6 @@ import numpy as np
 from pydantic import BaseModel
 
 from hilrig.faults.spec import (
-    MESSAGE_KINDS,
     Babble,
     Bias,
     BusLoad,
@@ -41,6 +40,7 @@ from hilrig.faults.spec import (
     ErrorFrames,
     FaultSpec,
     Garbage,
+    MessageFault,
     Noise,
     OutOfRange,
     Owner,
@@ -75,13 +75,13 @@ class Scheduled:
 
 
 def faulted_steps(specs: Sequence[FaultSpec], dt: float, target: str) -> Callable[[int], bool]:
-    """Whether run step j has one of the rig's own frame faults on message *target*.
+    """Whether run step j has one of the rig's own frame faults on side *target* (Sensor or ServoCommand).
 
     The nodes that judge the exchange (the emulator's deadline, the conductor's count of
     unanswered frames) do not blame a peer for a cycle the rig itself broke: the fault's
-    record says what happened there.
+    record says what happened there. A fault on a rig's gyro message is on the sensor side.
     """
-    spans = [span_of(f, dt) for f in specs if f.kind in MESSAGE_KINDS and f.target == target]
+    spans = [span_of(f, dt) for f in specs if isinstance(f, MessageFault) and f.side == target]
 
     def faulted(j: int) -> bool:
         return any(first <= j and (steps is None or j < first + steps) for first, steps in spans)
@@ -331,7 +331,9 @@ class FrameFaults:
                     frames = self._release(hist, frames)
             elif isinstance(spec, WrongDlc):
                 frames = [
-                    can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data[: spec.dlc]), is_extended_id=False)
+                    can.Message(
+                        arbitration_id=m.arbitration_id, data=bytes(m.data[: spec.dlc]), is_extended_id=m.is_extended_id
+                    )
                     for m in frames
                 ]
             if hit:

@@ -14,13 +14,23 @@ the controller detects it, within how many periods, and how it reacts.
 from __future__ import annotations
 
 import enum
-from typing import Annotated, Literal
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import Field, model_validator
 
 from firmware_model.config import StrictModel
+from hilrig.errors import ConfigError
 
-MessageTarget = Literal["Sensor", "ServoCommand"]
+if TYPE_CHECKING:
+    from hilrig.protocol.binding import Binding
+
+#: hilrig's Sensor frame (with a rig's binding: its trigger's, the frame of each step) or
+#: ServoCommand (the binding's command), or by its DBC name another sensor message of a
+#: rig's binding: a gyro in a message of its own (checked against the binding, check_targets).
+MessageTarget = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
+#: The two sides of the exchange: what a message fault breaks.
+SENSOR_SIDE, COMMAND_SIDE = "Sensor", "ServoCommand"
 SensorTarget = Literal["yaw_angle", "yaw_rate"]
 
 
@@ -72,61 +82,66 @@ class _Fault(StrictModel):
         return frozenset()
 
 
-class _MessageFault(_Fault):
+class MessageFault(_Fault):
     target: MessageTarget
 
     @property
+    def side(self) -> str:
+        """The side of the exchange it breaks: the platform's sensor frames, or the controller's command."""
+        return COMMAND_SIDE if self.target == COMMAND_SIDE else SENSOR_SIDE
+
+    @property
     def owner(self) -> Owner:
-        return Owner.CONTROLLER if self.target == "ServoCommand" else Owner.PLANT
+        return Owner.CONTROLLER if self.side == COMMAND_SIDE else Owner.PLANT
 
     @property
     def guard_causes(self) -> frozenset[str]:
-        # A Sensor frame lost, late, broken or stale leaves its period with no usable sample.
-        return frozenset({"missing"}) if self.target == "Sensor" else frozenset()
+        # A sensor frame lost, late, broken or stale leaves its period with no usable sample.
+        return frozenset({"missing"}) if self.side == SENSOR_SIDE else frozenset()
 
 
-class Drop(_MessageFault):
+class Drop(MessageFault):
     """Frames are not sent, each with a probability (1: a burst)."""
 
     kind: Literal["drop"]
     probability: float = Field(default=1.0, gt=0.0, le=1.0)
 
 
-class Slow(_MessageFault):
+class Slow(MessageFault):
     """A slow update rate: only every n-th frame is sent."""
 
     kind: Literal["slow"]
     every: int = Field(default=3, ge=2, le=1000)
 
 
-class Corrupt(_MessageFault):
+class Corrupt(MessageFault):
     """Bits flipped after the CRC was computed: the receiver's CRC check must catch them."""
 
     kind: Literal["corrupt"]
     bits: int = Field(default=1, ge=1, le=8)
 
 
-class CounterFreeze(_MessageFault):
+class CounterFreeze(MessageFault):
     """The alive counter stops: every frame repeats the last counter (E2E: REPEATED)."""
 
     kind: Literal["counter_freeze"]
 
 
-class CounterSkip(_MessageFault):
+class CounterSkip(MessageFault):
     """The alive counter jumps by *by* at every frame (E2E: WRONGSEQUENCE past the receiver's max delta)."""
 
     kind: Literal["counter_skip"]
     by: int = Field(default=5, ge=2, le=14)
 
 
-class CounterValue(_MessageFault):
+class CounterValue(MessageFault):
     """The alive counter set to *value* in every frame (CANoe's E2E disturbance "value"); REPEATED after the first."""
 
     kind: Literal["counter_value"]
     value: int = Field(default=0, ge=0, le=14)
 
 
-class CounterRandom(_MessageFault):
+class CounterRandom(MessageFault):
     """A random alive counter in every frame (CANoe's "random").
 
     A draw that lands within the receiver's max delta passes E2E as a frame or two lost:
@@ -137,20 +152,20 @@ class CounterRandom(_MessageFault):
     kind: Literal["counter_random"]
 
 
-class Replay(_MessageFault):
+class Replay(MessageFault):
     """An old frame, recorded *age* frames ago, is sent again in place of the fresh one."""
 
     kind: Literal["replay"]
     age: int = Field(default=8, ge=1, le=255)
 
 
-class Duplicate(_MessageFault):
+class Duplicate(MessageFault):
     """Each frame is sent twice; the copy repeats the counter and must be ignored."""
 
     kind: Literal["duplicate"]
 
 
-class Reorder(_MessageFault):
+class Reorder(MessageFault):
     """Frames go out in swapped pairs: each is held back and sent after the next one.
 
     The receiver sees a counter jump (a frame lost, OKSOMELOST) and then a frame from the
@@ -161,14 +176,14 @@ class Reorder(_MessageFault):
     kind: Literal["reorder"]
 
 
-class WrongDlc(_MessageFault):
+class WrongDlc(MessageFault):
     """Frames with the wrong data length: the receiver must count them undecodable."""
 
     kind: Literal["wrong_dlc"]
     dlc: int = Field(default=4, ge=0, le=7)
 
 
-class Delay(_MessageFault):
+class Delay(MessageFault):
     """ServoCommand frames late by *delay_s*, plus a uniform jitter of up to *jitter_s*.
 
     In real time the controller holds each frame that long before sending it. In lockstep
@@ -349,3 +364,34 @@ MESSAGE_KINDS = (
 )
 #: Faults whose evidence is in the frames themselves: the frame-health checks do not judge them.
 FRAME_EVIDENCE_KINDS = (*MESSAGE_KINDS, "error_frames", "babble", "bus_load")
+
+
+def check_targets(faults: Sequence[FaultSpec], binding: Binding, mode: str, where: str) -> None:
+    """A message fault's target is one the binding has, and the fault can be done to it; else a ConfigError.
+
+    Beside Sensor and ServoCommand, a rig's binding may put a sensor value in a message of
+    its own (a gyro): a fault names it by its DBC name. Its values' ages are judged on the
+    host's clock, so it runs in real time; and a counter fault needs a counter to break.
+    """
+    stream = binding.stream.name
+    own = {m.name: m for m in binding.sensor_messages if m.name != stream}
+    for i, f in enumerate(faults):
+        if f.kind not in MESSAGE_KINDS or f.target in (SENSOR_SIDE, COMMAND_SIDE):
+            continue
+        name = f"{where}: faults[{i}] ({f.kind}) target {f.target!r}"
+        if f.target == stream:
+            raise ConfigError(f"{name}: {stream} is the frame of each step: write target: Sensor")
+        m = own.get(f.target)
+        if m is None:
+            others = ", ".join(own) or "none"
+            raise ConfigError(
+                f"{name}: not a message of {binding.source.name}'s sensors. A fault targets Sensor (the frame"
+                f" of each step, {stream}), ServoCommand, or another sensor message by its DBC name: {others}"
+            )
+        if mode != "realtime":
+            raise ConfigError(
+                f"{name}: a fault on {m.name} runs in real time (--mode realtime): its values'"
+                " ages are judged on the host's clock, which lockstep does not keep"
+            )
+        if f.kind.startswith("counter_") and m.counter is None:
+            raise ConfigError(f"{name}: {m.name} carries no counter to break (its protection: {m.protection.value})")

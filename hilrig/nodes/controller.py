@@ -68,7 +68,7 @@ from hilrig.protocol.vocabulary import (
     RunControlCommand,
     RunControlMode,
 )
-from hilrig.safety import Arming, SilenceWatch
+from hilrig.safety import Arming, ArmState, SilenceWatch
 from hilrig.scenario import Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
@@ -393,6 +393,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 flush=True,
             )
             return
+        if self.arming.state is ArmState.FAILSAFE:
+            # Latched on a loss of its sensors: an operator re-arms it by hand, and its law
+            # starts again from trim, where the failsafe took the command. No one else does.
+            if source == "operator" and self.arming.arm(now(), source, by_hand=True):
+                self.guard.rearm()
+                print("hilrig controller: re-armed by the operator after its failsafe latched", flush=True)
+            return
         if self.arming.armed or not self.arming.arm(now(), source):
             return
         self._freshest = None
@@ -440,12 +447,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if not self.arming.armed:
             return
         raw = self.stream.next_raw(f.signals, f.lost, self.start)
-        if self.plant.last is not None:
-            self.interval.add(arrived - self.plant.last)
-        self.plant.heard(arrived)
+        self._heard(arrived)
         self._freshest = raw
         if self._expected is None:
             self._expected = arrived + 0.5 * self.sc.sample_time
+
+    def _heard(self, t: float) -> None:
+        """The platform's stream was heard at *t*: its interval is counted, and its silence starts over."""
+        if self.plant.last is not None:
+            self.interval.add(t - self.plant.last)
+        self.plant.heard(t)
 
     def _tick(self, t: float) -> None:
         """Timer: one control step at its tick, with the freshest valid values (or none, if too old).
@@ -460,6 +471,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         scheduled = self._expected
         late = t - scheduled
         self._expected = scheduled + dt if late < dt else t + dt
+        if late >= dt:
+            self.report.tick_regrid_s += late  # periods the stall took from the grid: their ticks are not run
         latest, last = self._freshest, self._last_step
         if last is None and latest is None:
             return
@@ -528,9 +541,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         read it, when it was not running, and while it was still busy with its last step.
         """
         t_rx = now()
-        if self.plant.last is not None:
-            self.interval.add(t_rx - self.plant.last)
-        self.plant.heard(t_rx)
+        self._heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
         self.step(step, sample, received=t_rx, queued=queued, backlog=backlog, backlog_host=backlog_host)
 
@@ -597,6 +608,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         guard = self.guard
         changes = len(guard.events)
         u = guard.step(sample, ref)
+        cause = guard.events[-1].cause if len(guard.events) > changes else None
+        if cause is not None and guard.state is LossState.LATCHED:
+            self.arming.latch_failsafe(t_rx, f"its input guard ({cause.value} samples past the hold)")
         if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
             e = guard.events[-1]
             self.report.guard.append(

@@ -26,7 +26,7 @@ from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
 from hilrig.errors import ConfigError, PeerLostError
 from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults, PlatformFaults, faulted_steps
-from hilrig.faults.spec import Owner
+from hilrig.faults.spec import Owner, check_targets
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.nodes.common import (
     EXIT_ESTOP,
@@ -147,7 +147,7 @@ class CanLink:
             # A command whose message carries no step answers the last sensor frame sent.
             answered = int(f[node.command_step]) if node.command_step else raw
             sent = self._sent_at.pop(answered, None)
-            value = node.binding.servo_command.to_hilrig(float(f[node.binding.servo_command.signal]))
+            value = node.binding.servo_command.read(f.signals)
             if answered == raw:
                 command = value
                 latency = now() - t_sent
@@ -213,7 +213,7 @@ class CanLink:
             if f is None:
                 break
             if f.name == node.command_message and f.status.valid:
-                command = node.binding.servo_command.to_hilrig(float(f[node.binding.servo_command.signal]))
+                command = node.binding.servo_command.read(f.signals)
                 landed = now() - t_sent
         self.unanswered = 0 if command is not None else self.unanswered + 1
         return Reply(command, landed)
@@ -263,6 +263,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self._t0 = 0.0  # real time: the wall-clock time of platform step 0
         self.steps_to_run: int | None = None  # lockstep: from the conductor's START
         self.link = CanLink(self, self.clock, self.realtime)
+        check_targets(scenario.faults, b, mode, f"scenario {scenario.name!r}")
         self.faults = FaultBook(Owner.PLANT, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
         # Lockstep: a late command is the lockstep clock's to apply to the physics (real time:
@@ -293,23 +294,27 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         return mode == "realtime" or self.binding.lockstep_capable
 
     def send_sensor(self, k: int, sample: SensorSample) -> bool:
-        """The sensor frames of platform step *k*, the trigger's through its frame faults; whether it went out intact.
+        """The sensor frames of platform step *k*, each through its frame faults; whether the trigger's went out intact.
 
         The trigger's message goes out every step; another sensor message (a gyro at half
-        the rate, say) every as many steps as its period is of the trigger's.
+        the rate, say) every as many steps as its period is of the trigger's. A fault names
+        the trigger's as Sensor, another by its own name (hilrig.faults.spec.check_targets).
         """
         raw = k & 0xFF
         values = {"yaw_angle": sample.angle, "yaw_rate": sample.rate}
+        origin = self.loop.run_origin
+        faulting = bool(self.faults) and origin is not None
         for m in self.binding.sensor_messages[1:]:
             if k % self.every[m.name] == 0:
-                self.port.send(m.name, self._fill(m, values, raw))
+                other = self.codec.encode(m.name, self._fill(m, values, raw))
+                frames = self.frame_faults.outgoing(k - (origin or 0), m.name, other).frames if faulting else (other,)
+                self.port.transmit(m.name, frames)
         name = self.trigger.name
         msg = self.codec.encode(name, self._fill(self.trigger, values, raw))
-        origin = self.loop.run_origin
-        if not self.faults or origin is None:
+        if not faulting:
             self.port.transmit(name, (msg,))
             return True
-        out = self.frame_faults.outgoing(k - origin, "Sensor", msg)  # the fault's target: the step's sensor frame
+        out = self.frame_faults.outgoing(k - (origin or 0), "Sensor", msg)  # the target: the step's sensor frame
         self.port.transmit(name, out.frames)
         if not out.intact and not self.realtime:
             self.send("LockstepSkip", {"Step": raw, "Skipped": SKIPPED_SENSOR})

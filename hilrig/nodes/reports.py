@@ -212,6 +212,9 @@ class ControllerReport(NodeReport):
     ticks: int = 0
     tick_misses: list[DeadlineMiss] = Field(default_factory=list)
     tick_miss_count: int = 0
+    #: The time ticks late by a period or more lost: the grid starts again from the late one,
+    #: and the ticks it passed are not run (ticks + tick_regrid_s / period is the periods armed).
+    tick_regrid_s: float = 0.0
 
 
 class BusResponses(BaseModel):

@@ -24,6 +24,7 @@ from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
 from hilrig.faults.inject import faulted_steps
+from hilrig.faults.spec import check_targets
 from hilrig.nodes.common import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, PEER_DIED_SIGNALS
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
@@ -149,6 +150,7 @@ class Orchestrator:
             )
         if opts.binding is not None:
             Codec(binding=self.binding)  # a clash with hilrig's own DBC is found here, before any node starts
+        check_targets(self.sc.faults, self.binding, opts.mode, f"scenario {self.sc.name!r}")
         self.out = rundir.prepare(opts.out)
         self.nodes: list[ChildProcess] = []
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
