@@ -8,6 +8,8 @@ the bus and act on what they answer.
   emergency stop latches until it is cleared by hand, and a loss of the sensors past the
   hold latches its failsafe (the safe command only) until it is re-armed by hand; it says
   how long it has been armed, for the maximum run time.
+- `ArmSwitch`: a rig's own arm switch, where the binding names one: a permit to arm,
+  and a move from SAFE to ARM is an arming by hand.
 - `CommandWatchdog`: the platform's own rule, the one the controller keeps for its
   sensors: with no valid command the servo holds the last one for the timeout, then its
   failsafe latches until the platform is re-armed.
@@ -90,6 +92,42 @@ class Arming:
     def _set(self, t: float, state: ArmState, source: str) -> None:
         self.state = state
         self.events.append(ArmEvent(t, state, source))
+
+
+class SwitchAction(enum.Enum):
+    ARM = "arm"  # moved from SAFE to ARM: arm, by hand
+    DISARM = "disarm"  # moved to SAFE: disarm
+
+
+@dataclass
+class ArmSwitch:
+    """The rig's own arm switch, read from its frames: a permit, and an arming by hand.
+
+    The controller may be armed (by the conductor, an operator, or the switch) only while
+    the switch is at ARM, and is disarmed when it goes to SAFE. A switch already at ARM
+    when the controller first hears it arms nothing: it must be seen at SAFE first, so that
+    nothing moves a servo on start-up. Moving it from SAFE to ARM is an arming by hand: it
+    also re-arms a failsafe that a loss latched.
+    """
+
+    #: Its position as last heard: None before any frame of it.
+    at_arm: bool | None = None
+    #: Seen at SAFE since the controller started: a move to ARM from here arms.
+    _seen_safe: bool = False
+
+    @property
+    def permits(self) -> bool:
+        return self.at_arm is True
+
+    def heard(self, at_arm: bool) -> SwitchAction | None:
+        """One frame of the switch: the action its move asks for, if it moved."""
+        before, self.at_arm = self.at_arm, at_arm
+        if not at_arm:
+            self._seen_safe = True
+            return SwitchAction.DISARM if before is True else None
+        if before is not True and self._seen_safe:
+            return SwitchAction.ARM
+        return None
 
 
 class CommandWatchdog:

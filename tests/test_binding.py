@@ -119,6 +119,18 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
             {"estop": {"id": 0x18EF2010, "extended": True}},
             "estop: the emergency stop's 29-bit ID 0x18EF2010 is taken by ServoCmd of rig_example.dbc",
         ),
+        ({"arm": {"message": "RigPanel", "signal": "ArmSwitch"}}, "arm.message: 'RigPanel' has no entry under"),
+        (
+            {"messages.RigPanel": {"protection": "none"}, "arm": {"message": "RigPanel", "signal": "Key"}},
+            "arm.signal: no signal 'Key' in RigPanel; known: ArmSwitch",
+        ),
+        (
+            {
+                "messages.RigPanel": {"protection": "none"},
+                "arm": {"message": "RigPanel", "signal": "ArmSwitch", "armed": "ON"},
+            },
+            "arm.armed: 'ON' is not a value name of ArmSwitch; known: SAFE, ARM",
+        ),
     ],
 )
 def test_a_bad_binding_names_the_file_the_key_and_the_name_that_is_wrong(tmp_path, changes, message):
@@ -254,3 +266,17 @@ def test_the_emergency_stop_goes_where_the_binding_puts_it_and_is_heard_only_the
         node.decode(can.Message(arbitration_id=0x010, data=msg.data, is_extended_id=False))
     # The shared compiled DBC keeps its own: a codec without the binding still sends it at 0x010.
     assert Codec(binding=hilrig_binding()).encode("EmergencyStop", {"Source": 3, "Reason": 0}).arbitration_id == 0x010
+
+
+def test_a_rigs_arm_switch_is_bound_by_its_value_name(tmp_path):
+    b = load_binding(
+        write_binding(
+            tmp_path,
+            **{
+                "messages.RigPanel": {"protection": "none"},
+                "arm": {"message": "RigPanel", "signal": "ArmSwitch", "armed": "ARM"},
+            },
+        )
+    )
+    assert b.arm is not None and b.arm.message.extended and b.arm.armed == 1.0
+    assert b.arm.at_arm({"ArmSwitch": 1}) and not b.arm.at_arm({"ArmSwitch": 0})

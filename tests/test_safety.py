@@ -8,11 +8,13 @@ from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.safety import (
     Arming,
     ArmState,
+    ArmSwitch,
     CommandWatchdog,
     CycleWatch,
     DeadlineAction,
     DeadlinePolicy,
     SilenceWatch,
+    SwitchAction,
 )
 from hilrig.scenario import load_scenario
 
@@ -89,6 +91,21 @@ def test_a_failsafe_latched_on_a_sensor_loss_is_left_only_by_a_rearm_by_hand():
         ArmState.FAILSAFE,
         ArmState.ESTOPPED,
     ]
+
+
+def test_a_rigs_arm_switch_arms_only_on_a_move_from_safe_and_disarms_at_safe():
+    sw = ArmSwitch()
+    assert not sw.permits, "not heard yet: nothing may arm"
+    # Already at ARM when first heard: no arming by surprise, until it is seen at SAFE.
+    assert sw.heard(True) is None and sw.permits
+    assert sw.heard(True) is None
+    assert sw.heard(False) is SwitchAction.DISARM and not sw.permits
+    assert sw.heard(False) is None, "no move, no action"
+    assert sw.heard(True) is SwitchAction.ARM
+    assert sw.heard(True) is None
+    fresh = ArmSwitch()
+    assert fresh.heard(False) is None, "first heard at SAFE: nothing was armed by it"
+    assert fresh.heard(True) is SwitchAction.ARM
 
 
 def test_command_watchdog_starts_latched_holds_a_short_loss_and_latches_a_long_one():

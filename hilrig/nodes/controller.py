@@ -68,11 +68,14 @@ from hilrig.protocol.vocabulary import (
     RunControlCommand,
     RunControlMode,
 )
-from hilrig.safety import Arming, ArmState, SilenceWatch
+from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchAction
 from hilrig.scenario import Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
 #: What it listens to besides the binding's sensor messages and the E-stop (where the binding puts it).
+#: Who armed it, in its arming log, when the rig's own switch did.
+SWITCH = "rig's arm switch"
+
 LISTENS = (
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
@@ -170,7 +173,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
             *LISTENS,
             b.estop_key,
             *(frame_key(b.messages[m]) for m in self.fresh.messages),
+            *((frame_key(b.arm.message),) if b.arm is not None else ()),
         ]
+        #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
+        self.switch = ArmSwitch() if b.arm is not None else None
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)
@@ -374,9 +380,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         elif name == "OperatorControl":
             cmd = int(f["Command"])
             if cmd == OperatorControlCommand.ARM:
-                self.arm("operator", RunControlMode(int(f["Mode"])))
+                self.arm("operator", RunControlMode(int(f["Mode"])), by_hand=True)
             elif cmd == OperatorControlCommand.DISARM:
                 self.disarm("operator")
+        elif self.binding.arm is not None and name == self.binding.arm.message.name:
+            self._switch(self.binding.arm.at_arm(f.signals))
         elif name == "EmergencyStop":
             source = EmergencyStopSource(int(f["Source"])).name.lower()
             self.arming.estop(now(), source)
@@ -385,7 +393,21 @@ class ControllerNode(ReportingNode[ControllerReport]):
             return EXIT_ESTOP
         return None
 
-    def arm(self, source: str, mode: RunControlMode) -> None:
+    def _switch(self, at_arm: bool) -> None:
+        """A frame of the rig's arm switch: moved to ARM, it arms by hand; moved to SAFE, it disarms."""
+        assert self.switch is not None
+        action = self.switch.heard(at_arm)
+        if action is SwitchAction.ARM:
+            self.arm(SWITCH, RunControlMode.REALTIME, by_hand=True)
+        elif action is SwitchAction.DISARM and self.arming.armed:
+            self.disarm(SWITCH)
+            print("hilrig controller: disarmed: the rig's arm switch went to SAFE", flush=True)
+
+    def arm(self, source: str, mode: RunControlMode, by_hand: bool = False) -> None:
+        if self.switch is not None and not self.switch.permits:
+            where = "has not been heard" if self.switch.at_arm is None else "is at SAFE"
+            print(f"hilrig controller: not armed by the {source}: the rig's arm switch {where}", flush=True)
+            return
         if self.timer and mode == RunControlMode.LOCKSTEP:
             print(
                 "hilrig controller: not armed: the binding's trigger is its own timer, and lockstep runs the"
@@ -396,9 +418,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self.arming.state is ArmState.FAILSAFE:
             # Latched on a loss of its sensors: an operator re-arms it by hand, and its law
             # starts again from trim, where the failsafe took the command. No one else does.
-            if source == "operator" and self.arming.arm(now(), source, by_hand=True):
+            if by_hand and self.arming.arm(now(), source, by_hand=True):
                 self.guard.rearm()
-                print("hilrig controller: re-armed by the operator after its failsafe latched", flush=True)
+                print(f"hilrig controller: re-armed by the {source} after its failsafe latched", flush=True)
             return
         if self.arming.armed or not self.arming.arm(now(), source):
             return

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import cantools
-from cantools.database.can import Database, Message
+from cantools.database.can import Database, Message, Signal
 from pydantic import Field, field_validator
 
 from firmware_model.config import StrictModel, load_yaml, validate
@@ -98,6 +98,14 @@ class EstopRule(StrictModel):
     extended: bool = Field(default=False, description="a 29-bit ID")
 
 
+class ArmRule(StrictModel):
+    """The rig's own arm switch, where it has one: a signal of one of its messages."""
+
+    message: str
+    signal: str
+    armed: float | str = Field(default=1, description="its value when the switch is at ARM: a number or a VAL_ name")
+
+
 class BindingFile(StrictModel):
     dbc: str = Field(description="the DBC, relative to this file")
     trigger: str = Field(description=f"the message whose arrival runs a control step, or {TIMER!r}")
@@ -105,6 +113,9 @@ class BindingFile(StrictModel):
     signals: Roles
     estop: EstopRule | None = Field(
         default=None, description=f"default: hilrig's own, 0x{int(MessageId.EmergencyStop):03X} (11-bit)"
+    )
+    arm: ArmRule | None = Field(
+        default=None, description="the rig's arm switch: with one, the controller is armed only while it is at ARM"
     )
 
 
@@ -151,6 +162,18 @@ class BoundSignal:
         return (value - self.offset) / self.scale
 
 
+@dataclass(frozen=True, slots=True)
+class BoundArm:
+    """The rig's arm switch, compiled: its message, its signal, and its value at ARM."""
+
+    message: BoundMessage
+    signal: str
+    armed: float
+
+    def at_arm(self, signals: Mapping[str, Any]) -> bool:
+        return float(signals[self.signal]) == self.armed
+
+
 @dataclass(frozen=True)
 class Binding:
     """A binding file compiled against its DBC: what the codec and the nodes use."""
@@ -166,6 +189,8 @@ class Binding:
     trigger: BoundMessage | None  # None: the controller's timer
     #: (ID, 29-bit) of the EmergencyStop frame on this bus: every node sends and hears it there.
     estop_key: tuple[int, bool] = (int(MessageId.EmergencyStop), False)
+    #: The rig's arm switch, if the binding names one (hilrig.safety.ArmSwitch).
+    arm: BoundArm | None = None
 
     @property
     def foreign(self) -> bool:
@@ -277,7 +302,23 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
             f"{where}: trigger: {data.trigger!r} is not a sensor message; give one of: {', '.join(options)}"
         )
     estop = _estop_key(where, data.estop, db, dbc_path)
-    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger, estop)
+    arm = None
+    if data.arm is not None:
+        rule = data.arm
+        msg = message("arm.message", rule.message)
+        if rule.message not in messages:
+            raise ConfigError(f"{where}: arm.message: {rule.message!r} has no entry under messages: (its protection)")
+        sigs = {s.name: s for s in msg.signals}
+        if rule.signal not in sigs:
+            raise ConfigError(
+                f"{where}: arm.signal: no signal {rule.signal!r} in {rule.message}; known: {', '.join(sigs)}"
+            )
+        sig = sigs[rule.signal]
+        armed = _value(f"{where}: arm.armed", sig, rule.armed)
+        if isinstance(rule.armed, str):
+            armed = armed * sig.scale + sig.offset  # a VAL_ entry is raw; frames are read scaled
+        arm = BoundArm(messages[rule.message], rule.signal, armed)
+    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger, estop, arm)
 
 
 def _estop_key(where: str, rule: EstopRule | None, db: Database, dbc_path: Path) -> tuple[int, bool]:
@@ -343,14 +384,7 @@ def _compile_message(where: str, name: str, rule: MessageRule, m: Message) -> Bo
     for sig, value in rule.fixed.items():
         if sig not in signals:
             raise ConfigError(f"{key}.fixed: no signal {sig!r} in {name}; known: {', '.join(signals)}")
-        if isinstance(value, str):
-            # A value name from the DBC's VAL_ table, resolved here once: the DBC holds the number.
-            by_name = {str(v): int(k) for k, v in (signals[sig].choices or {}).items()}
-            if value not in by_name:
-                names = ", ".join(by_name) or "none: give a number"
-                raise ConfigError(f"{key}.fixed.{sig}: {value!r} is not a value name of {sig}; known: {names}")
-            value = by_name[value]
-        fixed[sig] = float(value)
+        fixed[sig] = _value(f"{key}.fixed.{sig}", signals[sig], value)
     return BoundMessage(
         name,
         m.frame_id,
@@ -363,6 +397,17 @@ def _compile_message(where: str, name: str, rule: MessageRule, m: Message) -> Bo
         rule.step,
         fixed,
     )
+
+
+def _value(key: str, signal: Signal, value: float | str) -> float:
+    """A signal's raw value: a number, or a value name from the DBC's VAL_ table, resolved here once."""
+    if isinstance(value, str):
+        by_name = {str(v): int(k) for k, v in (signal.choices or {}).items()}
+        if value not in by_name:
+            names = ", ".join(by_name) or "none: give a number"
+            raise ConfigError(f"{key}: {value!r} is not a value name of {signal.name}; known: {names}")
+        value = by_name[value]
+    return float(value)
 
 
 def _check_sent(where: str, command: BoundSignal, m: Message) -> None:

@@ -15,6 +15,9 @@ dbc: rig_example.dbc
 # scenario, 20 s in real time: RMS error after 10 s 1.64 deg with the gyro at 20 ms,
 # 0.027 deg at 10 ms (hilrig's own DBC: 0.020 deg).
 trigger: YawAngleMsg
+# The DBC's RigPanel carries the panel's key switch; to arm only while it is at ARM, add
+# `RigPanel: {protection: none}` under messages and `arm: {message: RigPanel, signal:
+# ArmSwitch, armed: ARM}` (docs/bindings.md).
 messages:
   YawAngleMsg: {protection: alive_counter, counter: Alive, fixed: {Status: 0}}
   YawRateMsg: {protection: none}

@@ -1,0 +1,99 @@
+"""A rig's own arm switch, bound by the binding: the controller arms only while it is at ARM.
+
+Real processes on a real bus: the emulator plays the example rig in its own frames, the
+controller is bound to it with the panel's RigPanel.ArmSwitch, and this test is the
+panel, sending the switch's frames as the rig's DBC lays them out.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+
+import can
+import cantools
+import yaml
+from test_binding_rig import RIG_DBC
+from test_rig_processes import nodes, start, wait_for_frame  # noqa: F401 - nodes is a fixture
+
+from hilrig.bus import BusConfig, open_bus
+from hilrig.nodes.common import HeartbeatState
+from hilrig.protocol import Codec
+from hilrig.protocol.binding import BINDING_DIR
+
+#: Heartbeats (10 Hz) that must all say the same before the test takes it as the state.
+SETTLED = 5
+
+
+def _switch_binding(tmp_path):
+    binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
+    binding["dbc"] = str(RIG_DBC)
+    binding["messages"]["RigPanel"] = {"protection": "none"}
+    binding["arm"] = {"message": "RigPanel", "signal": "ArmSwitch", "armed": "ARM"}
+    path = tmp_path / "switch.yaml"
+    path.write_text(yaml.safe_dump(binding))
+    return path
+
+
+class Panel:
+    """The rig's operator panel: its RigPanel frames, and the controller's heartbeats read back."""
+
+    def __init__(self, bus_yaml) -> None:
+        self.bus = open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text())))
+        self.panel = cantools.database.load_file(str(RIG_DBC)).get_message_by_name("RigPanel")
+        self.codec = Codec()
+        self.hb = self.codec.frame_id("ControllerHeartbeat")
+
+    def switch(self, position: str) -> None:
+        data = self.panel.encode({"ArmSwitch": position})
+        for _ in range(3):  # a panel repeats its state; the controller acts on a move only
+            self.bus.send(can.Message(arbitration_id=self.panel.frame_id, data=data, is_extended_id=True))
+
+    def settles_at(self, state: HeartbeatState, limit: int = 50) -> bool:
+        """Whether the controller's heartbeat comes to say *state*, SETTLED times in a row, within *limit* of them.
+
+        What queued up before is read away first: it tells of the state before the last move.
+        """
+        while self.bus.recv(0.0) is not None:
+            pass
+        run = 0
+        for _ in range(limit):
+            msg = self.bus.recv(5.0)
+            while msg is not None and msg.arbitration_id != self.hb:
+                msg = self.bus.recv(5.0)
+            assert msg is not None, "no controller heartbeat"
+            run = run + 1 if int(self.codec.decode(msg, check_sequence=False)["State"]) == state else 0
+            if run >= SETTLED:
+                return True
+        return False
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
+def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):  # noqa: F811
+    path = _switch_binding(tmp_path)
+    nodes("plant", "--mode", "realtime", "--binding", str(path))
+    controller = nodes("controller", "--binding", str(path))
+    panel = Panel(udp_bus)
+    try:
+        panel.switch("SAFE")
+        # An operator's ARM is refused while the switch is at SAFE.
+        arm = start(["arm", "--bus", str(udp_bus), "--binding", str(path), "--yes", "--no-probe"])
+        assert arm.wait(timeout=60) == 0, arm.communicate()
+        assert panel.settles_at(HeartbeatState.PREOPERATIONAL)
+        # The key turned to ARM: armed, by hand; back to SAFE: disarmed.
+        panel.switch("ARM")
+        assert panel.settles_at(HeartbeatState.OPERATIONAL), "the switch at ARM did not arm the controller"
+        panel.switch("SAFE")
+        assert panel.settles_at(HeartbeatState.PREOPERATIONAL), "the switch at SAFE did not disarm it"
+    finally:
+        panel.close()
+    controller.send_signal(signal.SIGTERM)
+    out, _ = controller.communicate(timeout=30)
+    assert "not armed by the operator: the rig's arm switch is at SAFE" in out, out
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert [a.split(" ", 1)[1] for a in ctl["arming"]] == [
+        "armed by rig's arm switch",
+        "disarmed by rig's arm switch",
+    ], ctl["arming"]
