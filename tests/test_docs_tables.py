@@ -14,7 +14,12 @@ from hilrig.paths import PROJECT_DIR
 
 @pytest.mark.parametrize(
     ("tool", "timeout"),
-    [("paper_tables.py", 300), ("architecture.py", 60), ("fault_matrix.py", 900)],
+    [
+        ("paper_tables.py", 300),
+        ("architecture.py", 60),
+        # 29 lockstep runs: 2.5 min on an idle machine; past the suite's 300 s under load.
+        pytest.param("fault_matrix.py", 900, marks=pytest.mark.timeout(960)),
+    ],
 )
 def test_generated_doc_is_current(tool, timeout):
     r = subprocess.run(

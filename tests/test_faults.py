@@ -170,6 +170,12 @@ def test_a_guard_change_the_fault_cannot_cause_is_not_credited_to_it():
     drop = load_scenario("faults/sensor_drop_burst", {"faults.0.start": 3.96})
     (rec,) = fault_records(drop, ConductorReport(), PlantReport(), ctl, None)
     assert rec.detected and rec.detected_by == "controller" and rec.coincident_guard_changes == 0
+    # Detected at its step, plus how late that step ran, not plus the inputs' silence: a CI
+    # run's gyro drop read 41 ms for a step run on time with a gyro value 30 ms old.
+    assert rec.detection_s == 0.0
+    late = GuardChange(step=396, state="hold", cause="missing", command=9.2, held=9.2, silence_ms=15.0, late_ms=5.0)
+    (rec,) = fault_records(drop, ConductorReport(), PlantReport(), ControllerReport(guard=[late, back]), None)
+    assert rec.detection_s == pytest.approx(0.005)
 
 
 def test_a_reorder_sends_each_frame_after_the_next_and_the_receiver_sees_it_come_from_the_past():

@@ -507,7 +507,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.sensors += 1
         self.report.ticks += 1
         began = now()
-        self.step(step, self.fresh.sample(t).usable, received=t, queued=late)
+        self.step(step, self.fresh.sample(t).usable, received=t, queued=late, late=late)
         self._note_latch(latched_before, t)
         took = late + now() - began  # from the tick it was due at to its command and telemetry sent
         if took > deadline:
@@ -537,9 +537,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """
         assert self._last_step is not None and self._expected is not None
         latched_before = self.guard.state is LossState.LATCHED
+        due = self._expected
         self._expected += self.sc.sample_time
         self._timed_out = (self._last_step + 1) & 0xFF
-        self.step(self._timed_out, None, received=t)
+        self.step(self._timed_out, None, received=t, late=t - due)
         self._note_latch(latched_before, t)
 
     def _missed(self, step: int) -> None:
@@ -575,8 +576,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
         queued: float = 0.0,
         backlog: float = 0.0,
         backlog_host: float = 0.0,
+        late: float = 0.0,
     ) -> None:
-        """read → update → write for one sample period."""
+        """read → update → write for one sample period.
+
+        *late*: how long after it was due the step ran (real time: a sample given up on half
+        a period after it was due, a tick that fired late; a frame's own step runs on it).
+        """
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
         self._last_step = step
@@ -600,7 +606,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             spin_end = now() + self.slow_s
             while now() < spin_end:
                 pass
-        u = self._update(j, sample, ref, t_rx)
+        u = self._update(j, sample, ref, t_rx, late)
         cpu_law = time.thread_time()
         self._write(step, j, u)
         self.report.commands += 1
@@ -625,7 +631,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._busy = (t_rx, end)
         self._busy_preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
 
-    def _update(self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float) -> float:
+    def _update(
+        self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float, late: float
+    ) -> float:
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""
         guard = self.guard
         changes = len(guard.events)
@@ -643,6 +651,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     command=e.command,
                     held=e.held,
                     silence_ms=self._silence(t_rx) * 1000,
+                    late_ms=late * 1000,
                     t=t_rx,
                 )
             )

@@ -163,7 +163,8 @@ class GuardChange(BaseModel):
     cause: str | None  # missing, implausible; None on recovery
     command: float
     held: float
-    silence_ms: float = 0.0  # since the last good sensor frame was read
+    silence_ms: float = 0.0  # since the stalest value the step needs came (the trigger's, or a gyro's own)
+    late_ms: float = 0.0  # how long after it was due its step ran (real time; 0 in lockstep)
     t: float | None = None  # when its step ran, host monotonic clock (real time: to set beside the host's stalls)
 
 

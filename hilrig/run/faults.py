@@ -68,9 +68,10 @@ def fault_records(
         rec.coincident_guard_changes = sum(g.state != "ok" and g.cause not in spec.guard_causes for g in window)
         bad = next((g for g in changes if g.state != "ok"), None)
         if bad is not None:
-            # In steps, plus, in real time, how long after it was due the missing sample was
-            # given up on (half a period by the controller's timer; 0 in lockstep).
-            late = max(0.0, bad.silence_ms / 1000 - dt) if bad.cause == "missing" else 0.0
+            # In steps, plus, in real time, how long after it was due its step ran: a missing
+            # sample is given up on half a period late, a tick may fire late; 0 in lockstep.
+            # (Not the silence: a gyro 30 ms old in a step that ran on time was seen on time.)
+            late = bad.late_ms / 1000
             rec.detected, rec.detected_by, rec.detection_s = True, "controller", (bad.step - first) * dt + late
             rec.reaction = Reaction.FAILSAFE if any(g.state == "latched" for g in changes) else Reaction.HOLD
             back: GuardChange | None = next((g for g in changes if g.state == "ok" and g.step > bad.step), None)
