@@ -215,9 +215,11 @@ def test_a_stalled_controller_that_comes_back_is_held_and_the_run_goes_on(tmp_pa
     m = json.loads((out / "metrics.json").read_text())
     cond = m["conductor"]
     assert cond["outcome"] == "completed" and m["timing"]["cycles"] == 300, cond["events"]
-    assert cond["controller_silences"] == 1 and cond["max_unanswered"] >= 5, cond
+    # At least the one it was stopped for (8 frames); the host may add one of its own: a
+    # CI run here counted 2, the other a stall of 3 periods or more in the same 3 s run.
+    assert cond["controller_silences"] >= 1 and cond["max_unanswered"] >= 5, cond
     assert any("controller silent at run step" in e for e in cond["events"]), cond["events"]
-    assert m["plant"]["watchdog_latches"] == 1, "the platform's failsafe latched on the silence"
+    assert m["plant"]["watchdog_latches"] >= 1, "the platform's failsafe latched on the silence"
     # The unanswered steps are deadline misses, each put to its cause: the frames sat in the
     # stopped controller's socket, so they are the host's (as a descheduled process's would
     # be), though the sentinel, on the other vCPU, saw no stall.
