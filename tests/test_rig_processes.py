@@ -272,6 +272,7 @@ def test_a_sensor_loss_latches_the_controller_in_failsafe_until_an_operator_rear
         ["failsafe", "by its input guard (missing samples past the hold)"],
         ["armed", "by operator"],
     ], ctl["arming"]
-    # The guard's changes are its own (a re-arm resets it, as at the ARM of a run): the bus
-    # showed it OK again, above.
-    assert [g["state"] for g in ctl["guard"]][-1] == "latched", ctl["guard"]
+    # The guard latched; a re-arm resets it with no change of its own (as at the ARM of a
+    # run): the bus showed it OK again, above. A stall of the host after it may add a hold
+    # and its release (a CI run here did), so the last change is not asserted.
+    assert "latched" in [g["state"] for g in ctl["guard"]], ctl["guard"]
