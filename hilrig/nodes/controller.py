@@ -72,10 +72,9 @@ from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchActio
 from hilrig.scenario import Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
-#: What it listens to besides the binding's sensor messages and the E-stop (where the binding puts it).
 #: Who armed it, in its arming log, when the rig's own switch did.
 SWITCH = "rig's arm switch"
-
+#: What it listens to besides the binding's sensor messages and the E-stop (where the binding puts it).
 LISTENS = (
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
