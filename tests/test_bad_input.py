@@ -4,8 +4,7 @@ import pytest
 from helpers import run_hilrig
 
 from hilrig.bus import BusConfig, open_bus
-from hilrig.errors import BusError, FrameLogError
-from hilrig.observe.frame_log import read_frame_log
+from hilrig.errors import BusError
 
 
 @pytest.mark.parametrize(
@@ -38,19 +37,3 @@ def test_a_missing_adapter_driver_gets_the_fix_in_its_message(interface, channel
     # These adapters' drivers are not on this machine: the error a user meets without them.
     with pytest.raises(BusError, match=fix):
         open_bus(BusConfig(interface=interface, channel=channel))
-
-
-def test_a_log_still_being_written_is_read_to_its_last_whole_line(tmp_path):
-    # A monitor restarted mid-run reads the logger's file as it grows: the half-written
-    # last line would parse as a frame with its data cut short (here 2 bytes of 8).
-    log = tmp_path / "frames.log"
-    whole = "(1.000000) vcan0 100#0102030405060708\n(1.010000) vcan0 100#1112131415161718\n"
-    log.write_text(whole + "(1.020000) vcan0 100#2122")
-    frames = list(read_frame_log(log, growing=True))
-    assert [bytes(m.data) for m in frames] == [bytes(range(1, 9)), bytes(range(0x11, 0x19))]
-    # Read as a finished log, the cut line is a frame: what growing=True is there for.
-    assert len(list(read_frame_log(log))) == 3
-    other = tmp_path / "frames.asc"
-    other.write_text("")
-    with pytest.raises(FrameLogError, match=r"frames\.asc: a log still being written is read .* candump -L"):
-        list(read_frame_log(other, growing=True))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import tempfile
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -84,6 +85,11 @@ def _resumed(log: Path, opened: float, live: Iterable[can.Message]) -> Iterator[
 
 
 def _logged_so_far(log: Path) -> Iterator[can.Message]:
-    """The frames of a log still being written, to its last whole line."""
-    if log.exists():
-        yield from read_frame_log(log, growing=True)
+    """The complete lines of a log still being written (its last line may be half there)."""
+    if not log.exists():
+        return
+    data = log.read_bytes()
+    with tempfile.TemporaryDirectory() as tmp:
+        snapshot = Path(tmp) / log.name
+        snapshot.write_bytes(data[: data.rfind(b"\n") + 1])
+        yield from read_frame_log(snapshot) if snapshot.stat().st_size else ()

@@ -10,7 +10,6 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO, cast
 
 import can
 import numpy as np
@@ -26,25 +25,19 @@ NAN = float("nan")
 FORMATS = "candump -L text (.log), Vector ASC (.asc), BLF (.blf), CSV (.csv), PEAK TRC (.trc), MF4 (.mf4)"
 
 
-def read_frame_log(path: str | Path, growing: bool = False) -> Iterator[can.Message]:
+def read_frame_log(path: str | Path) -> Iterator[can.Message]:
     """The frames of a log, or a FrameLogError that names the file and the formats hilrig reads.
 
     python-can's readers pick the format by suffix and raise whatever their parser meets on
     a binary or truncated file (UnicodeDecodeError, struct.error, ValueError, ...): here
     that becomes one error with the file, the frame it stopped at and the fix.
-
-    *growing*: a candump log the logger is still writing, read as it streams, up to its
-    last whole line: the one after it may be half written, and a half-written line can
-    parse as a frame with its data cut short.
     """
     p = Path(path)
     if not p.is_file():
         raise FrameLogError(f"{p}: no such frame log")
-    if growing and p.suffix != ".log":
-        raise FrameLogError(f"{p}: a log still being written is read as the logger writes it: candump -L (.log)")
     n = 0
     try:
-        for msg in _frames(p, growing):
+        for msg in can.LogReader(str(p)):
             n += 1
             yield msg
     except Exception as exc:
@@ -58,22 +51,6 @@ def read_frame_log(path: str | Path, growing: bool = False) -> Iterator[can.Mess
             f"{p}: no frame could be read from it ({p.stat().st_size} bytes). hilrig reads {FORMATS},"
             " chosen by the file's suffix: is the suffix the file's format?"
         )
-
-
-def _frames(p: Path, growing: bool) -> Iterator[can.Message]:
-    if not growing:
-        yield from can.LogReader(str(p))
-        return
-    with p.open(encoding="ascii") as f:
-        # python-can's reader takes any file it can iterate by line: here, only the whole ones.
-        yield from can.CanutilsLogReader(cast(TextIO, _whole_lines(f)))
-
-
-def _whole_lines(f: TextIO) -> Iterator[str]:
-    for line in f:
-        if not line.endswith("\n"):
-            return  # the last, still being written
-        yield line
 
 
 @dataclass(frozen=True)
