@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import queue
 import tempfile
+import threading
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -71,17 +73,76 @@ def run_monitor(
 
 
 def _resumed(log: Path, opened: float, live: Iterable[can.Message]) -> Iterator[can.Message]:
-    """The frames in *log* up to now, then the live frames that came after the last of them."""
+    """The frames in *log* up to now, then the live frames that came after the last of them.
+
+    The live frames are read off the socket by a thread of their own while the log is
+    replayed: in lockstep the rig outruns the replay, and the kernel's receive buffer
+    (about 400 frames without privilege here) overflowed, a gap of 0.65 to 1.29 s of sim
+    time at the seam in 4 runs of 5.
+    """
+    ahead = _ReadAhead(live)
     waited_until = time.monotonic() + LOG_CATCH_UP_S
     while time.monotonic() < waited_until and (not log.exists() or log.stat().st_mtime < opened + 2 * FLUSH_S):
         time.sleep(FLUSH_S / 2)
-    last = -math.inf
+    seam = _Seam()
     for msg in _logged_so_far(log):
-        last = msg.timestamp
+        seam.logged(msg)
         yield msg
-    for msg in live:
-        if msg.timestamp > last:  # the ones before are in the log, read already
-            yield msg
+    yield from (msg for msg in ahead if seam.is_new(msg))
+
+
+#: How far apart the receive stamps of one frame on two sockets (the logger's, this
+#: monitor's) can be. Both are the kernel's (SO_TIMESTAMPNS on udp_multicast, SocketCAN's
+#: own), taken as the one datagram is delivered to each: microseconds apart, whatever the
+#: processes' scheduling. Frames with the same ID and bytes come a period apart at least.
+SEAM_S = 1e-3
+
+
+class _Seam:
+    """Where the logged frames end and the live ones take over: by receive stamp, and by
+    ID and bytes for the frames within SEAM_S of the last logged one."""
+
+    def __init__(self) -> None:
+        self.last = -math.inf
+        self._recent: list[can.Message] = []
+
+    def logged(self, msg: can.Message) -> None:
+        self.last = msg.timestamp
+        self._recent = [m for m in self._recent if m.timestamp >= self.last - SEAM_S]
+        self._recent.append(msg)
+
+    def is_new(self, msg: can.Message) -> bool:
+        if msg.timestamp > self.last + SEAM_S:
+            return True
+        if msg.timestamp < self.last - SEAM_S:
+            return False
+        return not any(m.arbitration_id == msg.arbitration_id and m.data == msg.data for m in self._recent)
+
+
+class _ReadAhead:
+    """The messages of *source*, read by a daemon thread into an unbounded queue as they come."""
+
+    _END = object()
+
+    def __init__(self, source: Iterable[can.Message]) -> None:
+        self._queue: queue.SimpleQueue[object] = queue.SimpleQueue()
+        self._source = source
+        threading.Thread(target=self._read, name="monitor-read-ahead", daemon=True).start()
+
+    def _read(self) -> None:
+        try:
+            for msg in self._source:
+                self._queue.put(msg)
+        except BaseException as exc:  # handed to the consumer, raised there
+            self._queue.put(exc)
+        self._queue.put(self._END)
+
+    def __iter__(self) -> Iterator[can.Message]:
+        while (item := self._queue.get()) is not self._END:
+            if isinstance(item, BaseException):
+                raise item
+            assert isinstance(item, can.Message)
+            yield item
 
 
 def _logged_so_far(log: Path) -> Iterator[can.Message]:
