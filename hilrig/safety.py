@@ -23,6 +23,7 @@ the bus and act on what they answer.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 from firmware_model.failsafe import LossLatch, LossState
@@ -108,26 +109,42 @@ class ArmSwitch:
     when the controller first hears it arms nothing: it must be seen at SAFE first, so that
     nothing moves a servo on start-up. Moving it from SAFE to ARM is an arming by hand: it
     also re-arms a failsafe that a loss latched.
+
+    A panel not heard for *max_age_s* has gone silent: the switch no longer permits, a
+    controller armed is disarmed, and the switch is as one never heard, so that a panel
+    coming back at ARM arms nothing until it is seen at SAFE again.
     """
 
-    #: Its position as last heard: None before any frame of it.
+    max_age_s: float = math.inf
+    #: Its position as last heard: None before any frame of it, and once it went silent.
     at_arm: bool | None = None
-    #: Seen at SAFE since the controller started: a move to ARM from here arms.
+    #: Whether it went silent (and was not heard since).
+    silent: bool = False
+    #: Seen at SAFE since the controller started (or since the panel came back): a move to ARM from here arms.
     _seen_safe: bool = False
+    _heard_at: float = -math.inf
 
     @property
     def permits(self) -> bool:
         return self.at_arm is True
 
-    def heard(self, at_arm: bool) -> SwitchAction | None:
-        """One frame of the switch: the action its move asks for, if it moved."""
+    def heard(self, at_arm: bool, t: float = 0.0) -> SwitchAction | None:
+        """One frame of the switch at time *t*: the action its move asks for, if it moved."""
         before, self.at_arm = self.at_arm, at_arm
+        self._heard_at, self.silent = t, False
         if not at_arm:
             self._seen_safe = True
             return SwitchAction.DISARM if before is True else None
         if before is not True and self._seen_safe:
             return SwitchAction.ARM
         return None
+
+    def check(self, t: float) -> SwitchAction | None:
+        """Whether the panel has gone silent by *t*: DISARM when it was at ARM. Ask only with nothing queued."""
+        if self.at_arm is None or t - self._heard_at <= self.max_age_s + EPS:
+            return None
+        before, self.at_arm, self.silent, self._seen_safe = self.at_arm, None, True, False
+        return SwitchAction.DISARM if before else None
 
 
 class CommandWatchdog:

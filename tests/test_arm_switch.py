@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import signal
+from dataclasses import dataclass
 
 import can
 import cantools
@@ -36,18 +37,34 @@ def _switch_binding(tmp_path):
 
 
 class Panel:
-    """The rig's operator panel: its RigPanel frames, and the controller's heartbeats read back."""
+    """The rig's operator panel: its RigPanel frames every 100 ms, and the controller's heartbeats read back."""
 
     def __init__(self, bus_yaml) -> None:
         self.bus = open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text())))
         self.panel = cantools.database.load_file(str(RIG_DBC)).get_message_by_name("RigPanel")
         self.codec = Codec()
         self.hb = self.codec.frame_id("ControllerHeartbeat")
+        self.task: can.broadcastmanager.CyclicSendTaskABC | None = None
 
     def switch(self, position: str) -> None:
-        data = self.panel.encode({"ArmSwitch": position})
-        for _ in range(3):  # a panel repeats its state; the controller acts on a move only
-            self.bus.send(can.Message(arbitration_id=self.panel.frame_id, data=data, is_extended_id=True))
+        """The key at *position*: sent at once, as a panel sends a change, then every cycle.
+
+        The cycle is python-can's cyclic task, at RigPanel's GenMsgCycleTime.
+        """
+        msg = can.Message(
+            arbitration_id=self.panel.frame_id, data=self.panel.encode({"ArmSwitch": position}), is_extended_id=True
+        )
+        if self.task is None:
+            self.task = self.bus.send_periodic(msg, self.panel.cycle_time / 1000)
+        else:
+            self.task.modify_data(msg)
+            self.bus.send(msg)
+
+    def silence(self) -> None:
+        """The panel stops sending (unplugged, or its node died)."""
+        assert self.task is not None
+        self.task.stop()
+        self.task = None
 
     def settles_at(self, state: HeartbeatState, limit: int = 50) -> bool:
         """Whether the controller's heartbeat comes to say *state*, SETTLED times in a row, within *limit* of them.
@@ -68,7 +85,24 @@ class Panel:
         return False
 
     def close(self) -> None:
+        if self.task is not None:
+            self.task.stop()
         self.bus.shutdown()
+
+
+@dataclass
+class Ended:
+    """A controller stopped: what it printed, and its arming log (what, and by whom; no times)."""
+
+    out: str
+    arming: list[str]
+
+
+def _stop(controller, tmp_path) -> Ended:
+    controller.send_signal(signal.SIGTERM)
+    out, _ = controller.communicate(timeout=30)
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    return Ended(out, [a.split(" ", 1)[1] for a in ctl["arming"]])
 
 
 def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):  # noqa: F811
@@ -89,11 +123,35 @@ def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus,
         assert panel.settles_at(HeartbeatState.PREOPERATIONAL), "the switch at SAFE did not disarm it"
     finally:
         panel.close()
-    controller.send_signal(signal.SIGTERM)
-    out, _ = controller.communicate(timeout=30)
-    assert "not armed by the operator: the rig's arm switch is at SAFE" in out, out
-    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    assert [a.split(" ", 1)[1] for a in ctl["arming"]] == [
+    ended = _stop(controller, tmp_path)
+    assert "not armed by the operator: the rig's arm switch is at SAFE" in ended.out, ended.out
+    assert ended.arming == ["armed by rig's arm switch", "disarmed by rig's arm switch"], ended.arming
+
+
+def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_path, udp_bus, nodes):  # noqa: F811
+    path = _switch_binding(tmp_path)
+    nodes("plant", "--mode", "realtime", "--binding", str(path))
+    controller = nodes("controller", "--binding", str(path))
+    panel = Panel(udp_bus)
+    try:
+        panel.switch("SAFE")
+        panel.switch("ARM")
+        assert panel.settles_at(HeartbeatState.OPERATIONAL), "the switch at ARM did not arm the controller"
+        # The panel goes silent with its key at ARM: past its max age (250 ms), disarmed.
+        panel.silence()
+        assert panel.settles_at(HeartbeatState.PREOPERATIONAL), "a silent switch left the controller armed"
+        # Back, still at ARM: nothing arms until the key is seen at SAFE again.
+        panel.switch("ARM")
+        assert not panel.settles_at(HeartbeatState.OPERATIONAL, limit=15), "a panel back at ARM armed the controller"
+        panel.switch("SAFE")
+        panel.switch("ARM")
+        assert panel.settles_at(HeartbeatState.OPERATIONAL), "SAFE then ARM did not arm it again"
+    finally:
+        panel.close()
+    ended = _stop(controller, tmp_path)
+    assert "the rig's arm switch (RigPanel) was not heard for 250 ms" in ended.out, ended.out
+    assert ended.arming == [
         "armed by rig's arm switch",
-        "disarmed by rig's arm switch",
-    ], ctl["arming"]
+        "disarmed by rig's arm switch (silent)",
+        "armed by rig's arm switch",
+    ], ended.arming

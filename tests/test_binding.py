@@ -280,3 +280,4 @@ def test_a_rigs_arm_switch_is_bound_by_its_value_name(tmp_path):
     )
     assert b.arm is not None and b.arm.message.extended and b.arm.armed == 1.0
     assert b.arm.at_arm({"ArmSwitch": 1}) and not b.arm.at_arm({"ArmSwitch": 0})
+    assert b.arm.max_age_s == pytest.approx(0.25), "2.5 periods of RigPanel (100 ms) unless told"

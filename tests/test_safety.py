@@ -108,6 +108,23 @@ def test_a_rigs_arm_switch_arms_only_on_a_move_from_safe_and_disarms_at_safe():
     assert fresh.heard(True) is SwitchAction.ARM
 
 
+def test_a_rigs_arm_switch_gone_silent_permits_nothing_and_must_be_seen_at_safe_again():
+    sw = ArmSwitch(max_age_s=0.25)
+    assert sw.check(10.0) is None, "never heard: nothing to lose"
+    sw.heard(False, 0.0)
+    assert sw.heard(True, 0.1) is SwitchAction.ARM
+    assert sw.check(0.35) is None and sw.permits, "heard within its max age"
+    assert sw.check(0.36) is SwitchAction.DISARM, "silent past its max age while at ARM"
+    assert not sw.permits and sw.silent and sw.check(0.5) is None
+    # Back at ARM, it arms nothing: the panel that came back must be seen at SAFE first.
+    assert sw.heard(True, 0.6) is None and sw.permits and not sw.silent
+    assert sw.heard(False, 0.7) is SwitchAction.DISARM
+    assert sw.heard(True, 0.8) is SwitchAction.ARM
+    at_safe = ArmSwitch(max_age_s=0.25)
+    at_safe.heard(False, 0.0)
+    assert at_safe.check(1.0) is None and at_safe.silent, "silent at SAFE: nothing armed to disarm"
+
+
 def test_command_watchdog_starts_latched_holds_a_short_loss_and_latches_a_long_one():
     w = CommandWatchdog(0.03)
     assert w.expired(0.0), "a platform never armed holds its failsafe"

@@ -175,7 +175,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             *((frame_key(b.arm.message),) if b.arm is not None else ()),
         ]
         #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
-        self.switch = ArmSwitch() if b.arm is not None else None
+        self.switch = ArmSwitch(b.arm.max_age_s) if b.arm is not None else None
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)
@@ -264,6 +264,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 # Checked only when nothing is queued: if this process stalled, the frames
                 # that arrived meanwhile are read first and the plant is not blamed.
                 t = now()
+                if self.switch is not None:
+                    self._switch_silent(t)
                 if self.mode == RunControlMode.REALTIME:
                     if (
                         not self.timer
@@ -395,16 +397,28 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def _switch(self, at_arm: bool) -> None:
         """A frame of the rig's arm switch: moved to ARM, it arms by hand; moved to SAFE, it disarms."""
         assert self.switch is not None
-        action = self.switch.heard(at_arm)
+        action = self.switch.heard(at_arm, now())
         if action is SwitchAction.ARM:
             self.arm(SWITCH, RunControlMode.REALTIME, by_hand=True)
         elif action is SwitchAction.DISARM and self.arming.armed:
             self.disarm(SWITCH)
             print("hilrig controller: disarmed: the rig's arm switch went to SAFE", flush=True)
 
+    def _switch_silent(self, t: float) -> None:
+        """The rig's panel not heard past its max age: the switch permits nothing, and an armed controller disarms."""
+        assert self.switch is not None and self.binding.arm is not None
+        if self.switch.check(t) is SwitchAction.DISARM and self.arming.armed:
+            self.disarm(f"{SWITCH} (silent)")
+            print(
+                f"hilrig controller: disarmed: the rig's arm switch ({self.binding.arm.message.name}) was not heard for"
+                f" {self.binding.arm.max_age_s * 1000:g} ms; turn it to SAFE, then ARM, to arm again",
+                flush=True,
+            )
+
     def arm(self, source: str, mode: RunControlMode, by_hand: bool = False) -> None:
         if self.switch is not None and not self.switch.permits:
-            where = "has not been heard" if self.switch.at_arm is None else "is at SAFE"
+            where = "is at SAFE" if self.switch.at_arm is False else "has not been heard"
+            where += " since it went silent" if self.switch.silent else ""
             print(f"hilrig controller: not armed by the {source}: the rig's arm switch {where}", flush=True)
             return
         if self.timer and mode == RunControlMode.LOCKSTEP:

@@ -104,6 +104,9 @@ class ArmRule(StrictModel):
     message: str
     signal: str
     armed: float | str = Field(default=1, description="its value when the switch is at ARM: a number or a VAL_ name")
+    max_age_s: float | None = Field(
+        default=None, gt=0.0, description="silent for longer, the switch no longer permits; default: 2.5 periods"
+    )
 
 
 class BindingFile(StrictModel):
@@ -169,6 +172,7 @@ class BoundArm:
     message: BoundMessage
     signal: str
     armed: float
+    max_age_s: float
 
     def at_arm(self, signals: Mapping[str, Any]) -> bool:
         return float(signals[self.signal]) == self.armed
@@ -317,7 +321,9 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         armed = _value(f"{where}: arm.armed", sig, rule.armed)
         if isinstance(rule.armed, str):
             armed = armed * sig.scale + sig.offset  # a VAL_ entry is raw; frames are read scaled
-        arm = BoundArm(messages[rule.message], rule.signal, armed)
+        bound = messages[rule.message]
+        age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
+        arm = BoundArm(bound, rule.signal, armed, age)
     return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger, estop, arm)
 
 
