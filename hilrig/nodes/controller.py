@@ -162,8 +162,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
         #: When its last step's work ran: from reading its frame to its telemetry sent.
         self._busy = (0.0, 0.0)
-        #: Of that, the time the host did not run it (its wall time over its CPU time).
-        self._busy_preempted = 0.0
+        #: Of that, the host's time: it did not run it (its wall time over its CPU time), or
+        #: its sends held the CPU past what a send costs.
+        self._busy_host = 0.0
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
         # A large receive buffer: on udp_loopback every frame reaches every socket, and a
         # babbling node (2000 frames/s) overflowed the default one while this process was
@@ -342,7 +343,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 backlog = max(min(busy_until, t_read) - max(busy_from, arrived), 0.0)
                 queued = max(t_read - arrived - backlog, 0.0)
                 # Of the backlog, what the host took from that previous step is the host's.
-                backlog_host = min(backlog, self._busy_preempted)
+                backlog_host = min(backlog, self._busy_host)
                 # The freshest valid values, each within its age (bound by the binding), or none.
                 self.sample(raw, self.fresh.sample(arrived).usable, queued, backlog, backlog_host)
         elif name == "LockstepSkip":
@@ -598,6 +599,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
+        sends0 = self.port.send_host_s
         self._last_step = step
         k = self.run_steps.advance(step)  # the same k when a held step is taken up again
         lockstep = self.mode == RunControlMode.LOCKSTEP
@@ -637,12 +639,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 cpu_s=cpu,
                 write_cpu_s=min(cpu_end - cpu_law, cpu),
                 backlog_host_s=backlog_host,
+                send_host_s=self.port.send_host_s - sends0,
             )
             self.report.slow_steps.append(slow)
         self._telemetry(step, j, compute)
         end = now()
         self._busy = (t_rx, end)
-        self._busy_preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
+        preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
+        self._busy_host = preempted + self.port.send_host_s - sends0
 
     def _update(
         self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float, late: float

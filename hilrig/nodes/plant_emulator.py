@@ -448,9 +448,10 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                 self.jitter.add(abs(t - last - dt))
             last = t
             self.link.wake_late = t - tick
-            if t - tick > STALL_S and len(self.report.late_wakes) < MAX_EVENTS:
-                self.report.late_wakes.append(LateWake(t=tick, late_s=t - tick))
             self._tick(k)
+            step, sent = self.link.last_sent  # its Sensor frame went out (then it waited for the command)
+            if step == k and sent - tick > STALL_S and len(self.report.late_wakes) < MAX_EVENTS:
+                self.report.late_wakes.append(LateWake(t=tick, late_s=sent - tick))
             self.hb.poll(self.now())
             k += 1
             if k % progress == 0:

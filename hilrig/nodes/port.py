@@ -19,6 +19,15 @@ from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
 
+#: The most CPU one send of a frame takes this thread on the rig's buses here: the kernel
+#: delivers a udp frame to every socket inside the send. tools/bench/send_cpu.py, 10000
+#: sends to 5 listening processes on udp_loopback: p50 77 us, p99 270 us, p99.9 428 us
+#: (max 6.3 ms: a stall). Past the bound, the time is the host's: these VMs charge a vCPU
+#: the hypervisor took away to the thread that was running (steal reads 0), and a send
+#: is where it showed, 1.3 to 4.9 ms of "CPU", in 7 of the 11 misses a 10-run series
+#: could not put to the host. A send that blocks on a full queue uses no CPU: not this.
+SEND_CPU_S = 0.0005
+
 
 class Port:
     def __init__(
@@ -31,6 +40,8 @@ class Port:
         )
         self.health = FrameHealth()
         self.sent: dict[str, int] = {}
+        #: The CPU its sends took past SEND_CPU_S each, summed: the host's, not the sender's.
+        self.send_host_s = 0.0
         #: Messages whose frames are returned even when their E2E check fails (status not
         #: valid): lockstep must step past a cycle whose frame came but cannot be used.
         self.pass_invalid: frozenset[str] = frozenset()
@@ -43,14 +54,19 @@ class Port:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
 
     def send(self, name: str, signals: Mapping[str, float]) -> None:
-        self.bus.send(self.codec.encode(name, signals))
+        self._send(self.codec.encode(name, signals))
         self.sent[name] = self.sent.get(name, 0) + 1
 
     def transmit(self, name: str, frames: Sequence[can.Message]) -> None:
         """Send frames of message *name* already encoded (and perhaps broken by a fault)."""
         for m in frames:
-            self.bus.send(m)
+            self._send(m)
         self.sent[name] = self.sent.get(name, 0) + len(frames)
+
+    def _send(self, msg: can.Message) -> None:
+        cpu = time.thread_time()
+        self.bus.send(msg)
+        self.send_host_s += max(time.thread_time() - cpu - SEND_CPU_S, 0.0)
 
     def recv(self, timeout: float) -> Frame | None:
         """The next frame whose data may be used, within *timeout*; every frame read is counted.

@@ -151,8 +151,11 @@ class SlowStep(BaseModel):
     #: Of cpu_s, what sending the command took (encoding and the send's syscall, where a
     #: udp bus's kernel delivers the frame to every socket): the transport's, not the law's.
     write_cpu_s: float | None = None
-    #: Of backlog_s, what the host took from the previous step by preempting it.
+    #: Of backlog_s, what the host took from the previous step: it preempted it, or its
+    #: sends held the CPU past what a send costs.
     backlog_host_s: float = 0.0
+    #: Of write_cpu_s, what the send took past what a send costs (hilrig.nodes.port.SEND_CPU_S): the host's.
+    send_host_s: float = 0.0
 
 
 class GuardChange(BaseModel):
@@ -169,10 +172,16 @@ class GuardChange(BaseModel):
 
 
 class LateWake(BaseModel):
-    """A step of a node's own loop that woke late: a stall of its host (nothing of the node's was running)."""
+    """A step of a node's own loop whose frame went out late: a stall of its host.
+
+    The platform emulator's step is due at its tick; it wakes, steps its physics and sends
+    its Sensor frame (a send costs 77 us median here, tools/bench/send_cpu.py). Sent more
+    than 1 ms after the tick, it woke late or was held up in its step (in the send, the
+    frame delivered to some sockets and not yet to the others): the host did not run it.
+    """
 
     t: float  # when the step was due, host monotonic clock (the sentinel's and the controller's)
-    late_s: float
+    late_s: float  # how long after that its Sensor frame was sent
 
 
 class PlantReport(NodeReport):

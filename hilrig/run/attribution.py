@@ -14,8 +14,10 @@ woke, which counts as a stall too.
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
    controller's read) because the host did not run the controller's process, or the
-   host preempted the step mid-compute (its wall time over its own CPU time): the
-   sentinel, on the other vCPU, cannot see a stall of one process;
+   host preempted the step mid-compute (its wall time over its own CPU time), or its
+   send held the CPU past what a send costs (hilrig.nodes.port.SEND_CPU_S: a vCPU taken
+   away is charged to the thread that ran). These parts of one step are disjoint, and
+   are summed. The sentinel, on the other vCPU, cannot see a stall of one process;
 3. **controller** again when it was slow at all, else **transport**: the frames were
    late on the bus itself, or in the platform's or the conductor's queue, or the send
    itself took the time (on a udp bus the sender's kernel delivers the frame to every
@@ -99,9 +101,7 @@ def attribute(
         host_late = max(
             [m.wake_late_s]
             + [s.late for s in stalls if s.t < end and s.t + s.late > start]
-            + [s.queued_s for s in mine]
-            + [s.compute_s - s.cpu_s for s in mine if s.cpu_s is not None]  # preempted mid-step
-            + [s.backlog_host_s for s in mine]  # the step before, preempted, held this frame up
+            + [_host_part(s) for s in mine]
         )
         if compute and compute - host_late >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
@@ -112,6 +112,16 @@ def attribute(
             cause = Cause.CONTROLLER if compute > 0.5 * deadline_s else Cause.TRANSPORT
         out.causes.append(cause)
     return out
+
+
+def _host_part(s: SlowStep) -> float:
+    """What the host took of one step, as the controller measured it: disjoint parts, summed."""
+    return (
+        s.queued_s  # the frame sat in its socket, the process not running
+        + (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0)  # preempted mid-step
+        + s.backlog_host_s  # the step before, the host's part of it, held this frame up
+        + s.send_host_s  # its send held the CPU past what a send costs
+    )
 
 
 def host_latch(

@@ -429,16 +429,17 @@ class Orchestrator:
         attribution = host = None
         if o.mode == "realtime":
             stalls = read_stalls(self.out / "sentinel.json")
-            # The conductor's misses, as the bus showed them: the verdict does not rest on
-            # the emulator, which an outside platform does not have.
-            attribution = attribute(misses, ctl.slow_steps, stalls, sc.timing.deadline_s)
+            # The platform's own late steps are stalls too: a stopped emulator sends nothing,
+            # and the sentinel, still running, sees no stall of its own; one held up in its
+            # send has delivered its Sensor frame to the conductor and not yet to the controller.
+            # (An outside platform has none: the sentinel's and the controller's own remain.)
+            held_up = (stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes]
+            # The conductor's misses, as the bus showed them.
+            attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
-            # The platform's own late wakes are stalls too: a stopped emulator sends nothing,
-            # and the sentinel, still running, sees no stall of its own.
-            woke_late = [Stall(w.t, w.late_s) for w in plant.late_wakes]
-            host = host_latch(ctl.guard, (stalls or []) + woke_late, sc.guard.hold_s, sensor_faulted)
+            host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted)
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
         checks = run_checks(
