@@ -177,7 +177,7 @@ def test_a_killed_hilrig_run_leaves_no_process_behind(tmp_path, udp_bus):
         time.sleep(0.1)
     assert left == [], f"processes outlived a killed hilrig run: {left}"
     assert _processes_of(out) == [] and sentinel not in _processes_of(out)
-    assert (out / "sentinel.json").is_file(), "the sentinel still wrote what it saw"
+    assert list(out.glob("sentinel*.json")), "the sentinel still wrote what it saw"
 
 
 def _processes_of(out) -> list[int]:

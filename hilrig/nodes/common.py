@@ -164,12 +164,22 @@ def realtime_setup(cpu: int | None = None) -> str:
     got = "SCHED_OTHER, gc off"
     if cpu is not None and not hasattr(os, "sched_setaffinity"):
         return f"{got}; {NOT_LINUX}"  # macOS and Windows: the loop runs where the OS puts it
-    if cpu is not None:
-        cpus = sorted(os.sched_getaffinity(0))
-        if len(cpus) >= 2:
-            os.sched_setaffinity(0, {cpus[cpu % len(cpus)]})
-            got += f", pinned to CPU {cpus[cpu % len(cpus)]}"
+    where = pinned_cpu(cpu) if cpu is not None else None
+    if where is not None:
+        os.sched_setaffinity(0, {where})
+        got += f", pinned to CPU {where}"
     return got
+
+
+def pinned_cpu(index: int) -> int | None:
+    """The CPU a real-time loop pinned by *index* runs on (the platform 0, the controller 1).
+
+    None where nothing is pinned: one CPU, or no affinity to set (macOS, Windows).
+    """
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    cpus = sorted(os.sched_getaffinity(0))
+    return cpus[index % len(cpus)] if len(cpus) >= 2 else None
 
 
 def background_setup() -> None:

@@ -9,6 +9,15 @@ the sentinel records it beside its own lateness where the kernel has it.
 
 It writes sentinel.json at SIGTERM or SIGINT: every wake-up later than STALL_S, with its
 time on the host's monotonic clock (the same clock the nodes stamp their events with).
+
+**One per pinned CPU** (`--cpu N`, sentinel-cpuN.json), where the real-time loops are
+pinned. On these VMs the hypervisor takes one vCPU away at a time, and the guest charges
+that time to the thread that was running: 108 us of work read 2.0 to 4.4 ms of both wall
+and CPU time (3 times in 30 s here), so the controller's own CPU time cannot tell a slow
+law from a stolen vCPU. A sentinel on the other vCPU does not see it either. One pinned
+beside the loop, at SCHED_FIFO, is stopped with it when its vCPU is taken, and preempts
+the loop when it wakes: the loop's own compute never delays it, so it cannot excuse a
+slow controller. Without the privilege for SCHED_FIFO it runs SCHED_OTHER and says so.
 """
 
 from __future__ import annotations
@@ -35,14 +44,34 @@ def steal_ticks() -> int | None:
         return None
 
 
-def run_sentinel(out: Path, period: float = 0.001) -> int:
+#: Its priority at SCHED_FIFO: above any SCHED_OTHER loop; it runs a few microseconds a tick.
+FIFO_PRIORITY = 50
+
+
+def node_name(cpu: int | None) -> str:
+    """The sentinel's name as a node, and of its report (NAME.json): one per CPU where pinned."""
+    return "sentinel" if cpu is None else f"sentinel-cpu{cpu}"
+
+
+def _pin(cpu: int) -> str:
+    """Pin this process to *cpu*, at SCHED_FIFO where it may; what it got."""
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+    except (OSError, AttributeError) as exc:
+        return f"pinned to CPU {cpu}, SCHED_OTHER (SCHED_FIFO refused: {exc})"
+    return f"pinned to CPU {cpu}, SCHED_FIFO {FIFO_PRIORITY}"
+
+
+def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> int:
     stalls: list[tuple[float, float]] = []
+    scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
     steal0 = steal_ticks()
     start = t0 = time.perf_counter()
     k = 0
     parent = os.getppid()
     checked = t0
-    announce_ready("sentinel")
+    announce_ready(node_name(cpu))
     try:
         while True:
             k += 1
@@ -65,12 +94,15 @@ def run_sentinel(out: Path, period: float = 0.001) -> int:
         steal1 = steal_ticks()
         report = {
             "period_s": period,
+            "cpu": cpu,
+            "scheduling": scheduling,
             "stall_threshold_s": STALL_S,
             "seconds": time.perf_counter() - start,
             "stalls": stalls,
             "steal_ticks": None if steal0 is None or steal1 is None else steal1 - steal0,
         }
-        tmp = out / "sentinel.json.tmp"
+        path = out / f"{node_name(cpu)}.json"
+        tmp = path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(report))
-        tmp.replace(out / "sentinel.json")
+        tmp.replace(path)
     return 0

@@ -69,13 +69,20 @@ class Attribution:
         return {c.value: self.count(c) for c in Cause}
 
 
-def read_stalls(path: Path) -> list[Stall] | None:
-    """The sentinel's stalls, or None when it wrote none (not started, or killed)."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return [Stall(float(t), float(late)) for t, late in data.get("stalls", [])]
+def read_stalls(run_dir: Path) -> list[Stall] | None:
+    """The stalls every sentinel of a run saw (one, or one per pinned CPU), in time order.
+
+    None when none wrote its report (not started, or killed).
+    """
+    stalls, found = [], False
+    for path in sorted(run_dir.glob("sentinel*.json")):
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        found = True
+        stalls += [Stall(float(t), float(late)) for t, late in data.get("stalls", [])]
+    return sorted(stalls, key=lambda s: s.t) if found else None
 
 
 def attribute(

@@ -25,8 +25,17 @@ from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import HilrigError
 from hilrig.faults.inject import faulted_steps
 from hilrig.faults.spec import check_targets
-from hilrig.nodes.common import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, PEER_DIED_SIGNALS
+from hilrig.nodes.common import (
+    EXIT_ESTOP,
+    EXIT_FAILED,
+    EXIT_INCONCLUSIVE,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    PEER_DIED_SIGNALS,
+    pinned_cpu,
+)
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.nodes.sentinel import node_name
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
 from hilrig.observe.viewer import ViewerSpec
@@ -283,8 +292,11 @@ class Orchestrator:
             background = self._listener_args()
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.mode == "realtime":
-                # Watches the host for stalls, so that a miss it caused is not blamed on the controller.
-                starting.append(self._spawn("sentinel", ["sentinel", "--out", str(self.out)], on_bus=False))
+                # Watches the host for stalls, so that a miss it caused is not blamed on the
+                # controller: beside each pinned loop, where they are pinned (hilrig.nodes.sentinel).
+                for sentinel in _sentinels(sc.timing.pin_cpus):
+                    args = ["sentinel", "--out", str(self.out), *sentinel.args]
+                    starting.append(self._spawn(sentinel.name, args, on_bus=False))
             if o.monitor:
                 starting.append(self._spawn("monitor", self._monitor_args("recording.rrd", o.viewer)))
             if o.controller_node == "internal":
@@ -312,7 +324,7 @@ class Orchestrator:
             # The conductor's STOP ends every other node; give them a moment to flush. The
             # sentinel is not on the bus: it is told to stop, and writes what it saw.
             for n in self.nodes:
-                if n.name == "sentinel":
+                if n.name.startswith("sentinel"):
                     n.proc.send_signal(signal.SIGTERM)
             for n in self.nodes:
                 if n.name != "conductor":
@@ -428,7 +440,7 @@ class Orchestrator:
         )
         attribution = host = None
         if o.mode == "realtime":
-            stalls = read_stalls(self.out / "sentinel.json")
+            stalls = read_stalls(self.out)
             # The platform's own late steps are stalls too: a stopped emulator sends nothing,
             # and the sentinel, still running, sees no stall of its own; one held up in its
             # send has delivered its Sensor frame to the conductor and not yet to the controller.
@@ -464,6 +476,18 @@ class Orchestrator:
             write_junit(o.junit, f"hilrig.{sc.name}.{o.mode}", checks, elapsed)
         print_summary(metrics, checks, self.out)
         return {Verdict.PASS: EXIT_OK, Verdict.INCONCLUSIVE: EXIT_INCONCLUSIVE}.get(verdict, EXIT_FAILED)
+
+
+@dataclass(frozen=True)
+class SentinelNode:
+    name: str
+    args: list[str]
+
+
+def _sentinels(pinned: bool) -> list[SentinelNode]:
+    """The sentinels of a real-time run: one per CPU a loop is pinned to, else one, unpinned."""
+    cpus = sorted({c for c in (pinned_cpu(0), pinned_cpu(1)) if c is not None}) if pinned else []
+    return [SentinelNode(node_name(c), ["--cpu", str(c)]) for c in cpus] or [SentinelNode(node_name(None), [])]
 
 
 def _share(out: Path, row_type: type) -> dict[str, Any]:
