@@ -4,9 +4,11 @@ No processes: ResponseWatch is fed platform steps and made-up arrival times. Its
 are what the real-time verdict judges, on the emulator and on an outside platform alike.
 """
 
+import time
+
 import pytest
 
-from hilrig.nodes.responses import ResponseWatch, host_time
+from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.protocol import Frame
 from hilrig.protocol.e2e import E2EStatus
 
@@ -91,3 +93,17 @@ def test_a_command_before_its_sensor_frame_is_the_platforms_lateness_not_a_miss(
     w.command(102, 1.0203)
     r = w.finish(1.03)
     assert (r.sensor_late, r.deadline_misses, r.judged) == (1, 0, 2)
+
+
+def test_the_clock_offset_keeps_its_tightest_reading_so_a_stall_mid_reading_does_not_skew_the_run(monkeypatch):
+    """A preemption between the two clocks' readings cannot be had on demand: made-up clocks
+    stand in, the first reading stalled 5 ms after time.time() was read."""
+    true_offset = 1000.0
+    readings = iter([0.0, 0.005, 0.010, 0.0100002, 0.020, 0.0200004])  # perf_counter: before, after, ...
+    walls = iter([true_offset + 0.0, true_offset + 0.0100001, true_offset + 0.0200002])
+    monkeypatch.setattr(time, "perf_counter", lambda: next(readings))
+    monkeypatch.setattr(time, "time", lambda: next(walls))
+    assert clock_offset(samples=3) == pytest.approx(true_offset, abs=1e-6)
+    # The first reading alone, as before: off by half the stall.
+    readings, walls = iter([0.0, 0.005]), iter([true_offset])
+    assert abs(clock_offset(samples=1) - true_offset) > 0.002

@@ -24,6 +24,7 @@ that step): the fault's own record tells what happened there, as on the emulator
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -46,8 +47,28 @@ def host_time(f: Frame, offset: float, read_at: float) -> float:
     return t if f.timestamp > 0.0 and abs(read_at - t) < 1.0 else read_at
 
 
-def clock_offset() -> float:
-    return time.time() - time.perf_counter()
+#: Readings of the two clocks that clock_offset brackets, keeping the tightest.
+OFFSET_SAMPLES = 50
+
+
+def clock_offset(samples: int = OFFSET_SAMPLES) -> float:
+    """time.time() - time.perf_counter(): frames' kernel receive stamps onto the host's monotonic clock.
+
+    Each process takes its own, and a frame's arrival in one is set beside its arrival in
+    another: the same datagram carries the same kernel stamp in every socket (3000 of 3000
+    here). One reading preempted between its two calls would be off by the preemption, for
+    the whole run, and so would every time in the socket measured with it (such stalls
+    last 1 to 7 ms here). So it brackets time.time() between two perf_counter readings and
+    keeps the tightest of *samples*.
+    """
+    best_width, best = math.inf, 0.0
+    for _ in range(samples):
+        before = time.perf_counter()
+        wall = time.time()
+        after = time.perf_counter()
+        if after - before < best_width:
+            best_width, best = after - before, wall - (before + after) / 2
+    return best
 
 
 class ResponseWatch:
