@@ -5,7 +5,7 @@ import time
 import pytest
 
 from hilrig.bus import BusConfig
-from hilrig.nodes.port import SEND_CPU_S, Port
+from hilrig.nodes.port import WRITE_CPU_S, Port
 from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
@@ -107,9 +107,9 @@ def test_the_cpu_a_send_takes_is_not_the_laws_and_past_what_a_send_costs_is_the_
     # 5.3 ms of CPU in a 6.8 ms step, 5 ms of it in sending the command: the law took 0.3 ms.
     sending = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0068, cpu_s=0.0053, write_cpu_s=0.005)]
     assert attribute([miss(1, 10.0)], sending, [], DEADLINE).causes == [Cause.HOST_STALL]  # 1.5 ms preempted too
-    # No preemption seen, but the send held the CPU 4.7 ms past what a send costs: a vCPU
-    # taken away mid-send, charged to the thread (a series here: 1.3 to 4.9 ms in 7 misses).
-    held = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005, send_host_s=0.0047)]
+    # No preemption seen, but the write held the CPU 4 ms past what a write costs: a vCPU
+    # taken away mid-write, charged to the thread (series here: 1.2 to 4.9 ms, 10 misses).
+    held = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005, write_host_s=0.004)]
     assert attribute([miss(1, 10.0)], held, [], DEADLINE).causes == [Cause.HOST_STALL]
     # A report with no such measure (written before it was): the send's time stays the transport's.
     sent_only = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005)]
@@ -120,11 +120,11 @@ def test_the_cpu_a_send_takes_is_not_the_laws_and_past_what_a_send_costs_is_the_
 
 
 def test_the_hosts_parts_of_one_step_add_up():
-    # Seen in the series: 0.95 ms queued in the socket and 0.52 ms of the send past its
-    # cost, neither over the 1 ms that makes a stall, together 1.47 ms of a 2.49 ms miss.
+    # Seen in a series: 0.94 ms queued in the socket and 0.94 ms of the write past its
+    # cost, neither over the 1 ms that makes a stall, together 1.88 ms of a 2.58 ms miss.
     parts = [SlowStep(step=1, t_rx=10.0012, compute_s=0.0013, queued_s=0.00095, cpu_s=0.0013, write_cpu_s=0.00082)]
     assert attribute([miss(1, 10.0)], parts, [], DEADLINE).causes == [Cause.TRANSPORT]
-    parts[0] = parts[0].model_copy(update={"send_host_s": 0.00052})
+    parts[0] = parts[0].model_copy(update={"write_host_s": 0.00094})
     assert attribute([miss(1, 10.0)], parts, [], DEADLINE).causes == [Cause.HOST_STALL]
 
 
@@ -168,14 +168,14 @@ def test_a_fault_after_a_host_latch_is_not_judged_and_one_before_it_is():
     assert second.verdict is Verdict.INCONCLUSIVE and "latched at 20.78 s" in second.detail, second.detail
 
 
-def test_a_port_counts_the_cpu_its_sends_took_past_what_a_send_costs():
+def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs():
     """A vCPU taken away mid-send cannot be made here on demand: a send that spins 2 ms of
     its thread's CPU stands in for it, on python-can's virtual bus."""
     port = Port(BusConfig(interface="virtual", channel="send-host"), Codec(), listens=())
     try:
         for _ in range(20):
             port.send("ServoCommand", COMMAND)
-        assert port.send_host_s < 0.5 * SEND_CPU_S, "an ordinary send is the sender's, none of it the host's"
+        assert port.write_host_s < 0.5 * WRITE_CPU_S, "an ordinary write is the sender's, none of it the host's"
         real_send = port.bus.send
 
         def held_send(msg, timeout=None):
@@ -185,8 +185,8 @@ def test_a_port_counts_the_cpu_its_sends_took_past_what_a_send_costs():
             real_send(msg, timeout)
 
         port.bus.send = held_send
-        before = port.send_host_s
+        before = port.write_host_s
         port.send("ServoCommand", COMMAND)
-        assert port.send_host_s - before == pytest.approx(0.002 - SEND_CPU_S, abs=2e-4)
+        assert port.write_host_s - before == pytest.approx(0.002 - WRITE_CPU_S, abs=2e-4)
     finally:
         port.bus.shutdown()

@@ -45,7 +45,7 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
-from hilrig.nodes.port import Port
+from hilrig.nodes.port import Port, write_host
 from hilrig.nodes.reports import (
     MAX_EVENTS,
     ControllerReport,
@@ -163,7 +163,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: When its last step's work ran: from reading its frame to its telemetry sent.
         self._busy = (0.0, 0.0)
         #: Of that, the host's time: it did not run it (its wall time over its CPU time), or
-        #: its sends held the CPU past what a send costs.
+        #: its writes held the CPU past what a write costs.
         self._busy_host = 0.0
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
         # A large receive buffer: on udp_loopback every frame reaches every socket, and a
@@ -599,7 +599,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
-        sends0 = self.port.send_host_s
         self._last_step = step
         k = self.run_steps.advance(step)  # the same k when a held step is taken up again
         lockstep = self.mode == RunControlMode.LOCKSTEP
@@ -628,6 +627,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         compute = now() - t_rx
         cpu_end = time.thread_time()
         cpu = min(cpu_end - cpu0, compute)
+        write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
         self.compute.add(compute)
         if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
             slow = SlowStep(
@@ -637,16 +637,17 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 queued_s=queued,
                 backlog_s=backlog,
                 cpu_s=cpu,
-                write_cpu_s=min(cpu_end - cpu_law, cpu),
+                write_cpu_s=write_cpu,
                 backlog_host_s=backlog_host,
-                send_host_s=self.port.send_host_s - sends0,
+                write_host_s=write_host(write_cpu),
             )
             self.report.slow_steps.append(slow)
+        telemetry0 = self.port.write_host_s
         self._telemetry(step, j, compute)
         end = now()
         self._busy = (t_rx, end)
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
-        self._busy_host = preempted + self.port.send_host_s - sends0
+        self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0
 
     def _update(
         self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float, late: float

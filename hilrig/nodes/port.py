@@ -19,14 +19,21 @@ from hilrig.errors import ProtocolError
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
 
-#: The most CPU one send of a frame takes this thread on the rig's buses here: the kernel
-#: delivers a udp frame to every socket inside the send. tools/bench/send_cpu.py, 10000
-#: sends to 5 listening processes on udp_loopback: p50 77 us, p99 270 us, p99.9 428 us
-#: (max 6.3 ms: a stall). Past the bound, the time is the host's: these VMs charge a vCPU
-#: the hypervisor took away to the thread that was running (steal reads 0), and a send
-#: is where it showed, 1.3 to 4.9 ms of "CPU", in 7 of the 11 misses a 10-run series
-#: could not put to the host. A send that blocks on a full queue uses no CPU: not this.
-SEND_CPU_S = 0.0005
+#: The most CPU writing one frame takes this thread on the rig's buses here: the codec's
+#: encoding with its E2E counter and CRC, and the send, in which the kernel delivers a udp
+#: frame to every socket. tools/bench/send_cpu.py, 10000 writes to 5 listening processes
+#: on udp_loopback, two runs: p50 124-141 us, p99.9 534-724 us, max 1.7 and 2.8 ms (p99.9
+#: 384-671 us under a babbling node at 2000 frames/s). Past the bound, the time is the
+#: host's: these VMs charge a vCPU the hypervisor took away to the thread that was
+#: running, as CPU time (108 us of work read 2.0 to 4.4 ms of it, 3 times in 30 s), and
+#: writes of 1.2 to 4.9 ms of "CPU" were in 12 of the 35 misses of four 10-run series
+#: that nothing else put to the host. A send that blocks on a full queue uses no CPU.
+WRITE_CPU_S = 0.001
+
+
+def write_host(cpu_s: float) -> float:
+    """Of the CPU one frame's write took, what was the host's (past WRITE_CPU_S)."""
+    return max(cpu_s - WRITE_CPU_S, 0.0)
 
 
 class Port:
@@ -40,8 +47,8 @@ class Port:
         )
         self.health = FrameHealth()
         self.sent: dict[str, int] = {}
-        #: The CPU its sends took past SEND_CPU_S each, summed: the host's, not the sender's.
-        self.send_host_s = 0.0
+        #: The CPU its writes took past WRITE_CPU_S each, summed: the host's, not the sender's.
+        self.write_host_s = 0.0
         #: Messages whose frames are returned even when their E2E check fails (status not
         #: valid): lockstep must step past a cycle whose frame came but cannot be used.
         self.pass_invalid: frozenset[str] = frozenset()
@@ -54,7 +61,9 @@ class Port:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
 
     def send(self, name: str, signals: Mapping[str, float]) -> None:
-        self._send(self.codec.encode(name, signals))
+        cpu = time.thread_time()
+        self.bus.send(self.codec.encode(name, signals))
+        self.write_host_s += write_host(time.thread_time() - cpu)
         self.sent[name] = self.sent.get(name, 0) + 1
 
     def transmit(self, name: str, frames: Sequence[can.Message]) -> None:
@@ -66,7 +75,7 @@ class Port:
     def _send(self, msg: can.Message) -> None:
         cpu = time.thread_time()
         self.bus.send(msg)
-        self.send_host_s += max(time.thread_time() - cpu - SEND_CPU_S, 0.0)
+        self.write_host_s += write_host(time.thread_time() - cpu)
 
     def recv(self, timeout: float) -> Frame | None:
         """The next frame whose data may be used, within *timeout*; every frame read is counted.

@@ -152,10 +152,10 @@ class SlowStep(BaseModel):
     #: udp bus's kernel delivers the frame to every socket): the transport's, not the law's.
     write_cpu_s: float | None = None
     #: Of backlog_s, what the host took from the previous step: it preempted it, or its
-    #: sends held the CPU past what a send costs.
+    #: writes held the CPU past what a write costs.
     backlog_host_s: float = 0.0
-    #: Of write_cpu_s, what the send took past what a send costs (hilrig.nodes.port.SEND_CPU_S): the host's.
-    send_host_s: float = 0.0
+    #: Of write_cpu_s, what the write took past what one costs (hilrig.nodes.port.WRITE_CPU_S): the host's.
+    write_host_s: float = 0.0
 
 
 class GuardChange(BaseModel):

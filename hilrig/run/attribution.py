@@ -14,9 +14,9 @@ woke, which counts as a stall too.
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
    controller's read) because the host did not run the controller's process, or the
-   host preempted the step mid-compute (its wall time over its own CPU time), or its
-   send held the CPU past what a send costs (hilrig.nodes.port.SEND_CPU_S: a vCPU taken
-   away is charged to the thread that ran). These parts of one step are disjoint, and
+   host preempted the step mid-compute (its wall time over its own CPU time), or writing
+   its command held the CPU past what a write costs (hilrig.nodes.port.WRITE_CPU_S: a
+   vCPU taken away is charged to the thread that ran). These parts of one step are disjoint, and
    are summed. The sentinel, on the other vCPU, cannot see a stall of one process;
 3. **controller** again when it was slow at all, else **transport**: the frames were
    late on the bus itself, or in the platform's or the conductor's queue, or the send
@@ -127,7 +127,7 @@ def _host_part(s: SlowStep) -> float:
         s.queued_s  # the frame sat in its socket, the process not running
         + (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0)  # preempted mid-step
         + s.backlog_host_s  # the step before, the host's part of it, held this frame up
-        + s.send_host_s  # its send held the CPU past what a send costs
+        + s.write_host_s  # writing its command held the CPU past what a write costs
     )
 
 

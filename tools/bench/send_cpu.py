@@ -1,4 +1,4 @@
-"""Benchmark: how much CPU one write of a frame takes, the figure behind hilrig.nodes.port.SEND_CPU_S.
+"""Benchmark: how much CPU one write of a frame takes, the figure behind hilrig.nodes.port.WRITE_CPU_S.
 
 A deadline miss whose time went into sending the command was put to the transport. On
 these VMs a vCPU taken away by the hypervisor is charged to the thread that was running
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus
-from hilrig.nodes.port import SEND_CPU_S, Port
+from hilrig.nodes.port import WRITE_CPU_S, Port
 from hilrig.paths import PROJECT_DIR
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
@@ -77,7 +77,7 @@ def _measure(send: Callable[[], None], n: int) -> dict[str, float]:
         "cpu_p99_us": us(cpu, 99),
         "cpu_p999_us": us(cpu, 99.9),
         "cpu_max_us": float(cpu.max() * 1e6),
-        "cpu_over_bound": int((cpu > SEND_CPU_S).sum()),
+        "cpu_over_bound": int((cpu > WRITE_CPU_S).sum()),
         "wall_p50_us": us(wall, 50),
         "wall_p999_us": us(wall, 99.9),
         "wall_max_us": float(wall.max() * 1e6),
@@ -117,7 +117,7 @@ def main() -> None:
     out = {
         "bus": cfg.model_dump(mode="json"),
         "listeners": args.listeners,
-        "send_cpu_bound_us": SEND_CPU_S * 1e6,
+        "write_cpu_bound_us": WRITE_CPU_S * 1e6,
         "phases": res,
         "ratios": {k: res[k]["cpu_p50_us"] / res["bare"]["cpu_p50_us"] for k in res},
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -126,7 +126,7 @@ def main() -> None:
     for k, r in res.items():
         print(
             f"{k:6s} cpu p50 {r['cpu_p50_us']:6.1f} us  p99 {r['cpu_p99_us']:6.1f}  p99.9 {r['cpu_p999_us']:7.1f}"
-            f"  max {r['cpu_max_us']:8.1f}  over {SEND_CPU_S * 1e6:.0f} us: {r['cpu_over_bound']:3d}"
+            f"  max {r['cpu_max_us']:8.1f}  over {WRITE_CPU_S * 1e6:.0f} us: {r['cpu_over_bound']:3d}"
             f"   wall p50 {r['wall_p50_us']:6.1f}  max {r['wall_max_us']:8.1f}"
             f"   p50 / bare {out['ratios'][k]:.2f}"
         )
