@@ -168,25 +168,30 @@ def test_a_fault_after_a_host_latch_is_not_judged_and_one_before_it_is():
     assert second.verdict is Verdict.INCONCLUSIVE and "latched at 20.78 s" in second.detail, second.detail
 
 
-def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs():
-    """A vCPU taken away mid-send cannot be made here on demand: a send that spins 2 ms of
-    its thread's CPU stands in for it, on python-can's virtual bus."""
-    port = Port(BusConfig(interface="virtual", channel="send-host"), Codec(), listens=())
+def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs(monkeypatch):
+    """A vCPU taken away mid-write cannot be had on demand, and a real write's CPU time
+    varies with the host's stalls (a CI run read 3 ms for a 2 ms spin): the thread's CPU
+    clock is a stand-in here, advanced by the send, on python-can's virtual bus."""
+    cpu = [0.0]
+    monkeypatch.setattr(time, "thread_time", lambda: cpu[0])
+    port = Port(BusConfig(interface="virtual", channel="write-host"), Codec(), listens=())
     try:
-        for _ in range(20):
-            port.send("ServoCommand", COMMAND)
-        assert port.write_host_s < 0.5 * WRITE_CPU_S, "an ordinary write is the sender's, none of it the host's"
         real_send = port.bus.send
+        took = [0.0]
 
-        def held_send(msg, timeout=None):
-            spin_until = time.thread_time() + 0.002
-            while time.thread_time() < spin_until:
-                pass
+        def send(msg, timeout=None):
+            cpu[0] += took[0]
             real_send(msg, timeout)
 
-        port.bus.send = held_send
-        before = port.write_host_s
+        port.bus.send = send
+        took[0] = 0.8 * WRITE_CPU_S
         port.send("ServoCommand", COMMAND)
-        assert port.write_host_s - before == pytest.approx(0.002 - WRITE_CPU_S, abs=2e-4)
+        port.transmit("ServoCommand", [port.codec.encode("ServoCommand", COMMAND)])
+        assert port.write_host_s == 0.0, "a write within its cost is the sender's, none of it the host's"
+        took[0] = WRITE_CPU_S + 0.002
+        port.send("ServoCommand", COMMAND)
+        assert port.write_host_s == pytest.approx(0.002)
+        port.transmit("ServoCommand", [port.codec.encode("ServoCommand", COMMAND)] * 2)
+        assert port.write_host_s == pytest.approx(0.006), "each frame written is judged on its own"
     finally:
         port.bus.shutdown()
