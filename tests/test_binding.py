@@ -281,3 +281,16 @@ def test_a_rigs_arm_switch_is_bound_by_its_value_name(tmp_path):
     assert b.arm is not None and b.arm.message.extended and b.arm.armed == 1.0
     assert b.arm.at_arm({"ArmSwitch": 1}) and not b.arm.at_arm({"ArmSwitch": 0})
     assert b.arm.max_age_s == pytest.approx(0.25), "2.5 periods of RigPanel (100 ms) unless told"
+
+
+def test_a_value_name_under_fixed_is_taken_through_its_signals_scale(tmp_path):
+    # The DBC's VAL_ table names raw values, and hilrig encodes scaled: with Enable at a
+    # scale of 2 and an offset of 10, FOLLOW (raw 1) is 12, and goes on the wire as 1.
+    path = write_binding(tmp_path)
+    dbc = tmp_path / "rig_example.dbc"
+    dbc.write_text(dbc.read_text().replace("SG_ Enable : 7|1@0+ (1,0) [0|1]", "SG_ Enable : 7|1@0+ (2,10) [10|12]"))
+    b = load_binding(path)
+    assert b.messages["ServoCmd"].fixed["Enable"] == 12.0
+    msg = Codec(binding=b).encode("ServoCmd", b.command_signals(1.0))
+    raw = b.db.get_message_by_name("ServoCmd").decode(msg.data, scaling=False, decode_choices=False)
+    assert raw["Enable"] == 1, raw

@@ -135,7 +135,7 @@ class BoundMessage:
     data_id: int | None  # e2e_p01's data ID, when not the frame ID
     period_s: float
     step: str | None  # the signal carrying the platform's step, if it has one
-    fixed: dict[str, float]  # value names already resolved to their numbers
+    fixed: dict[str, float]  # value names already resolved to their (scaled) values
 
     def fill(self, values: dict[str, float], step: int = 0) -> dict[str, float]:
         """All the signals hilrig sends in this message: *values*, its fixed ones, and its step."""
@@ -319,8 +319,6 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
             )
         sig = sigs[rule.signal]
         armed = _value(f"{where}: arm.armed", sig, rule.armed)
-        if isinstance(rule.armed, str):
-            armed = armed * sig.scale + sig.offset  # a VAL_ entry is raw; frames are read scaled
         bound = messages[rule.message]
         age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
         arm = BoundArm(bound, rule.signal, armed, age)
@@ -406,13 +404,17 @@ def _compile_message(where: str, name: str, rule: MessageRule, m: Message) -> Bo
 
 
 def _value(key: str, signal: Signal, value: float | str) -> float:
-    """A signal's raw value: a number, or a value name from the DBC's VAL_ table, resolved here once."""
+    """A signal's value as hilrig encodes and reads it (scaled): a number, or a VAL_ name, resolved here once.
+
+    The DBC's VAL_ table names raw values, and frames are encoded and decoded scaled: a
+    name is taken through the signal's scale and offset.
+    """
     if isinstance(value, str):
         by_name = {str(v): int(k) for k, v in (signal.choices or {}).items()}
         if value not in by_name:
             names = ", ".join(by_name) or "none: give a number"
             raise ConfigError(f"{key}: {value!r} is not a value name of {signal.name}; known: {names}")
-        value = by_name[value]
+        return float(by_name[value] * signal.scale + signal.offset)
     return float(value)
 
 
