@@ -31,6 +31,11 @@ class TimingConfig(StrictModel):
         default=True,
         description="real time: pin the emulator and the controller each to a CPU of its own, when there are two",
     )
+    pinned_sentinels: bool = Field(
+        default=False,
+        description="real time, pinned: a stall sentinel at SCHED_FIFO beside each pinned loop (hilrig.nodes.sentinel)"
+        " instead of one unpinned; off by default: under the VM's emulation it starved the controller",
+    )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
     peer_stall_s: float = Field(
         default=0.25,

@@ -45,7 +45,7 @@ def main() -> int:
             "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
             "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
             "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
-            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0"
+            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0, pinned_sentinels: true"
             + (", pin_cpus: false" if args.no_pin else "")
             + "}\n"
         )

@@ -294,7 +294,7 @@ class Orchestrator:
             if o.mode == "realtime":
                 # Watches the host for stalls, so that a miss it caused is not blamed on the
                 # controller: beside each pinned loop, where they are pinned (hilrig.nodes.sentinel).
-                for sentinel in _sentinels(sc.timing.pin_cpus):
+                for sentinel in _sentinels(sc.timing.pin_cpus and sc.timing.pinned_sentinels):
                     args = ["sentinel", "--out", str(self.out), *sentinel.args]
                     starting.append(self._spawn(sentinel.name, args, on_bus=False))
             if o.monitor:
