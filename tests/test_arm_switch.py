@@ -98,6 +98,12 @@ class Ended:
     arming: list[str]
 
 
+def _bound_rig(nodes, path):  # noqa: F811 - nodes is the fixture's starter
+    """The emulator playing the example rig and a controller bound to it with the switch; the controller's process."""
+    nodes("plant", "--mode", "realtime", "--binding", str(path))
+    return nodes("controller", "--binding", str(path))
+
+
 def _stop(controller, tmp_path) -> Ended:
     controller.send_signal(signal.SIGTERM)
     out, _ = controller.communicate(timeout=30)
@@ -107,8 +113,7 @@ def _stop(controller, tmp_path) -> Ended:
 
 def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):  # noqa: F811
     path = _switch_binding(tmp_path)
-    nodes("plant", "--mode", "realtime", "--binding", str(path))
-    controller = nodes("controller", "--binding", str(path))
+    controller = _bound_rig(nodes, path)
     panel = Panel(udp_bus)
     try:
         panel.switch("SAFE")
@@ -130,8 +135,7 @@ def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus,
 
 def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_path, udp_bus, nodes):  # noqa: F811
     path = _switch_binding(tmp_path)
-    nodes("plant", "--mode", "realtime", "--binding", str(path))
-    controller = nodes("controller", "--binding", str(path))
+    controller = _bound_rig(nodes, path)
     panel = Panel(udp_bus)
     try:
         panel.switch("SAFE")
