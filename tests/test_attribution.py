@@ -7,6 +7,7 @@ import pytest
 from hilrig.bus import BusConfig
 from hilrig.nodes.port import WRITE_CPU_S, Port
 from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
+from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
 from hilrig.run.attribution import Cause, Stall, attribute, host_latch
@@ -195,3 +196,12 @@ def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs(monkeypat
         assert port.write_host_s == pytest.approx(0.006), "each frame written is judged on its own"
     finally:
         port.bus.shutdown()
+
+
+def test_a_sentinel_whose_own_cpu_share_passes_the_bound_is_told_so():
+    # The clocks are given (a stand-in for the VM's emulation, which cannot be had here):
+    # 1.3% of its CPU is what a 1 kHz sentinel takes on this host; 20% is over the bound.
+    watch = DutyWatch(MAX_FIFO_DUTY, cpu=0.0, wall=0.0)
+    assert not watch.over(cpu=0.0065, wall=0.5) and watch.duty == pytest.approx(0.013)
+    assert watch.over(cpu=0.0065 + 0.1, wall=1.0) and watch.duty == pytest.approx(0.2)
+    assert not watch.over(cpu=0.2, wall=1.0), "no time passed: nothing to judge"

@@ -46,6 +46,37 @@ def steal_ticks() -> int | None:
 
 #: Its priority at SCHED_FIFO: above any SCHED_OTHER loop; it runs a few microseconds a tick.
 FIFO_PRIORITY = 50
+#: At SCHED_FIFO it takes its CPU from the loop beside it whenever it wakes. Here a tick
+#: costs it 1.3% of its CPU; under emulation (TCG) a wake costs far more, and CI's VM
+#: starved its controller with two of them at FIFO. Past this share, over a check period,
+#: it drops to SCHED_OTHER and its report says so.
+MAX_FIFO_DUTY = 0.05
+
+
+class DutyWatch:
+    """Whether a process's own CPU time, over the wall time since the last look, has passed a share."""
+
+    def __init__(self, limit: float, cpu: float, wall: float) -> None:
+        self.limit = limit
+        self._cpu, self._wall = cpu, wall
+        self.duty = 0.0  # the share over the last period looked at
+
+    def over(self, cpu: float, wall: float) -> bool:
+        span = wall - self._wall
+        if span <= 0.0:
+            return False
+        self.duty = (cpu - self._cpu) / span
+        self._cpu, self._wall = cpu, wall
+        return self.duty > self.limit
+
+
+def _demote() -> str:
+    """Back to SCHED_OTHER: what it now runs at."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (OSError, AttributeError) as exc:
+        return f"still SCHED_FIFO (could not drop it: {exc})"
+    return "SCHED_OTHER"
 
 
 def node_name(cpu: int | None) -> str:
@@ -66,11 +97,13 @@ def _pin(cpu: int) -> str:
 def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> int:
     stalls: list[tuple[float, float]] = []
     scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
+    fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
     steal0 = steal_ticks()
     start = t0 = time.perf_counter()
     k = 0
     parent = os.getppid()
     checked = t0
+    duty = DutyWatch(MAX_FIFO_DUTY, time.process_time(), t0)
     announce_ready(node_name(cpu))
     try:
         while True:
@@ -80,6 +113,12 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
                 checked = tick
                 if os.getppid() != parent:
                     break  # `hilrig run` was killed: the sentinel, on no bus, would never hear a STOP
+                if duty.over(time.process_time(), time.perf_counter()) and fifo:
+                    fifo = False
+                    scheduling += (
+                        f"; took {duty.duty:.0%} of its CPU at FIFO (over {MAX_FIFO_DUTY:.0%}: emulated?)"
+                        f" and dropped to {_demote()} after {tick - start:.1f} s"
+                    )
             while (left := tick - time.perf_counter()) > 0:
                 time.sleep(left)
             now = time.perf_counter()
@@ -98,6 +137,7 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             "scheduling": scheduling,
             "stall_threshold_s": STALL_S,
             "seconds": time.perf_counter() - start,
+            "duty": duty.duty,  # its own CPU share over its last check period
             "stalls": stalls,
             "steal_ticks": None if steal0 is None or steal1 is None else steal1 - steal0,
         }
