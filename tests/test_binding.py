@@ -7,12 +7,14 @@ import re
 from pathlib import Path
 
 import can
+import cantools
 import pytest
 import yaml
 from helpers import run_hilrig
 
 from hilrig.bus import free_udp_port, loopback_bus, open_bus
 from hilrig.errors import ConfigError, ProtocolError
+from hilrig.nodes.controller import ReferenceBook
 from hilrig.nodes.port import Port
 from hilrig.protocol import Codec, E2EStatus
 from hilrig.protocol.binding import BINDING_DIR, FreshValues, describe, hilrig_binding, load_binding
@@ -120,6 +122,31 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
             "estop: the emergency stop's 29-bit ID 0x18EF2010 is taken by ServoCmd of rig_example.dbc",
         ),
         ({"arm": {"message": "RigPanel", "signal": "ArmSwitch"}}, "arm.message: 'RigPanel' has no entry under"),
+        (
+            {"signals.reference_rate": {"message": "YawRateMsg", "signal": "RateRadS"}},
+            "signals.reference_rate: 'YawRateMsg' is not the reference's message (YawSetpoint)",
+        ),
+        (
+            {"signals.reference": None},
+            "signals.reference_rate: 'YawSetpoint' is not the reference's message (none: give signals.reference)",
+        ),
+        (
+            {"signals.reference_rate": None},
+            "messages.YawSetpoint.fixed: hilrig sends YawSetpoint and must fill SetRateRadS",
+        ),
+        ({"messages.YawSetpoint": None}, "signals.reference.message: 'YawSetpoint' has no entry under messages"),
+        ({"estop": {}}, "estop: give id: (hilrig's EmergencyStop moved) or message: (the rig's own)"),
+        (
+            {"estop.id": 5},
+            "estop: give id: (hilrig's frame, moved) or message: (the rig's own, at its DBC's ID), not both",
+        ),
+        ({"estop.signal": "Stop"}, "estop.signal: no signal 'Stop' in RigStop; known: StopRequest, Origin"),
+        ({"estop.active": "HALT"}, "estop.active: 'HALT' is not a value name of StopRequest; known: RUN, STOP"),
+        (
+            {"messages.RigStop": {"protection": "alive_counter", "counter": "Origin", "fixed": {"Origin": 1}}},
+            "messages.RigStop.protection: an emergency stop must be heard on the first frame of a sender",
+        ),
+        ({"messages.RigStop.fixed": {}}, "hilrig sends RigStop for a stop and must fill Origin"),
         (
             {"messages.RigPanel": {"protection": "none"}, "arm": {"message": "RigPanel", "signal": "Key"}},
             "arm.signal: no signal 'Key' in RigPanel; known: ArmSwitch",
@@ -294,3 +321,77 @@ def test_a_value_name_under_fixed_is_taken_through_its_signals_scale(tmp_path):
     msg = Codec(binding=b).encode("ServoCmd", b.command_signals(1.0))
     raw = b.db.get_message_by_name("ServoCmd").decode(msg.data, scaling=False, decode_choices=False)
     assert raw["Enable"] == 1, raw
+
+
+def test_a_rigs_own_reference_message_carries_the_conductors_reference_in_its_units():
+    b = load_binding(RIG)
+    ref = b.reference
+    assert (ref.message.name, ref.message.extended, ref.message.step) == ("YawSetpoint", True, None)
+    # The conductor's side: deg and deg/s to the rig's rad and rad/s, its alive counter filled in.
+    conductor, controller = Codec(binding=b), Codec(binding=b)
+    msg = conductor.encode(ref.message.name, b.reference_signals(10.0, -2.5, run_step=300))
+    assert msg.is_extended_id and msg.arbitration_id == ref.message.frame_id
+    assert int.from_bytes(msg.data[1:3], "big", signed=True) == round(math.radians(10.0) / 1e-4)
+    f = controller.decode(msg)
+    assert f.status is E2EStatus.INITIAL
+    assert b.read_reference(f.signals) == pytest.approx((10.0, -2.5), abs=0.006)
+    # A reference with no step cannot be paired with its step: no lockstep on this binding.
+    assert not b.lockstep_capable
+
+
+def test_without_a_reference_of_its_own_a_rig_binding_takes_hilrigs_keyed_one(tmp_path):
+    b = load_binding(
+        write_binding(
+            tmp_path, **{"signals.reference": None, "signals.reference_rate": None, "messages.YawSetpoint": None}
+        )
+    )
+    own = hilrig_binding()
+    assert (b.reference.message.name, b.reference.message.step) == ("Reference", "Step")
+    assert b.reference_signals(1.0, 2.0, run_step=257) == own.reference_signals(1.0, 2.0, run_step=257)
+    assert b.reference_signals(1.0, 2.0, run_step=257) == {"Status": 0.0, "Step": 1, "RefAngle": 1.0, "RefRate": 2.0}
+    # A binding with no rate for its reference gives the law a rate of 0.
+    c = load_binding(
+        write_binding(tmp_path, **{"signals.reference_rate": None, "messages.YawSetpoint.fixed": {"SetRateRadS": 0}})
+    )
+    assert c.reference_rate is None and c.read_reference({"SetpointRad": 0.1}) == pytest.approx(
+        (0.1 * DEG_PER_RAD, 0.0)
+    )
+
+
+def test_a_reference_book_keys_by_step_or_holds_the_freshest_and_counts_it_stale():
+    keyed = ReferenceBook()
+    keyed.add(5, 1.0, 0.1, t=0.0)
+    keyed.add(6, 2.0, 0.2, t=0.0)
+    assert keyed.for_step(5, t=1.0) == (1.0, 0.1)  # its own, however old: sent ahead on purpose
+    assert keyed.for_step(7, t=1.0) == (2.0, 0.2) and keyed.missing == 1  # not come: the freshest, counted
+    fresh = ReferenceBook(keyed=False, max_age_s=0.025)
+    assert fresh.for_step(0, t=0.0) is None and not fresh.has(0)
+    fresh.add(None, 3.0, 0.0, t=0.0)
+    assert fresh.has(123) and fresh.for_step(123, t=0.02) == (3.0, 0.0) and fresh.stale == 0
+    # Past its age it is still the setpoint in force, but a fault, counted.
+    assert fresh.for_step(124, t=0.03) == (3.0, 0.0) and fresh.stale == 1
+
+
+def test_a_rigs_own_emergency_stop_message_is_heard_and_sent_by_hilrig_in_its_layout():
+    b = load_binding(RIG)
+    assert b.estop is not None and b.estop_key == (0x10010, True)
+    node, operator = Codec(binding=b), Codec(binding=b)
+    # Sent: hilrig's EmergencyStop goes out as the rig's RigStop at STOP, Origin as fixed: gives it.
+    msg = operator.encode("EmergencyStop", {"Source": 1, "Reason": 0})
+    assert (msg.arbitration_id, msg.is_extended_id, len(msg.data)) == (0x10010, True, 1)
+    rig_db = cantools.database.load_file(str(BINDING_DIR / "rig_example.dbc"))
+    assert rig_db.decode_message(msg.arbitration_id, msg.data, decode_choices=False) == {
+        "StopRequest": 1,
+        "Origin": 127,
+    }
+    assert operator.frame_id("EmergencyStop") == 0x10010
+    # Heard: the rig's own panel, on its first frame ever, encoded by the rig's DBC alone.
+    panel = rig_db.get_message_by_name("RigStop")
+    stop = can.Message(arbitration_id=0x10010, data=panel.encode({"StopRequest": 1, "Origin": 3}), is_extended_id=True)
+    f = node.decode(stop)
+    assert f.name == "EmergencyStop" and f.status.valid and f["Source"] == 0  # it names no hilrig sender
+    run = can.Message(arbitration_id=0x10010, data=panel.encode({"StopRequest": 0, "Origin": 3}), is_extended_id=True)
+    assert node.decode(run).name == "RigStop"  # at RUN: no stop
+    # hilrig's own ID is no E-stop on this bus: a frame there is unknown, not obeyed.
+    with pytest.raises(ProtocolError, match="0x10"):
+        node.decode(can.Message(arbitration_id=0x010, data=bytes(2), is_extended_id=False))

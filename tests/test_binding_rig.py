@@ -23,6 +23,7 @@ from helpers import hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scen
 from rrd import scalars
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
+from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.conductor import ARM_SETTLE_S
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
@@ -61,6 +62,10 @@ def test_the_loop_closes_on_the_rigs_own_frames(rig_run):
     assert sent.get("ServoCmd", 0) >= CYCLES and "ServoCommand" not in sent, sent
     # The conductor timed the responses on the rig's frames.
     assert m["conductor"]["responses"]["judged"] + m["conductor"]["responses"]["sensor_late"] == CYCLES
+    # It sent the reference as the rig's YawSetpoint, never as hilrig's keyed Reference, and
+    # the controller took the freshest every step (a keyed one missing would be counted).
+    assert m["conductor"]["sent"].get("YawSetpoint", 0) >= CYCLES and "Reference" not in m["conductor"]["sent"]
+    assert m["controller_node"]["missing_reference"] == 0
 
 
 def test_the_wire_carries_the_rigs_frames_as_its_own_dbc_says(rig_run):
@@ -69,10 +74,11 @@ def test_the_wire_carries_the_rigs_frames_as_its_own_dbc_says(rig_run):
     rig = {(msg.frame_id, True): msg for msg in db.messages}
     seen: Counter[str] = Counter()
     alive: dict[str, list[int]] = {}
-    positions = []
+    positions, setpoints = [], []
     for frame in read_frame_log(out / "frames.log"):
         key = (frame.arbitration_id, frame.is_extended_id)
-        assert key not in ((MessageId.Sensor, False), (MessageId.ServoCommand, False)), "hilrig's own sensor or command"
+        hilrigs = ((MessageId.Sensor, False), (MessageId.ServoCommand, False), (MessageId.Reference, False))
+        assert key not in hilrigs, "hilrig's own sensor, command or reference"
         msg = rig.get(key)
         if msg is None:
             continue
@@ -82,12 +88,17 @@ def test_the_wire_carries_the_rigs_frames_as_its_own_dbc_says(rig_run):
             alive.setdefault(msg.name, []).append(int(values["Alive"]))
         if msg.name == "ServoCmd":
             positions.append(values["PosMrad"])
+        if msg.name == "YawSetpoint":
+            setpoints.append(values["SetpointRad"])
     assert seen["YawAngleMsg"] >= CYCLES and seen["YawRateMsg"] == seen["YawAngleMsg"]
     assert seen["ServoCmd"] >= CYCLES
     # The feedback at its own 20 ms: every other step.
     assert seen["ServoFb"] == pytest.approx(seen["YawAngleMsg"] / 2, abs=1)
     # The alive counters run on without a gap, by the DBC's own ranges (0..255, 0..15).
-    for name, modulo in (("YawAngleMsg", 256), ("ServoCmd", 16)):
+    assert seen["YawSetpoint"] >= CYCLES
+    # The reference in the rig's radians: the paper's ends at 10 deg.
+    assert setpoints[-1] == pytest.approx(np.radians(10.0), abs=1e-3)
+    for name, modulo in (("YawAngleMsg", 256), ("ServoCmd", 16), ("YawSetpoint", 256)):
         c = alive[name]
         assert all((b - a) % modulo == 1 for a, b in itertools.pairwise(c)), name
     # Commands in the rig's units: near the trim (9.16 deg = 160 mrad), well inside the servo's range.
@@ -100,14 +111,16 @@ def test_the_monitor_shows_the_rigs_frames_where_hilrigs_would_be(rig_run):
     assert len(s["/tracking/yaw_angle"]) >= CYCLES and len(s["/actuator/command"]) >= CYCLES
     # One servo, one series: the rig's ServoFb (every 20 ms), not hilrig's ServoFeedback beside it too.
     assert 0.4 < len(s["/actuator/feedback"]) / len(s["/tracking/yaw_angle"]) < 0.6
-    # Converted to deg: the paper's reference ends at 10 deg.
+    # Converted to deg: the paper's reference ends at 10 deg, and the rig's YawSetpoint shows it.
     assert s["/tracking/yaw_angle"][-1] == pytest.approx(10.0, abs=0.5)
+    assert len(s["/tracking/reference"]) >= CYCLES and s["/tracking/reference"][-1] == pytest.approx(10.0, abs=0.01)
 
 
 def test_lockstep_on_a_stream_without_step_numbers_is_refused_with_the_fix(tmp_path, udp_bus):
     r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--binding", "rig_example")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "lockstep pairs each command with its sensor frame by step" in r.stderr
+    assert "lockstep pairs each command with its sensor frame, and each step with its reference, by step" in r.stderr
+    assert "YawAngleMsg, ServoCmd or YawSetpoint carries none" in r.stderr
     assert "use --mode realtime" in r.stderr
 
 
@@ -268,3 +281,42 @@ def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path,
         assert p.wait(timeout=30) == 4, name
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
     assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]
+
+
+def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp_path, udp_bus, nodes):  # noqa: F811
+    # rig_example binds the rig's own RigStop: the panel's frames, from the rig's DBC alone,
+    # each the panel's first as far as any node knows. At RUN (the panel's cyclic state)
+    # nothing stops; at STOP every node latches, as for hilrig's own EmergencyStop.
+    b = load_binding("rig_example")
+    rig = {
+        "controller": nodes("controller", "--binding", "rig_example"),
+        "plant": nodes("plant", "--mode", "realtime", "--binding", "rig_example"),
+    }
+    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", "rig_example")
+    panel = cantools.database.load_file(str(RIG_DBC)).get_message_by_name("RigStop")
+    cmd = (b.servo_command.message.frame_id, True)
+
+    def stop_frame(request: int) -> can.Message:
+        return can.Message(
+            arbitration_id=panel.frame_id,
+            data=panel.encode({"StopRequest": request, "Origin": 9}),
+            is_extended_id=True,
+        )
+
+    def commands(bus: can.BusABC, count: int) -> None:
+        seen = 0
+        while seen < count:
+            msg = bus.recv(30.0)
+            assert msg is not None, f"{seen} of {count} ServoCmd frames within 30 s"
+            seen += (msg.arbitration_id, msg.is_extended_id) == cmd
+
+    with open_bus(BusConfig.model_validate(yaml.safe_load(udp_bus.read_text()))) as bus:
+        commands(bus, 30)  # the run is live
+        bus.send(stop_frame(0))
+        commands(bus, 20)  # 200 ms on, the controller still commands: RUN stopped nothing
+        bus.send(stop_frame(1))
+    for name, p in rig.items():
+        assert p.wait(timeout=30) == 4, name  # EXIT_ESTOP
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert ctl["outcome"] == "emergency_stop" and ctl["arming"][-1].endswith("estopped by unknown"), ctl["arming"]
+    assert sum("estopped" in e for e in ctl["arming"]) == 1, ctl["arming"]

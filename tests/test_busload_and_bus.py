@@ -32,17 +32,25 @@ def test_a_29_bit_frame_carries_20_bits_more_before_stuffing():
 
 def test_a_rigs_own_dbc_counts_its_own_frames_in_place_of_hilrigs_sensor_and_command():
     fig = bus_load_figures(load_scenario(PAPER), 500_000, load_binding("rig_example"))
-    # hilrig's Reference, ServoFeedback, PlantTelemetry and the two controller telemetries
-    # (8 bytes, 11-bit) each step; the rig's YawAngleMsg (4 bytes), YawRateMsg (2) and
-    # ServoCmd (3) each step and its ServoFb (2) every 20 ms, all 29-bit; two heartbeats.
+    # hilrig's ServoFeedback, PlantTelemetry and the two controller telemetries (8 bytes,
+    # 11-bit) each step; the rig's YawAngleMsg (4 bytes), YawRateMsg (2), ServoCmd (3) and
+    # YawSetpoint (5, in place of hilrig's Reference) each step, its ServoFb (2) every 20 ms
+    # and its RigStop (1) every 100 ms, all 29-bit; two heartbeats.
     bits = (
-        500 * frame_bits(8)
-        + 100 * (frame_bits(4, extended=True) + frame_bits(2, extended=True) + frame_bits(3, extended=True))
+        400 * frame_bits(8)
+        + 100
+        * (
+            frame_bits(4, extended=True)
+            + frame_bits(2, extended=True)
+            + frame_bits(3, extended=True)
+            + frame_bits(5, extended=True)
+        )
         + 50 * frame_bits(2, extended=True)
+        + 10 * frame_bits(1, extended=True)
         + 20 * frame_bits(2)
     )
     assert fig["worst_case_load"] == pytest.approx(bits / 500_000)
-    assert fig["frames_per_s"] == pytest.approx(500 + 300 + 50 + 20)
+    assert fig["frames_per_s"] == pytest.approx(400 + 400 + 50 + 10 + 20)
 
 
 def test_pick_bus_names_its_reason():

@@ -21,6 +21,6 @@ def run(args: argparse.Namespace) -> int:
     print(
         "  lockstep: possible"
         if b.lockstep_capable
-        else "  lockstep: no (needs a step signal on the trigger and the command); real time only"
+        else "  lockstep: no (needs a step signal on the trigger, the command and the reference); real time only"
     )
     return 0

@@ -113,7 +113,12 @@ class ConductorNode(ReportingNode[ConductorReport]):
         binding: Binding | None = None,
     ) -> None:
         self.sc = scenario
-        b = binding or hilrig_binding()
+        self.binding = b = binding or hilrig_binding()
+        self.reference = b.reference.message.name
+        #: Real time: how far ahead of the sensor frame just heard the reference goes out. A
+        #: reference with no step is one value: sent a step ahead, so that the freshest at
+        #: the next sensor frame is that frame's (or, when this node reads late, the one before).
+        self.lead = REALTIME_LEAD if b.reference.message.step is not None else 2
         self.sensor = b.stream.name  # the platform's steps: the trigger's frames
         self.stream = StreamSteps(b.stream.step)
         #: What answers a sensor frame, and the signal that says which step it answers (None: the last one).
@@ -243,16 +248,15 @@ class ConductorNode(ReportingNode[ConductorReport]):
         """References for platform steps (sent_upto, upto]: each is run step q - s0's, and says so.
 
         Its Step is the run step (mod 256), which every node knows from START, not the
-        platform's: a platform whose frames carry no step number gives none to key on.
+        platform's: a platform whose frames carry no step number gives none to key on. A
+        rig's reference message with no step can hold one value only: the newest is sent,
+        that of *upto*.
         """
-        last = self.n
-        for q in range(self.sent_upto + 1, upto + 1):
+        last, keyed = self.n, self.binding.reference.message.step is not None
+        for q in range(self.sent_upto + 1 if keyed else max(self.sent_upto + 1, upto), upto + 1):
             run_step = q - self.s0
             j = min(max(run_step, 0), last)
-            self.port.send(
-                "Reference",
-                {"Status": 0, "Step": run_step & 0xFF, "RefAngle": self._angle[j], "RefRate": self._rate[j]},
-            )
+            self.port.send(self.reference, self.binding.reference_signals(self._angle[j], self._rate[j], run_step))
             self.report.references_sent += 1
         self.sent_upto = max(self.sent_upto, upto)
 
@@ -417,7 +421,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.s0 = k + lead
         self.sent_upto = k
         r.first_step = self.s0 & 0xFF
-        self._send_reference(k + REALTIME_LEAD)  # ref[0] until the run starts
+        self._send_reference(k + self.lead)  # ref[0] until the run starts
         self._send_faults()
         self._send_control(RunControlCommand.ARM, self.n)
         self._start_sent = now()
@@ -458,7 +462,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 if j >= 0:
                     responses.sensor(k, host_time(f, self.clock_offset, t))
                     self._record_angle(j)
-                self._send_reference(k + REALTIME_LEAD)
+                self._send_reference(k + self.lead)
                 self._record(j)
                 if self.faults and j >= 0:
                     self.bus_faults.apply(j)

@@ -74,11 +74,10 @@ from hilrig.scenario import Scenario
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
 #: Who armed it, in its arming log, when the rig's own switch did.
 SWITCH = "rig's arm switch"
-#: What it listens to besides the binding's sensor messages and the E-stop (where the binding puts it).
+#: What it listens to besides the binding's sensor and reference messages and the E-stop (where the binding puts it).
 LISTENS = (
     MessageId.LockstepSkip,
     MessageId.FaultSchedule,
-    MessageId.Reference,
     MessageId.RunControl,
     MessageId.OperatorControl,
 )
@@ -90,21 +89,35 @@ def _finite(x: Any, default: float = 0.0) -> float:
 
 
 class ReferenceBook:
-    """References by step, as the conductor sends them ahead; else the freshest one.
+    """The reference of each step, as the conductor sends it: by step, or else the freshest.
 
-    Keyed by the 8-bit step: the conductor sends at most 64 ahead, so no two pending
-    references share a key.
+    Keyed (its message carries the run step, as hilrig's Reference does): the conductor
+    sends it ahead, at most 64 steps, so no two pending references share the 8-bit key; a
+    step whose own has not come takes the freshest, and is counted. Unkeyed (a rig's
+    message with no step): every step takes the freshest; one older than *max_age_s* is
+    still held, as a setpoint stays where it was set, and is counted as stale.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, keyed: bool = True, max_age_s: float = math.inf) -> None:
+        self.keyed = keyed
+        self.max_age_s = max_age_s
         self._by_step: dict[int, tuple[float, float]] = {}
         self.freshest: tuple[float, float] | None = None
-        self.missing = 0  # steps answered with the freshest reference, not their own
+        self._freshest_at = -math.inf
+        self.missing = 0  # keyed: steps answered with the freshest reference, not their own
+        self.stale = 0  # unkeyed: steps that took a reference older than its max age
 
-    def add(self, step: int, angle: float, rate: float) -> None:
-        self._by_step[step & 0xFF] = self.freshest = (angle, rate)
+    def add(self, step: int | None, angle: float, rate: float, t: float) -> None:
+        """A reference heard at *t*: for run step *step* (mod 256), or, unkeyed, the freshest."""
+        self.freshest, self._freshest_at = (angle, rate), t
+        if self.keyed and step is not None:
+            self._by_step[step & 0xFF] = self.freshest
 
-    def for_step(self, step: int) -> tuple[float, float] | None:
+    def for_step(self, step: int, t: float) -> tuple[float, float] | None:
+        if not self.keyed:
+            if self.freshest is not None and t - self._freshest_at > self.max_age_s:
+                self.stale += 1
+            return self.freshest
         ref = self._by_step.pop(step & 0xFF, None)
         if ref is None:
             self.missing += 1
@@ -112,7 +125,7 @@ class ReferenceBook:
         return ref
 
     def has(self, step: int) -> bool:
-        return (step & 0xFF) in self._by_step
+        return (step & 0xFF) in self._by_step if self.keyed else self.freshest is not None
 
     def clear(self) -> None:
         self._by_step.clear()
@@ -156,7 +169,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.delays = DelayFaults(self.faults, "ServoCommand")
         self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
         self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
-        self.refs = ReferenceBook()
+        ref = b.reference
+        #: The reference's message; a rig's own with no step gives its freshest value.
+        self.reference = ref.message.name
+        self.refs = ReferenceBook(keyed=ref.message.step is not None, max_age_s=ref.max_age_s)
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
         self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
@@ -172,6 +188,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         listens: list[int | FrameKey] = [
             *LISTENS,
             b.estop_key,
+            frame_key(ref.message),
             *(frame_key(b.messages[m]) for m in self.fresh.messages),
             *((frame_key(b.arm.message),) if b.arm is not None else ()),
         ]
@@ -201,7 +218,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.trace.close()
         r = self.report
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
-        r.missing_reference = self.refs.missing
+        r.missing_reference, r.stale_reference = self.refs.missing, self.refs.stale
         r.arming = [f"{e.t:.6f} {e.state.value} by {e.source}" for e in self.arming.events]
         r.bad_samples = self.guard.bad_samples
         r.faults = list(self.faults.injected.values())
@@ -354,10 +371,12 @@ class ControllerNode(ReportingNode[ControllerReport]):
         elif name == "FaultSchedule":
             steps = int(f["Steps"])
             self.faults.schedule(int(f["Index"]), int(f["FirstStep"]), steps or None)
-        elif name == "Reference":
-            self.refs.add(int(f["Step"]), f["RefAngle"], f["RefRate"])
+        elif name == self.reference:
+            key = self.binding.reference.message.step
+            step = int(f[key]) if key is not None else None
+            self.refs.add(step, *self.binding.read_reference(f.signals), now())
             pending = self._pending
-            if pending is not None and (pending[0] + 1) & 0xFF == int(f["Step"]):
+            if pending is not None and step is not None and (pending[0] + 1) & 0xFF == step:
                 self._pending = None
                 self.step(*pending, received=self._pending_at)
         elif name == "RunControl":
@@ -426,6 +445,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
             print(
                 "hilrig controller: not armed: the binding's trigger is its own timer, and lockstep runs the"
                 " controller on the platform's frames (arm it in real time)",
+                flush=True,
+            )
+            return
+        if not self.refs.keyed and mode == RunControlMode.LOCKSTEP:
+            print(
+                f"hilrig controller: not armed: the binding's reference ({self.reference}) carries no step, and"
+                " lockstep pairs each step with its own reference (arm it in real time, or bind a step with `step:`)",
                 flush=True,
             )
             return
@@ -611,7 +637,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self._pending, self._pending_at = (step, sample), t_rx
             return
         # References are keyed by run step; before the run's START names step 0, the freshest.
-        ref = self.refs.for_step(j + 1) if origin is not None else self.refs.freshest
+        ref = self.refs.for_step(j + 1, t_rx) if origin is not None else self.refs.freshest
         if ref is None:
             return  # no reference at all yet: nothing to track
         if self.slow_s:

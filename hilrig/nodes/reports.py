@@ -211,6 +211,8 @@ class ControllerReport(NodeReport):
     compute_us: Summary = Field(default_factory=Summary)
     sensor_interval_us: Summary = Field(default_factory=Summary)
     missing_reference: int = 0
+    #: A rig's reference with no step: steps that took one older than its max age (held).
+    stale_reference: int = 0
     slow_steps: list[SlowStep] = Field(default_factory=list)
     arming: list[str] = Field(default_factory=list)
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.

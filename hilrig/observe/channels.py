@@ -22,6 +22,7 @@ CHANNELS: dict[str, tuple[str, tuple[int, int, int]]] = {
     "/tracking/reference": ("reference phi_d, deg", (214, 39, 40)),
     "/tracking/error": ("true yaw - reference, deg", (0, 0, 0)),
     "/tracking/yaw_rate": ("yaw rate (gyro), deg/s", (148, 103, 189)),
+    "/tracking/reference_rate": ("reference rate, deg/s", (227, 119, 194)),
     "/actuator/command": ("servo command, deg", (44, 160, 44)),
     "/actuator/dry_run_command": ("dry run: the command it would have sent, deg", (23, 190, 207)),
     "/actuator/feedback": ("servo position, deg", (255, 127, 14)),
@@ -62,6 +63,8 @@ BOUND_PATHS = {
     "yaw_rate": "/tracking/yaw_rate",
     "servo_command": "/actuator/command",
     "servo_feedback": "/actuator/feedback",
+    "reference": "/tracking/reference",
+    "reference_rate": "/tracking/reference_rate",
 }
 
 

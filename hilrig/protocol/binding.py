@@ -34,6 +34,7 @@ from hilrig.protocol.vocabulary import MessageId
 
 BINDING_DIR = CONFIG_DIR / "bindings"
 HILRIG_DBC = Path(__file__).with_name("hilrig.dbc")
+HILRIG_BINDING = BINDING_DIR / "hilrig.yaml"
 #: A bound value may be this many of its message's periods old before it is a fault,
 #: unless the binding says otherwise: one lost frame is held, two in a row are not.
 DEFAULT_AGE_PERIODS = 2.5
@@ -89,13 +90,27 @@ class Roles(StrictModel):
     yaw_rate: SignalRule
     servo_command: SignalRule
     servo_feedback: SignalRule | None = None
+    reference: SignalRule | None = Field(
+        default=None, description="the reference angle the conductor sends, deg; default: hilrig's own Reference"
+    )
+    reference_rate: SignalRule | None = Field(
+        default=None, description="its rate, deg/s, in the same message; without one the law is given 0"
+    )
 
 
 class EstopRule(StrictModel):
-    """Where hilrig's EmergencyStop frame goes on this rig's bus (its layout stays hilrig's DBC's)."""
+    """The emergency stop on this rig's bus: hilrig's EmergencyStop at another ID, or the rig's own message.
 
-    id: int = Field(ge=0, le=0x1FFFFFFF, description="its arbitration ID: a low one wins arbitration")
+    `id` (and `extended`) moves hilrig's frame, its layout unchanged. `message`, `signal`
+    and `active` name the rig's own E-stop: a frame of that message whose signal is at
+    `active` is an emergency stop, heard and sent by every hilrig node in the rig's layout.
+    """
+
+    id: int | None = Field(default=None, ge=0, le=0x1FFFFFFF, description="its ID: a low one wins arbitration")
     extended: bool = Field(default=False, description="a 29-bit ID")
+    message: str | None = Field(default=None, description="the rig's own E-stop message, in place of hilrig's")
+    signal: str | None = Field(default=None, description="its signal that says stop")
+    active: float | str = Field(default=1, description="that signal's value for stop: a number or a VAL_ name")
 
 
 class ArmRule(StrictModel):
@@ -178,6 +193,23 @@ class BoundArm:
         return float(signals[self.signal]) == self.armed
 
 
+@dataclass(frozen=True, slots=True)
+class BoundEstop:
+    """The rig's own emergency-stop message, compiled: a frame of it with *signal* at *active* is a stop."""
+
+    message: BoundMessage
+    signal: str
+    active: float
+
+    def is_stop(self, signals: Mapping[str, Any]) -> bool:
+        return float(signals[self.signal]) == self.active
+
+    @property
+    def stop_signals(self) -> dict[str, float]:
+        """What hilrig sends for a stop: *signal* at *active*, its other signals as `fixed:` gives them."""
+        return self.message.fill({self.signal: self.active})
+
+
 @dataclass(frozen=True)
 class Binding:
     """A binding file compiled against its DBC: what the codec and the nodes use."""
@@ -190,11 +222,17 @@ class Binding:
     yaw_rate: BoundSignal
     servo_command: BoundSignal
     servo_feedback: BoundSignal | None
+    #: The reference angle and its rate (None: 0), as the conductor sends them: by default
+    #: hilrig's own Reference, keyed by run step and sent ahead.
+    reference: BoundSignal
+    reference_rate: BoundSignal | None
     trigger: BoundMessage | None  # None: the controller's timer
     #: (ID, 29-bit) of the EmergencyStop frame on this bus: every node sends and hears it there.
     estop_key: tuple[int, bool] = (int(MessageId.EmergencyStop), False)
     #: The rig's arm switch, if the binding names one (hilrig.safety.ArmSwitch).
     arm: BoundArm | None = None
+    #: The rig's own E-stop message, if the binding names one (else hilrig's, at estop_key).
+    estop: BoundEstop | None = None
 
     @property
     def foreign(self) -> bool:
@@ -231,15 +269,48 @@ class Binding:
 
     @property
     def lockstep_capable(self) -> bool:
-        """Lockstep pairs each command with its sensor frame by step: both must carry one."""
-        return (
-            self.trigger is not None and self.trigger.step is not None and self.servo_command.message.step is not None
+        """Lockstep pairs each command with its sensor frame, and each step with its reference, by step.
+
+        The trigger, the command and the reference must each carry one.
+        """
+        return self.trigger is not None and all(
+            m.step is not None for m in (self.trigger, self.servo_command.message, self.reference.message)
         )
+
+    @property
+    def roles(self) -> tuple[BoundSignal, ...]:
+        """Every bound role: the sensors, the command, the feedback and the reference."""
+        out = (
+            self.yaw_angle,
+            self.yaw_rate,
+            self.servo_command,
+            self.servo_feedback,
+            self.reference,
+            self.reference_rate,
+        )
+        return tuple(s for s in out if s is not None)
 
     def command_signals(self, u: float, step: int = 0) -> dict[str, float]:
         """The signals of the command message for servo command *u* (servo deg) answering *step*."""
         cmd = self.servo_command
         return cmd.message.fill({cmd.signal: cmd.from_hilrig(u)}, step)
+
+    def reference_signals(self, angle: float, rate: float, run_step: int = 0) -> dict[str, float]:
+        """The signals of the reference message for *angle* (deg) and *rate* (deg/s) of *run_step*.
+
+        Its step, where it carries one, is the run step (mod 256), which every node knows
+        from START: the reference is the scenario's, not the platform's.
+        """
+        ref, rr = self.reference, self.reference_rate
+        values = {ref.signal: ref.from_hilrig(angle)}
+        if rr is not None:
+            values[rr.signal] = rr.from_hilrig(rate)
+        return ref.message.fill(values, run_step & 0xFF)
+
+    def read_reference(self, signals: Mapping[str, Any]) -> tuple[float, float]:
+        """The reference angle and rate a decoded frame of the reference message carries (rate 0 if unbound)."""
+        rr = self.reference_rate
+        return (self.reference.read(signals), rr.read(signals) if rr is not None else 0.0)
 
 
 def load_binding(spec: str | Path) -> Binding:
@@ -253,7 +324,7 @@ def load_binding(spec: str | Path) -> Binding:
 
 def hilrig_binding() -> Binding:
     """hilrig's own DBC as a binding: what every node speaks unless told otherwise."""
-    return load_binding(BINDING_DIR / "hilrig.yaml")
+    return load_binding(HILRIG_BINDING)
 
 
 def compile_binding(data: BindingFile, source: Path) -> Binding:
@@ -295,7 +366,23 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
     angle, rate = signal("yaw_angle", roles.yaw_angle), signal("yaw_rate", roles.yaw_rate)
     command, feedback = signal("servo_command", roles.servo_command), signal("servo_feedback", roles.servo_feedback)
     assert angle is not None and rate is not None and command is not None
-    _check_sent(where, command, by_name[command.message.name])
+    _check_sent(where, (command,), by_name[command.message.name])
+    reference, reference_rate = signal("reference", roles.reference), signal("reference_rate", roles.reference_rate)
+    if reference_rate is not None and (reference is None or reference_rate.message is not reference.message):
+        where_ref = reference.message.name if reference is not None else "none: give signals.reference"
+        raise ConfigError(
+            f"{where}: signals.reference_rate: {reference_rate.message.name!r} is not the reference's message"
+            f" ({where_ref}): the conductor sends the angle and its rate in one frame"
+        )
+    if reference is None:
+        if source.resolve() == HILRIG_BINDING.resolve():
+            raise ConfigError(f"{where}: signals.reference: hilrig's own binding must bind its Reference message")
+        own = hilrig_binding()  # no reference of the rig's own: hilrig's Reference joins its bus, as it is
+        reference, reference_rate = own.reference, own.reference_rate
+    else:
+        _check_sent(
+            where, tuple(r for r in (reference, reference_rate) if r is not None), by_name[reference.message.name]
+        )
     if data.trigger == TIMER:
         trigger = None
     elif data.trigger in messages and data.trigger in (angle.message.name, rate.message.name):
@@ -305,7 +392,8 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         raise ConfigError(
             f"{where}: trigger: {data.trigger!r} is not a sensor message; give one of: {', '.join(options)}"
         )
-    estop = _estop_key(where, data.estop, db, dbc_path)
+    rig_estop = _rig_estop(where, data.estop, messages, by_name) if data.estop is not None else None
+    estop = frame_key(rig_estop.message) if rig_estop is not None else _estop_key(where, data.estop, db, dbc_path)
     arm = None
     if data.arm is not None:
         rule = data.arm
@@ -322,7 +410,59 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         bound = messages[rule.message]
         age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
         arm = BoundArm(bound, rule.signal, armed, age)
-    return Binding(source, dbc_path, db, messages, angle, rate, command, feedback, trigger, estop, arm)
+    return Binding(
+        source,
+        dbc_path,
+        db,
+        messages,
+        angle,
+        rate,
+        command,
+        feedback,
+        reference,
+        reference_rate,
+        trigger,
+        estop,
+        arm,
+        rig_estop,
+    )
+
+
+def _rig_estop(
+    where: str, rule: EstopRule, messages: dict[str, BoundMessage], by_name: dict[str, Message]
+) -> BoundEstop | None:
+    """The rig's own E-stop message, where `estop:` names one (None: hilrig's, perhaps moved by `id:`)."""
+    if rule.message is None:
+        if rule.id is None:
+            raise ConfigError(f"{where}: estop: give id: (hilrig's EmergencyStop moved) or message: (the rig's own)")
+        return None
+    if rule.id is not None:
+        raise ConfigError(
+            f"{where}: estop: give id: (hilrig's frame, moved) or message: (the rig's own, at its DBC's ID), not both"
+        )
+    if rule.message not in by_name:
+        raise ConfigError(f"{where}: estop.message: no message {rule.message!r}; known: {', '.join(by_name)}")
+    if rule.message not in messages:
+        raise ConfigError(f"{where}: estop.message: {rule.message!r} has no entry under messages: (its protection)")
+    bound = messages[rule.message]
+    if bound.protection is not Protection.NONE:
+        raise ConfigError(
+            f"{where}: messages.{rule.message}.protection: an emergency stop must be heard on the first frame of"
+            " a sender that has never sent, which a shared counter would flag: give protection: none"
+        )
+    sigs = {s.name: s for s in by_name[rule.message].signals}
+    if rule.signal not in sigs:
+        raise ConfigError(
+            f"{where}: estop.signal: no signal {rule.signal!r} in {rule.message}; known: {', '.join(sigs)}"
+        )
+    estop = BoundEstop(bound, rule.signal, _value(f"{where}: estop.active", sigs[rule.signal], rule.active))
+    missing = [name for name in sigs if name not in estop.stop_signals]
+    if missing:
+        raise ConfigError(
+            f"{where}: messages.{rule.message}.fixed: hilrig sends {rule.message} for a stop and must fill"
+            f" {', '.join(missing)}: give each a value there"
+        )
+    return estop
 
 
 def _estop_key(where: str, rule: EstopRule | None, db: Database, dbc_path: Path) -> tuple[int, bool]:
@@ -331,6 +471,7 @@ def _estop_key(where: str, rule: EstopRule | None, db: Database, dbc_path: Path)
     if rule is None:
         key = own
     else:
+        assert rule.id is not None
         key = (rule.id, rule.extended)
         if not rule.extended and rule.id > 0x7FF:
             raise ConfigError(
@@ -418,10 +559,10 @@ def _value(key: str, signal: Signal, value: float | str) -> float:
     return float(value)
 
 
-def _check_sent(where: str, command: BoundSignal, m: Message) -> None:
-    """Every signal of the command message must have a value when hilrig sends it."""
-    bound = command.message
-    filled = {command.signal, *bound.fixed, *(s for s in (bound.counter, bound.crc, bound.step) if s)}
+def _check_sent(where: str, roles: tuple[BoundSignal, ...], m: Message) -> None:
+    """Every signal of a message hilrig sends (the command's, the reference's) must have a value."""
+    bound = roles[0].message
+    filled = {*(r.signal for r in roles), *bound.fixed, *(s for s in (bound.counter, bound.crc, bound.step) if s)}
     missing = [s.name for s in m.signals if s.name not in filled]
     if missing:
         raise ConfigError(
@@ -441,21 +582,23 @@ def describe(b: Binding) -> list[str]:
         width = "29-bit" if m.extended else "11-bit"
         lines.append(f"  {m.name}: {width} 0x{m.frame_id:X}, every {m.period_s * 1000:g} ms, {m.protection.value}")
     i, ext = b.estop_key
-    lines.append(f"  EmergencyStop: {'29-bit' if ext else '11-bit'} 0x{i:03X}, hilrig's layout, sent by any node")
-    for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback):
-        if s is not None:
-            conv = f" x {s.scale:g}" + (f" + {s.offset:g}" if s.offset else "")
-            lines.append(f"  {s.role}: {s.message.name}.{s.signal}{conv}, at most {s.max_age_s * 1000:g} ms old")
+    width = "29-bit" if ext else "11-bit"
+    if b.estop is None:
+        lines.append(f"  EmergencyStop: {width} 0x{i:03X}, hilrig's layout, sent by any node")
+    else:
+        e = b.estop
+        lines.append(f"  emergency stop: {e.message.name}.{e.signal} = {e.active:g}, {width} 0x{i:03X}, by any node")
+    for s in b.roles:
+        conv = f" x {s.scale:g}" + (f" + {s.offset:g}" if s.offset else "")
+        keyed = s in (b.reference, b.reference_rate) and s.message.step is not None
+        age = "keyed by run step, sent ahead" if keyed else f"at most {s.max_age_s * 1000:g} ms old"
+        lines.append(f"  {s.role}: {s.message.name}.{s.signal}{conv}, {age}")
     return lines
 
 
 def values_of(b: Binding, signals: dict[str, Any], message: str) -> dict[str, float]:
     """The roles a decoded frame of *message* carries, in hilrig's units."""
-    return {
-        s.role: s.read(signals)
-        for s in (b.yaw_angle, b.yaw_rate, b.servo_command, b.servo_feedback)
-        if s is not None and s.message.name == message
-    }
+    return {s.role: s.read(signals) for s in b.roles if s.message.name == message}
 
 
 @dataclass(frozen=True, slots=True)

@@ -56,6 +56,8 @@ def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None =
     own = hilrig_binding()
     b = binding if binding is not None else own
     replaced = {"Sensor", "ServoCommand"} if b.foreign else set()
+    if b.foreign and b.reference.message.name in b.messages:
+        replaced.add("Reference")  # the rig binds a reference message of its own
     frames = [
         Periodic(m.length, 1.0 / sample_time, per_step=True)
         if m.cycle_time == CONTROL_CYCLE_MS
@@ -64,7 +66,7 @@ def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None =
         if m.cycle_time and m.name not in replaced
     ]
     if b.foreign:
-        per_step = {b.stream.name, b.servo_command.message.name}
+        per_step = {b.stream.name, b.servo_command.message.name, b.reference.message.name}
         for bound in b.messages.values():
             length = b.db.get_message_by_name(bound.name).length
             if bound.name in per_step:

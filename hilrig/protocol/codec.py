@@ -18,8 +18,9 @@ import cantools
 from cantools.database.can import Database, Message
 
 from hilrig.errors import ProtocolError
-from hilrig.protocol.binding import HILRIG_DBC, Binding, Protection
+from hilrig.protocol.binding import HILRIG_DBC, Binding, BoundEstop, Protection
 from hilrig.protocol.e2e import COUNTER_MODULO, CounterCheck, CounterResult, E2EStatus, crc_ok, protect
+from hilrig.protocol.vocabulary import EmergencyStopSource
 
 DBC_PATH = HILRIG_DBC
 
@@ -56,6 +57,7 @@ class _Spec:
     counter: str = "Counter"  # its counter signal, when counter_modulo is set
     crc: str = "CRC"
     data_id: int = -1  # Profile 1's data ID: hilrig's own messages use their frame ID
+    stop: BoundEstop | None = None  # the rig's own E-stop message: a frame of it at stop is an EmergencyStop
 
     def __post_init__(self) -> None:
         if self.data_id < 0:
@@ -89,6 +91,8 @@ class Codec:
         )
         self.dbc_name = Path(dbc_path).name
         self._by_name: dict[str, _Spec] = {}
+        #: The rig's own E-stop message, which an EmergencyStop is sent as and heard from.
+        self._estop: BoundEstop | None = None
         #: By (arbitration ID, extended): a 29-bit ID and an 11-bit one of the same number are two frames.
         self._by_id: dict[tuple[int, bool], _Spec] = {}
         for m in self.db.messages:
@@ -115,10 +119,15 @@ class Codec:
         """Join the bound DBC's messages (unless it is this codec's own) with the binding's protection.
 
         The EmergencyStop moves to the binding's ID (checked free when the binding loaded);
-        its layout stays this DBC's.
+        its layout stays this DBC's. Or, where the binding names the rig's own E-stop
+        message, an EmergencyStop is sent as that message and heard from it, and hilrig's
+        own ID is no E-stop on this bus.
         """
         estop = self._by_name.get("EmergencyStop")
-        if estop is not None and (estop.message.frame_id, bool(estop.message.is_extended_frame)) != binding.estop_key:
+        if estop is not None and binding.estop is not None:
+            del self._by_id[(estop.message.frame_id, bool(estop.message.is_extended_frame))]
+            self._estop = binding.estop
+        elif estop is not None and (estop.message.frame_id, bool(estop.message.is_extended_frame)) != binding.estop_key:
             del self._by_id[(estop.message.frame_id, bool(estop.message.is_extended_frame))]
             moved = copy.copy(estop.message)  # the shared database keeps its own
             moved.frame_id, moved.is_extended_frame = binding.estop_key
@@ -134,9 +143,17 @@ class Codec:
             spec.counter, spec.crc = b.counter or "Counter", b.crc or "CRC"
             if b.data_id is not None:
                 spec.data_id = b.data_id
+        if self._estop is not None:
+            self._by_name[self._estop.message.name].stop = self._estop
 
     def frame_id(self, name: str) -> int:
-        return self._spec(name).message.frame_id
+        return self._spec(self._as_sent(name, {})[0]).message.frame_id
+
+    def _as_sent(self, name: str, signals: Mapping[str, float]) -> tuple[str, Mapping[str, float]]:
+        """The message and signals *name* goes out as: an EmergencyStop in the rig's own layout, where bound."""
+        if self._estop is not None and name == "EmergencyStop":
+            return self._estop.message.name, self._estop.stop_signals
+        return name, signals
 
     def _spec(self, name: str) -> _Spec:
         try:
@@ -150,6 +167,7 @@ class Codec:
         Values outside a signal's range are saturated to it unless *strict* is False and
         the value is kept as is (cantools then raises if it does not fit the bits).
         """
+        name, signals = self._as_sent(name, signals)
         spec = self._spec(name)
         values = dict(signals)
         if strict:
@@ -223,4 +241,8 @@ class Codec:
                 chk = self._rx_check[m.name] = CounterCheck(self._max_delta, spec.counter_modulo)
             res: CounterResult = chk.check(int(signals[spec.counter]))
             status, lost = res.status, res.lost
+        if spec.stop is not None and spec.stop.is_stop(signals):
+            # The rig's own E-stop, at stop: heard as every node hears hilrig's. It names no sender.
+            signals = {**signals, "Source": int(EmergencyStopSource.UNKNOWN), "Reason": 0}
+            return Frame("EmergencyStop", signals, status, lost, msg.timestamp, m.frame_id)
         return Frame(m.name, signals, status, lost, msg.timestamp, m.frame_id)

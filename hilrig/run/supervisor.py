@@ -153,8 +153,9 @@ class Orchestrator:
             )
         if opts.mode == "lockstep" and not self.binding.lockstep_capable:
             raise HilrigError(
-                f"--binding {opts.binding}: lockstep pairs each command with its sensor frame by step, and"
-                f" {self.binding.stream.name} or {self.binding.servo_command.message.name} carries none:"
+                f"--binding {opts.binding}: lockstep pairs each command with its sensor frame, and each step"
+                f" with its reference, by step, and {self.binding.stream.name},"
+                f" {self.binding.servo_command.message.name} or {self.binding.reference.message.name} carries none:"
                 " use --mode realtime (or bind a step signal with `step:`)"
             )
         if opts.binding is not None:

@@ -23,8 +23,17 @@ messages:
   YawRateMsg: {protection: none}
   ServoCmd: {protection: alive_counter, counter: Alive, fixed: {Enable: FOLLOW}}
   ServoFb: {protection: none}
+  YawSetpoint: {protection: alive_counter, counter: Alive}
+  RigStop: {protection: none, fixed: {Origin: 0x7F}}
 signals:
   yaw_angle: {message: YawAngleMsg, signal: AngleRad, scale: 57.29577951308232}
   yaw_rate: {message: YawRateMsg, signal: RateRadS, scale: 57.29577951308232, max_age_s: 0.02}
   servo_command: {message: ServoCmd, signal: PosMrad, scale: 0.05729577951308232}
   servo_feedback: {message: ServoFb, signal: PosMrad, scale: 0.05729577951308232}
+  # The test PC's setpoint, which the conductor sends in the rig's layout. It carries no
+  # step, so every control step takes the newest one (sent a step ahead): real time only.
+  reference: {message: YawSetpoint, signal: SetpointRad, scale: 57.29577951308232}
+  reference_rate: {message: YawSetpoint, signal: SetRateRadS, scale: 57.29577951308232}
+# The rig's own emergency stop: every hilrig node hears RigStop at STOP as an E-stop, and
+# sends one so (Ctrl-C on an armed controller, `hilrig estop --binding rig_example`).
+estop: {message: RigStop, signal: StopRequest, active: STOP}
