@@ -32,9 +32,9 @@ class TimingConfig(StrictModel):
         description="real time: pin the emulator and the controller each to a CPU of its own, when there are two",
     )
     pinned_sentinels: bool = Field(
-        default=False,
+        default=True,
         description="real time, pinned: a stall sentinel at SCHED_FIFO beside each pinned loop (hilrig.nodes.sentinel)"
-        " instead of one unpinned; off by default: under the VM's emulation it starved the controller",
+        " instead of one unpinned; one that takes over 5% of its CPU (under emulation) drops to SCHED_OTHER",
     )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
     peer_stall_s: float = Field(
