@@ -148,7 +148,8 @@ class ChannelMapper:
             k = self.clock.near((int(s["Step"]) + self._origin) % STEP_MODULO)  # its Step is the run step
             self._ref[k] = s["RefAngle"]
             self._ref.pop(k - 4, None)
-            emit(k, "/tracking/reference", s["RefAngle"])
+            emit(k, BOUND_PATHS["reference"], s["RefAngle"])
+            emit(k, BOUND_PATHS["reference_rate"], s["RefRate"])
         elif name in ("ServoCommand", "DryRunCommand"):
             k = self.clock.near(int(s["Step"]))
             # A dry run's command is what the controller would have sent: shown, never applied.
