@@ -52,3 +52,27 @@ def test_heartbeat_after_a_stall_resumes_its_period_without_a_burst():
             count += 1
     # 0.0, 0.1, 2.0 and 2.1: one frame after the stall, not the 19 it "owed".
     assert count == 4
+
+
+def test_a_change_of_state_goes_out_at_the_next_poll_not_a_period_later():
+    # The conductor holds a silent controller only while its last heartbeat said
+    # OPERATIONAL; a real-time run starts 0.1 s after ARM, one 0.1 s heartbeat period.
+    codec = Codec()
+    tx = Port(BusConfig(interface="virtual", channel="hb-change"), codec, listens=())
+    with can.Bus(interface="virtual", channel="hb-change") as rx:
+        hb = Heartbeat(tx, "ControllerHeartbeat", 0.1)
+        hb.poll(1000.0)
+        first = rx.recv(1.0)
+        assert first is not None and codec.decode(first)["State"] == HeartbeatState.PREOPERATIONAL
+        hb.poll(1000.01)
+        assert rx.recv(0.0) is None, "no beat before its period"
+        hb.state = HeartbeatState.OPERATIONAL  # armed, 10 ms into the period
+        hb.poll(1000.011)
+        armed = rx.recv(1.0)
+        assert armed is not None and codec.decode(armed)["State"] == HeartbeatState.OPERATIONAL
+        hb.state = HeartbeatState.OPERATIONAL  # the same state again is no change
+        hb.poll(1000.02)
+        assert rx.recv(0.0) is None
+        hb.poll(1000.111)  # and the grid goes on from the change
+        assert rx.recv(1.0) is not None
+        tx.shutdown()

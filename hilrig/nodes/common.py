@@ -126,8 +126,21 @@ class Heartbeat:
 
     def __init__(self, port: Sender, name: str, period: float) -> None:
         self.port, self.name, self.period = port, name, period
-        self.state = HeartbeatState.PREOPERATIONAL
+        self._state = HeartbeatState.PREOPERATIONAL
         self._next = 0.0
+
+    @property
+    def state(self) -> HeartbeatState:
+        return self._state
+
+    @state.setter
+    def state(self, state: HeartbeatState) -> None:
+        # A change goes out at the next poll, not up to a period later: the conductor holds
+        # a silent controller only while its last heartbeat said OPERATIONAL, and a run
+        # starts 0.1 s after ARM, which the 0.1 s heartbeat could miss.
+        if state != self._state:
+            self._next = 0.0
+        self._state = state
 
     def poll(self, now: float) -> None:
         if now >= self._next:
