@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -392,22 +392,32 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         raise ConfigError(
             f"{where}: trigger: {data.trigger!r} is not a sensor message; give one of: {', '.join(options)}"
         )
-    rig_estop = _rig_estop(where, data.estop, messages, by_name) if data.estop is not None else None
+
+    def switch(key: str, name: str, sig: str | None) -> tuple[BoundMessage, Signal]:
+        """A bound message of the rig's and one of its signals: the arm switch's, the E-stop's."""
+        msg = message(f"{key}.message", name)
+        if name not in messages:
+            raise ConfigError(f"{where}: {key}.message: {name!r} has no entry under messages: (its protection)")
+        sigs = {s.name: s for s in msg.signals}
+        if sig not in sigs:
+            raise ConfigError(f"{where}: {key}.signal: no signal {sig!r} in {name}; known: {', '.join(sigs)}")
+        return messages[name], sigs[sig]
+
+    rig_estop = _rig_estop(where, data.estop, switch) if data.estop is not None else None
+    if rig_estop is not None:
+        name, sent = rig_estop.message.name, rig_estop.stop_signals
+        missing = [s.name for s in by_name[name].signals if s.name not in sent]
+        if missing:
+            raise ConfigError(
+                f"{where}: messages.{name}.fixed: hilrig sends {name} for a stop and must fill"
+                f" {', '.join(missing)}: give each a value there"
+            )
     estop = frame_key(rig_estop.message) if rig_estop is not None else _estop_key(where, data.estop, db, dbc_path)
     arm = None
     if data.arm is not None:
         rule = data.arm
-        msg = message("arm.message", rule.message)
-        if rule.message not in messages:
-            raise ConfigError(f"{where}: arm.message: {rule.message!r} has no entry under messages: (its protection)")
-        sigs = {s.name: s for s in msg.signals}
-        if rule.signal not in sigs:
-            raise ConfigError(
-                f"{where}: arm.signal: no signal {rule.signal!r} in {rule.message}; known: {', '.join(sigs)}"
-            )
-        sig = sigs[rule.signal]
+        bound, sig = switch("arm", rule.message, rule.signal)
         armed = _value(f"{where}: arm.armed", sig, rule.armed)
-        bound = messages[rule.message]
         age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
         arm = BoundArm(bound, rule.signal, armed, age)
     return Binding(
@@ -429,7 +439,7 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
 
 
 def _rig_estop(
-    where: str, rule: EstopRule, messages: dict[str, BoundMessage], by_name: dict[str, Message]
+    where: str, rule: EstopRule, switch: Callable[[str, str, str | None], tuple[BoundMessage, Signal]]
 ) -> BoundEstop | None:
     """The rig's own E-stop message, where `estop:` names one (None: hilrig's, perhaps moved by `id:`)."""
     if rule.message is None:
@@ -440,29 +450,13 @@ def _rig_estop(
         raise ConfigError(
             f"{where}: estop: give id: (hilrig's frame, moved) or message: (the rig's own, at its DBC's ID), not both"
         )
-    if rule.message not in by_name:
-        raise ConfigError(f"{where}: estop.message: no message {rule.message!r}; known: {', '.join(by_name)}")
-    if rule.message not in messages:
-        raise ConfigError(f"{where}: estop.message: {rule.message!r} has no entry under messages: (its protection)")
-    bound = messages[rule.message]
+    bound, sig = switch("estop", rule.message, rule.signal)
     if bound.protection is not Protection.NONE:
         raise ConfigError(
             f"{where}: messages.{rule.message}.protection: an emergency stop must be heard on the first frame of"
             " a sender that has never sent, which a shared counter would flag: give protection: none"
         )
-    sigs = {s.name: s for s in by_name[rule.message].signals}
-    if rule.signal not in sigs:
-        raise ConfigError(
-            f"{where}: estop.signal: no signal {rule.signal!r} in {rule.message}; known: {', '.join(sigs)}"
-        )
-    estop = BoundEstop(bound, rule.signal, _value(f"{where}: estop.active", sigs[rule.signal], rule.active))
-    missing = [name for name in sigs if name not in estop.stop_signals]
-    if missing:
-        raise ConfigError(
-            f"{where}: messages.{rule.message}.fixed: hilrig sends {rule.message} for a stop and must fill"
-            f" {', '.join(missing)}: give each a value there"
-        )
-    return estop
+    return BoundEstop(bound, sig.name, _value(f"{where}: estop.active", sig, rule.active))
 
 
 def _estop_key(where: str, rule: EstopRule | None, db: Database, dbc_path: Path) -> tuple[int, bool]:
