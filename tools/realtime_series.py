@@ -2,8 +2,13 @@
 """A series of real-time rig runs: how often a run passes, fails or is inconclusive here, and why.
 
     .venv/bin/python tools/realtime_series.py [--runs 20] [--duration 20] [--rate-hz 100] [--out DIR]
+    .venv/bin/python tools/realtime_series.py --pin-pairs --runs 40 ...   # the pinning study
 
-Each run is `hilrig run paper_fig4 --mode realtime` on a bus of its own. The script prints
+Each run is `hilrig run paper_fig4 --mode realtime` on a bus of its own. With --pin-pairs,
+runs alternate pinned (timing.pin_cpus true) and unpinned, so the host's mood over the
+hour falls on both alike, and the summary is given for each arm.
+
+The script prints
 one line per run and a summary (verdicts, deadline misses by cause, host stalls, runs that
 ended early), and saves them as series.json in --out. Not a CI step: its figures go in
 the issue notes. Run it on an otherwise idle machine; the host's own stalls are part of
@@ -34,24 +39,17 @@ def main() -> int:
     ap.add_argument(
         "--no-pin", action="store_true", help="timing.pin_cpus false: the emulator and the controller not pinned"
     )
+    ap.add_argument("--pin-pairs", action="store_true", help="alternate pinned and unpinned runs, and summarise each")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        scenario = Path(tmp) / "series.yaml"
-        scenario.write_text(
-            f"name: series\nduration: {args.duration}\nsample_time: {1.0 / args.rate_hz}\n"
-            "controller: enhanced_mfac\n"
-            "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
-            "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
-            "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
-            "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0, pinned_sentinels: true"
-            + (", pin_cpus: false" if args.no_pin else "")
-            + "}\n"
-        )
+        scenarios = {pin: _scenario(Path(tmp), args.duration, args.rate_hz, pin) for pin in (True, False)}
         for i in range(args.runs):
+            pinned = (i % 2 == 0) if args.pin_pairs else not args.no_pin
             out = args.out / f"run-{i:02d}"
-            cmd = [sys.executable, "-m", "hilrig", "run", str(scenario), "--mode", "realtime", "--out", str(out)]
+            cmd = [sys.executable, "-m", "hilrig", "run", str(scenarios[pinned]), "--mode", "realtime"]
+            cmd += ["--out", str(out)]
             r = subprocess.run([*cmd, "--quiet", "--no-monitor"], capture_output=True, text=True, timeout=600)
             if not (out / "metrics.json").exists():
                 print(f"run {i:2d}: no metrics.json (exit {r.returncode}): {r.stderr[-500:]}", flush=True)
@@ -60,6 +58,7 @@ def main() -> int:
             t = m["timing"]
             row = {
                 "run": i,
+                "pinned": pinned,
                 "exit": r.returncode,
                 "verdict": m["verdict"],
                 "conductor": m["conductor"]["outcome"],
@@ -88,23 +87,54 @@ def main() -> int:
                 f" jitter max {_us(row['jitter_max_us'])}, {row['failsafe_steps']} failsafe steps",
                 flush=True,
             )
-    verdicts = collections.Counter(r["verdict"] for r in rows)
+    if args.pin_pairs:
+        summary = {
+            arm: _summary([r for r in rows if r["pinned"] == pin])
+            for arm, pin in (("pinned", True), ("unpinned", False))
+        }
+        for arm, s in summary.items():
+            print(f"summary, {arm}: {s}")
+    else:
+        summary = _summary(rows)
+        print(f"summary: {summary}")
+    (args.out / "series.json").write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    return 0
+
+
+def _scenario(tmp: Path, duration: float, rate_hz: float, pinned: bool) -> Path:
+    path = tmp / f"series-{'pinned' if pinned else 'unpinned'}.yaml"
+    path.write_text(
+        f"name: series\nduration: {duration}\nsample_time: {1.0 / rate_hz}\n"
+        "controller: enhanced_mfac\n"
+        "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
+        "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
+        "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
+        "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0, pinned_sentinels: true"
+        f", pin_cpus: {'true' if pinned else 'false'}}}\n"
+    )
+    return path
+
+
+def _median(values: list[float]) -> float | None:
+    v = sorted(values)
+    return v[len(v) // 2] if v else None
+
+
+def _summary(rows: list[dict]) -> dict:
     causes: collections.Counter[str] = collections.Counter()
     for r in rows:
         causes.update(r["by_cause"])
-    early = sum(r["cycles"] < r["planned"] for r in rows)
-    stalls = sorted(r["host_stalls"] for r in rows if r["host_stalls"] is not None)
-    summary = {
+    return {
         "runs": len(rows),
-        "pinned": not args.no_pin,
-        "verdicts": dict(verdicts),
+        "pinned": sorted({r["pinned"] for r in rows}),
+        "verdicts": dict(collections.Counter(r["verdict"] for r in rows)),
         "misses_by_cause": dict(causes),
-        "ended_early": early,
-        "host_stalls_median": stalls[len(stalls) // 2] if stalls else None,
+        "ended_early": sum(r["cycles"] < r["planned"] for r in rows),
+        "host_stalls_median": _median([r["host_stalls"] for r in rows if r["host_stalls"] is not None]),
+        "response_p99_us_median": _median([r["response_p99_us"] for r in rows if r["response_p99_us"] is not None]),
+        "response_max_us_median": _median([r["response_max_us"] for r in rows if r["response_max_us"] is not None]),
+        "jitter_max_us_median": _median([r["jitter_max_us"] for r in rows if r["jitter_max_us"] is not None]),
     }
-    print(f"summary: {summary}")
-    (args.out / "series.json").write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
-    return 0
 
 
 if __name__ == "__main__":
