@@ -27,6 +27,11 @@ class TimingConfig(StrictModel):
         ge=0.0,
         description="lockstep and offline: the command lands this long after its sensor sample (real time: measured)",
     )
+    # On by default, by measurement: 20 pairs of 30 s runs at 100 Hz here (2 vCPUs under a
+    # hypervisor that deschedules them), pinned and unpinned alternately
+    # (tools/realtime_series.py --pin-pairs, 2026-12-17). Pinned against unpinned, medians
+    # over the runs: response p99 783 / 1144 us, response max 1361 / 2179 us, platform
+    # latency p99 935 / 1842 us, deadline misses 2 / 17 in all. Pinning did more good than harm.
     pin_cpus: bool = Field(
         default=True,
         description="real time: pin the emulator and the controller each to a CPU of its own, when there are two",
