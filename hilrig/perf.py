@@ -33,11 +33,12 @@ from pathlib import Path
 from typing import Any
 
 import can
+import yaml
 
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bus
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
-from hilrig.protocol.busload import frame_bits, run_frames
+from hilrig.protocol.busload import bus_load, frame_bits, run_frames
 
 PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
 
@@ -62,12 +63,27 @@ class Plan:
         }[name]
 
 
-#: Real-time rates, each with its deadline and controller (the MFAC is tuned for 100 Hz).
-RATES: tuple[tuple[float, float, str], ...] = (
-    (100.0, 0.002, "enhanced_mfac"),
-    (500.0, 0.001, "pid"),
-    (1000.0, 0.0005, "pid"),
+@dataclass(frozen=True)
+class RealtimeCase:
+    """One real-time figure: a loop rate, its deadline and controller, and how often telemetry goes."""
+
+    rate_hz: float
+    deadline_s: float
+    controller: str  # the MFAC is tuned for 100 Hz
+    telemetry_every: int = 1
+
+
+#: Above 100 Hz, each rate also with its telemetry decimated to 100 Hz (timing.telemetry_every):
+#: what a classic CAN bus needs there, and what it spares the rig's CPU.
+RATES: tuple[RealtimeCase, ...] = (
+    RealtimeCase(100.0, 0.002, "enhanced_mfac"),
+    RealtimeCase(500.0, 0.001, "pid"),
+    RealtimeCase(500.0, 0.001, "pid", telemetry_every=5),
+    RealtimeCase(1000.0, 0.0005, "pid"),
+    RealtimeCase(1000.0, 0.0005, "pid", telemetry_every=10),
 )
+#: Lockstep, the paper scenario (100 Hz): with the monitor, without it, and with telemetry every 10th step.
+LOCKSTEP_CASES: tuple[tuple[bool, int], ...] = ((True, 1), (False, 1), (True, 10))
 
 
 def percentiles(values: list[float], scale: float = 1.0) -> dict[str, float]:
@@ -163,9 +179,25 @@ def _cpu(m: dict[str, Any]) -> dict[str, float]:
     }
 
 
-def lockstep(tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: float) -> dict[str, Any]:
-    out = tmp / f"lockstep-{'monitor' if monitor else 'plain'}"
-    args = ["paper_fig4", "--mode", "lockstep", "--duration", str(seconds), *([] if monitor else ["--no-monitor"])]
+def _scenario(path: Path, sample_time: float, controller: str, **timing: float) -> Path:
+    """The paper scenario at *sample_time*, with *controller* and these `timing:` settings, written to *path*."""
+    from hilrig.paths import CONFIG_DIR
+
+    sc = yaml.safe_load((CONFIG_DIR / "scenarios" / "paper_fig4.yaml").read_text())
+    sc["sample_time"] = sample_time
+    sc["controller"] = str(CONFIG_DIR / "controllers" / f"{controller}.yaml")
+    sc["timing"].update(timing)
+    path.write_text(yaml.safe_dump(sc, sort_keys=False))
+    return path
+
+
+def lockstep(
+    tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: float, telemetry_every: int = 1
+) -> dict[str, Any]:
+    name = f"lockstep-{'monitor' if monitor else 'plain'}-{telemetry_every}"
+    sc = _scenario(tmp / f"{name}.yaml", 0.01, "enhanced_mfac", telemetry_every=telemetry_every)
+    args = [str(sc), "--mode", "lockstep", "--duration", str(seconds), *([] if monitor else ["--no-monitor"])]
+    out = tmp / name
     m = _rig(args, out, bus)
     gaps = sensor_gaps_s(out / "frames.log")
     step_us = statistics.median(gaps) * 1e6 if gaps else math.nan
@@ -173,6 +205,7 @@ def lockstep(tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: 
     loop_s = sum(gaps) if gaps else math.nan
     return {
         "monitor": monitor,
+        "telemetry_every": telemetry_every,
         "cycles": cycles,
         "step_p50_us": step_us,
         "steps_per_s": len(gaps) / loop_s if gaps else math.nan,
@@ -183,26 +216,25 @@ def lockstep(tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: 
     }
 
 
-def realtime(
-    tmp: Path, bus: Path, rate: float, deadline: float, controller: str, seconds: float, floor_p99_us: float
-) -> dict[str, Any]:
-    sc = tmp / f"rt-{rate:g}.yaml"
-    from hilrig.paths import CONFIG_DIR
-
-    text = (CONFIG_DIR / "scenarios" / "paper_fig4.yaml").read_text()
-    sc.write_text(
-        text.replace("sample_time: 0.01", f"sample_time: {1.0 / rate:g}")
-        .replace("controller: enhanced_mfac", f"controller: {CONFIG_DIR / 'controllers' / f'{controller}.yaml'}")
-        .replace("deadline_s: 0.002 ", f"deadline_s: {deadline:g} ")
-        .replace("watchdog_s: 0.03 ", f"watchdog_s: {3.0 / rate:g} ")
+def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99_us: float) -> dict[str, Any]:
+    rate = case.rate_hz
+    name = f"rt-{rate:g}-{case.telemetry_every}"
+    sc = _scenario(
+        tmp / f"{name}.yaml",
+        1.0 / rate,
+        case.controller,
+        deadline_s=case.deadline_s,
+        watchdog_s=3.0 / rate,
+        telemetry_every=case.telemetry_every,
     )
-    m = _rig([str(sc), "--mode", "realtime", "--duration", str(seconds)], tmp / f"rt-{rate:g}", bus)
+    m = _rig([str(sc), "--mode", "realtime", "--duration", str(seconds)], tmp / name, bus)
     t = m["timing"]
     p99 = t["latency_us"].get("p99") or math.nan
     return {
         "rate_hz": rate,
-        "deadline_us": deadline * 1e6,
-        "controller": controller,
+        "deadline_us": case.deadline_s * 1e6,
+        "controller": case.controller,
+        "telemetry_every": case.telemetry_every,
         "cycles": t["cycles"],
         "cycles_planned": t["cycles_planned"],
         "outcome": m["conductor"]["outcome"],
@@ -252,33 +284,50 @@ def step_costs(repeats: int) -> dict[str, float]:
     return out
 
 
+#: The bus-load table's telemetry: every step, or at 100 Hz whatever the loop rate.
+TELEMETRY_HZ = 100.0
+
+
 def bus_loads() -> dict[str, Any]:
     """Worst-case load of the rig's frames at each loop rate on classic CAN, from the DBC.
 
-    The control path is the messages cycling once a step (hilrig.protocol.busload.run_frames);
+    Each rate with its telemetry every step, and decimated to TELEMETRY_HZ
+    (timing.telemetry_every). The frames and their rates are hilrig.protocol.busload.run_frames';
     heartbeats stay at 10 Hz whatever the rate.
     """
-    frames = run_frames(1.0, 0.1)  # heartbeats at 10 Hz
-    cyclic = [f for f in frames if f.per_step]
-    per_cycle = sum(frame_bits(f.data_bytes, extended=f.extended) for f in cyclic)
-    per_s_fixed = sum(frame_bits(f.data_bytes, extended=f.extended) * f.rate_hz for f in frames if not f.per_step)
-    rows = [
-        {"rate_hz": rate, "bitrate": bitrate, "load": (per_cycle * rate + per_s_fixed) / bitrate}
-        for rate, _, _ in RATES
-        for bitrate in (500_000, 1_000_000)
-    ]
-    return {
-        "frames_per_cycle": len(cyclic),
-        "bits_per_cycle_worst_case": per_cycle,
-        "rows": rows,
+    rows = []
+    for rate in sorted({c.rate_hz for c in RATES}):
+        for every in sorted({1, max(1, round(rate / TELEMETRY_HZ))}):
+            frames = run_frames(1.0 / rate, 0.1, telemetry_every=every)
+            for bitrate in (500_000, 1_000_000):
+                rows.append(
+                    {"rate_hz": rate, "telemetry_every": every, "bitrate": bitrate, "load": bus_load(frames, bitrate)}
+                )
+    frames = run_frames(1.0, 0.1)  # a loop at 1 Hz: a per-step frame's rate is its count per cycle
+    bits = {f: frame_bits(f.data_bytes, extended=f.extended) for f in frames}
+    per_cycle = sum(bits[f] for f in frames if f.per_step)
+    per_cycle_lean = sum(bits[f] for f in frames if f.per_step and not f.telemetry)
+    heartbeats = sum(bits[f] * f.rate_hz for f in frames if not f.per_step)
+    telemetry = sum(bits[f] for f in frames if f.telemetry)  # per cycle, or per second at TELEMETRY_HZ
+
+    def limits(bits_per_cycle: int, per_s_fixed: float) -> dict[str, dict[str, float]]:
         # Where the bus itself becomes the limit: 70 % load is the usual margin, 100 % the wall.
-        "max_rate_hz": {
+        return {
             str(b): {
-                "at_70_percent": 0.7 * (b - per_s_fixed) / per_cycle,
-                "at_100_percent": (b - per_s_fixed) / per_cycle,
+                "at_70_percent": (0.7 * b - per_s_fixed) / bits_per_cycle,
+                "at_100_percent": (b - per_s_fixed) / bits_per_cycle,
             }
             for b in (500_000, 1_000_000)
-        },
+        }
+
+    return {
+        "frames_per_cycle": sum(f.per_step for f in frames),
+        "bits_per_cycle_worst_case": per_cycle,
+        "frames_per_cycle_telemetry_decimated": sum(f.per_step and not f.telemetry for f in frames),
+        "bits_per_cycle_worst_case_telemetry_decimated": per_cycle_lean,
+        "rows": rows,
+        "max_rate_hz": limits(per_cycle, heartbeats),
+        "max_rate_hz_telemetry_at_100_hz": limits(per_cycle_lean, heartbeats + TELEMETRY_HZ * telemetry),
     }
 
 
@@ -322,12 +371,12 @@ def run_bench(plan_name: str, progress: Callable[[str], None] = print) -> BenchR
         rtt = round_trip_floor(cfg, plan.round_trips)
         progress("floor: idle loop")
         res.floor = {"round_trip_us": rtt, "idle_loop_late_us": idle_loop_floor(plan.idle_s)}
-        for monitor in (True, False):
-            progress(f"lockstep {'with' if monitor else 'without'} the monitor")
-            res.lockstep.append(lockstep(tmp, bus, plan.lockstep_s, monitor, rtt["p50"]))
-        for rate, deadline, ctl in RATES:
-            progress(f"real time at {rate:g} Hz")
-            res.realtime.append(realtime(tmp, bus, rate, deadline, ctl, plan.realtime_s, rtt["p99"]))
+        for monitor, every in LOCKSTEP_CASES:
+            progress(f"lockstep {'with' if monitor else 'without'} the monitor, telemetry every {every} steps")
+            res.lockstep.append(lockstep(tmp, bus, plan.lockstep_s, monitor, rtt["p50"], every))
+        for case in RATES:
+            progress(f"real time at {case.rate_hz:g} Hz, telemetry every {case.telemetry_every} steps")
+            res.realtime.append(realtime(tmp, bus, case, plan.realtime_s, rtt["p99"]))
     progress("step costs")
     res.step_us = step_costs(plan.step_repeats)
     res.bus_load = bus_loads()
@@ -379,7 +428,7 @@ def to_markdown(res: BenchResult) -> str:
     def n(x: float | None, spec: str = ".0f") -> str:
         return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
 
-    m = res.machine
+    m, bl = res.machine, res.bus_load
     lines = [
         "# Performance",
         "",
@@ -398,14 +447,15 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "## Lockstep (paper scenario)",
         "",
-        "| monitor | steps/s | times real time | step p50 (us) | step / floor round trip |"
+        "| monitor | telemetry every | steps/s | times real time | step p50 (us) | step / floor round trip |"
         " CPU plant / controller / conductor |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for ls in res.lockstep:
         cpu = ls["cpu_share"]
         lines.append(
-            f"| {'yes' if ls['monitor'] else 'no'} | {n(ls['steps_per_s'])} | {n(ls['times_real_time'], '.1f')} |"
+            f"| {'yes' if ls['monitor'] else 'no'} | {ls['telemetry_every']} | {n(ls['steps_per_s'])} |"
+            f" {n(ls['times_real_time'], '.1f')} |"
             f" {n(ls['step_p50_us'])} | {n(ls['step_over_floor_rtt'], '.1f')} |"
             f" {n(cpu['plant'], '.0%')} / {n(cpu['controller'], '.0%')} / {n(cpu['conductor'], '.0%')} |"
         )
@@ -413,19 +463,23 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "## Real time",
         "",
-        "| rate | controller | deadline (us) | cycles | latency p50 / p99 / max (us) |"
+        "| rate | telemetry every | controller | deadline (us) | cycles | latency p50 / p99 / max (us) |"
         " response on the bus p50 / p99 / max (us) | jitter p99 (us) |"
-        " misses: controller / transport / host stall | p99 / floor p99 | outcome | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        " misses: controller / transport / host stall | p99 / floor p99 | CPU plant / controller / conductor |"
+        " outcome | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for rt in res.realtime:
-        lat, rsp = rt["latency_us"], rt["response_us"]
+        lat, rsp, cpu = rt["latency_us"], rt["response_us"], rt["cpu_share"]
         lines.append(
-            f"| {rt['rate_hz']:g} Hz | {rt['controller']} | {n(rt['deadline_us'])} | {rt['cycles']} of"
+            f"| {rt['rate_hz']:g} Hz | {rt['telemetry_every']} | {rt['controller']} | {n(rt['deadline_us'])} |"
+            f" {rt['cycles']} of"
             f" {rt['cycles_planned']} | {n(lat['p50'])} / {n(lat['p99'])} / {n(lat['max'])} |"
             f" {n(rsp['p50'])} / {n(rsp['p99'])} / {n(rsp['max'])} |"
             f" {n(rt['jitter_p99_us'])} |"
-            f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} | {rt['outcome']} | {rt['verdict']} |"
+            f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} |"
+            f" {n(cpu['plant'], '.0%')} / {n(cpu['controller'], '.0%')} / {n(cpu['conductor'], '.0%')} |"
+            f" {rt['outcome']} | {rt['verdict']} |"
         )
     lines += [
         "",
@@ -443,24 +497,30 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "## Bus load on classic CAN (worst-case bit stuffing, from the DBC)",
         "",
-        f"{res.bus_load['frames_per_cycle']} frames per cycle,"
-        f" {res.bus_load['bits_per_cycle_worst_case']} bits; heartbeats at 10 Hz on top.",
+        f"{bl['frames_per_cycle']} frames per cycle, {bl['bits_per_cycle_worst_case']} bits; with the telemetry"
+        f" at {TELEMETRY_HZ:g} Hz (`timing.telemetry_every`), {bl['frames_per_cycle_telemetry_decimated']} frames,"
+        f" {bl['bits_per_cycle_worst_case_telemetry_decimated']} bits. Heartbeats at 10 Hz on top.",
         "",
-        "| loop rate | 500 kbit/s | 1 Mbit/s |",
-        "| --- | --- | --- |",
+        "| loop rate | telemetry every | 500 kbit/s | 1 Mbit/s |",
+        "| --- | --- | --- | --- |",
     ]
-    by_rate: dict[float, dict[int, float]] = {}
-    for row in res.bus_load["rows"]:
-        by_rate.setdefault(row["rate_hz"], {})[row["bitrate"]] = row["load"]
-    for rate, loads in by_rate.items():
-        lines.append(f"| {rate:g} Hz | {loads[500_000]:.0%} | {loads[1_000_000]:.0%} |")
-    mx = res.bus_load["max_rate_hz"]
+    by_case: dict[tuple[float, int], dict[int, float]] = {}
+    for row in bl["rows"]:
+        by_case.setdefault((row["rate_hz"], row["telemetry_every"]), {})[row["bitrate"]] = row["load"]
+    for (rate, every), loads in by_case.items():
+        lines.append(f"| {rate:g} Hz | {every} | {loads[500_000]:.0%} | {loads[1_000_000]:.0%} |")
+
+    def limit(mx: dict[str, dict[str, float]]) -> str:
+        return (
+            f"{mx['500000']['at_70_percent']:.0f} Hz at 500 kbit/s ({mx['500000']['at_100_percent']:.0f} Hz at full"
+            f" load) and {mx['1000000']['at_70_percent']:.0f} Hz at 1 Mbit/s ({mx['1000000']['at_100_percent']:.0f} Hz)"
+        )
+
     lines += [
         "",
-        f"The bus itself is the limit above {mx['500000']['at_70_percent']:.0f} Hz at 500 kbit/s"
-        f" ({mx['500000']['at_100_percent']:.0f} Hz at full load) and {mx['1000000']['at_70_percent']:.0f} Hz"
-        f" at 1 Mbit/s ({mx['1000000']['at_100_percent']:.0f} Hz), with the usual 70 % margin. udp_loopback and vcan"
-        " have no bitrate: there the bus is not a limit.",
+        f"The bus itself is the limit above {limit(bl['max_rate_hz'])}, with the usual 70 % margin; with the"
+        f" telemetry at {TELEMETRY_HZ:g} Hz, above {limit(bl['max_rate_hz_telemetry_at_100_hz'])}. udp_loopback and"
+        " vcan have no bitrate: there the bus is not a limit.",
         "",
     ]
     return "\n".join(lines)

@@ -41,6 +41,14 @@ class TimingConfig(StrictModel):
         description="real time, pinned: a stall sentinel at SCHED_FIFO beside each pinned loop (hilrig.nodes.sentinel)"
         " instead of one unpinned; one that takes over 5% of its CPU (under emulation) drops to SCHED_OTHER",
     )
+    telemetry_every: int = Field(
+        default=1,
+        ge=1,
+        le=1000,
+        description="the telemetry frames (those only the monitor reads, hilrig.protocol.busload.is_telemetry) every"
+        " this many run steps: above the loop rate a classic CAN bus carries, or to spare the rig's CPU. The trace"
+        " keeps every step",
+    )
     policy: Literal["warn", "failsafe", "abort"] = Field(default="warn", description="on a deadline miss")
     peer_stall_s: float = Field(
         default=0.25,
@@ -56,3 +64,7 @@ class TimingConfig(StrictModel):
     max_latency_p99_us: float | None = Field(default=None, gt=0.0)
     max_lost_frames: int = Field(default=0, ge=0)
     max_crc_errors: int = Field(default=0, ge=0)
+
+    def telemetry_due(self, run_step: int) -> bool:
+        """Whether run step *run_step* sends its telemetry frames (every `telemetry_every` steps, from step 0)."""
+        return run_step % self.telemetry_every == 0

@@ -27,12 +27,18 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
     rtt, idle = b["floor"]["round_trip_us"], b["floor"]["idle_loop_late_us"]
     assert all(finite(rtt[k]) for k in ("p50", "p99", "max")) and rtt["count"] == 200
     assert all(finite(idle[k]) for k in ("p50", "p99", "max", "late_over_2ms_per_min"))
-    assert [ls["monitor"] for ls in b["lockstep"]] == [True, False]
+    assert [(ls["monitor"], ls["telemetry_every"]) for ls in b["lockstep"]] == [(True, 1), (False, 1), (True, 10)]
     for ls in b["lockstep"]:
         assert ls["cycles"] == 100
         assert all(finite(ls[k]) for k in ("steps_per_s", "times_real_time", "step_p50_us", "step_over_floor_rtt"))
         assert all(finite(v) for v in ls["cpu_share"].values())
-    assert [rt["rate_hz"] for rt in b["realtime"]] == [100, 500, 1000]
+    assert [(rt["rate_hz"], rt["telemetry_every"]) for rt in b["realtime"]] == [
+        (100, 1),
+        (500, 1),
+        (500, 5),
+        (1000, 1),
+        (1000, 10),
+    ]
     for rt in b["realtime"]:
         assert set(rt) >= {
             "latency_us",
@@ -63,7 +69,18 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
         "decode_with_e2e",
     }
     assert all(finite(v) and v > 0 for v in b["step_us"].values())
-    assert len(b["bus_load"]["rows"]) == 6 and all(finite(r["load"]) for r in b["bus_load"]["rows"])
+    rows = b["bus_load"]["rows"]
+    assert all(finite(r["load"]) for r in rows)
+    load = {(r["rate_hz"], r["telemetry_every"], r["bitrate"]): r["load"] for r in rows}
+    assert set(load) == {
+        (rate, every, bitrate)
+        for rate, every in ((100, 1), (500, 1), (500, 5), (1000, 1), (1000, 10))
+        for bitrate in (500_000, 1_000_000)
+    }
+    # Telemetry at 100 Hz spares the bus, so a classic bus carries a faster loop.
+    assert load[(1000, 10, 1_000_000)] < load[(1000, 1, 1_000_000)]
+    limit, lean = b["bus_load"]["max_rate_hz"], b["bus_load"]["max_rate_hz_telemetry_at_100_hz"]
+    assert lean["500000"]["at_70_percent"] > limit["500000"]["at_70_percent"]
     text = md.read_text()
     for heading in ("## The floor", "## Lockstep", "## Real time", "## One step", "## Bus load"):
         assert heading in text

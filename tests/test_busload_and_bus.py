@@ -5,8 +5,8 @@ from helpers import PAPER
 
 from hilrig.bus import BusConfig, has_socketcan, open_bus, pick_bus
 from hilrig.errors import BusError
-from hilrig.protocol.binding import load_binding
-from hilrig.protocol.busload import Periodic, bus_load, frame_bits
+from hilrig.protocol.binding import hilrig_binding, load_binding
+from hilrig.protocol.busload import Periodic, bus_load, frame_bits, is_telemetry, run_frames
 from hilrig.run.supervisor import bus_load_figures
 from hilrig.scenario import load_scenario
 
@@ -23,6 +23,21 @@ def test_paper_scenario_load_at_500_kbit():
     assert fig["worst_case_load"] == pytest.approx((700 * 135 + 20 * frame_bits(2)) / 500_000)
     assert fig["frames_per_s"] == pytest.approx(720)
     assert bus_load([Periodic(8, 1000.0)], 1_000_000) == pytest.approx(0.135)
+
+
+def test_telemetry_is_what_only_the_monitor_reads_and_decimating_it_cuts_its_share_of_the_load():
+    telemetry = {m.name for m in hilrig_binding().db.messages if is_telemetry(m)}
+    assert telemetry == {"PlantTelemetry", "ControllerTelemetry", "ControllerTelemetry2"}
+    every_step = run_frames(0.001, 0.1)
+    decimated = run_frames(0.001, 0.1, telemetry_every=10)
+    assert sum(f.per_step for f in every_step) == 7 and sum(f.per_step for f in decimated) == 4
+    assert sorted(f.rate_hz for f in decimated if f.telemetry) == pytest.approx([100.0] * 3)
+    # At 1 kHz, three 8-byte frames a step go at 100 Hz: 2700 of their 3000 frames a second are spared.
+    saved = bus_load(every_step, 1_000_000) - bus_load(decimated, 1_000_000)
+    assert saved == pytest.approx(3 * 900 * 135 / 1_000_000)
+    sc = load_scenario(PAPER)
+    sc = sc.model_copy(update={"timing": sc.timing.model_copy(update={"telemetry_every": 5})})
+    assert bus_load_figures(sc, 500_000)["frames_per_s"] == pytest.approx(720 - 3 * 80)
 
 
 def test_a_29_bit_frame_carries_20_bits_more_before_stuffing():

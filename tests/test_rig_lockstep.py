@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import can
 import numpy as np
 import pytest
-from helpers import PAPER, run_rig, udp_bus_config
+from helpers import PAPER, run_rig, short_scenario, udp_bus_config
 
 from hilrig.observe.trace import Trace
 from hilrig.offline.simulation import simulate
@@ -76,3 +76,20 @@ def test_frame_log_decodes_with_counters_in_sequence(lockstep_run):
     assert counts["Sensor"] == counts["Reference"] == counts["ServoCommand"] == 6000
     assert counts["ControllerTelemetry"] == counts["PlantTelemetry"] == 6000
     assert steps == [k & 0xFF for k in range(6000)]
+
+
+def test_decimated_telemetry_goes_every_nth_step_and_the_trace_keeps_every_step(tmp_path):
+    sc = short_scenario(tmp_path, duration=3.0, timing={"telemetry_every": 4})
+    r = run_rig(sc, "lockstep", udp_bus_config(tmp_path), tmp_path / "run", "--no-monitor")
+    assert r.returncode == 0, r.stdout + r.stderr
+    counts: dict[str, int] = {}
+    codec = Codec()
+    for msg in can.LogReader(str(tmp_path / "run" / "frames.log")):
+        name = codec.decode(msg, check_sequence=False).name
+        counts[name] = counts.get(name, 0) + 1
+    assert counts["Sensor"] == counts["ServoCommand"] == counts["ServoFeedback"] == 300
+    # Steps 0, 4, ..., 296: the control path is untouched, and the run ends on the last of them.
+    assert counts["ControllerTelemetry"] == counts["ControllerTelemetry2"] == counts["PlantTelemetry"] == 75
+    assert len(Trace.read_csv(tmp_path / "run" / "trace.csv")) == 300
+    conductor = json.loads((tmp_path / "run" / "conductor.json").read_text())
+    assert not any("without the controller's last telemetry" in e for e in conductor["events"])

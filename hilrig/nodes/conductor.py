@@ -360,10 +360,11 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.begin_lockstep()
         end_by: float | None = None  # set once the last step's feedback is in
         telemetry = 0
+        expected = len(range(0, self.n, self.sc.timing.telemetry_every))  # the controller's last telemetry
         while True:
             t = now()
             if end_by is not None and t > end_by:
-                self.events.append(f"ended without the controller's last telemetry ({telemetry} of {self.n})")
+                self.events.append(f"ended without the controller's last telemetry ({telemetry} of {expected})")
                 break
             f = self._recv(self.platform.timeout if end_by is None else end_by - t)
             t = now()
@@ -398,7 +399,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 raise PeerLostError(f"the emulator stopped at step {self.report.steps}")
             elif name == "EmergencyStop":
                 return self._estop(f)
-            if end_by is not None and telemetry >= self.n:
+            if end_by is not None and telemetry >= expected:
                 break
         self.outcome = Outcome.COMPLETED
         return EXIT_OK

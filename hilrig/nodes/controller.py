@@ -720,8 +720,12 @@ class ControllerNode(ReportingNode[ControllerReport]):
             port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
 
     def _telemetry(self, step: int, j: int, compute: float) -> None:
-        """The step's telemetry frames (with the platform's *step*), and its trace row (by run step *j*)."""
+        """The step's telemetry frames (with the platform's *step*), when due, and its trace row (by run step *j*)."""
         terms = self.ctl.internals
+        if self.trace is not None:
+            self.trace.write(ControllerRow.from_terms(j, terms))
+        if not self.sc.timing.telemetry_due(j):
+            return
         guard = self.guard
         self.port.send(
             "ControllerTelemetry",
@@ -744,8 +748,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 "Step": step,
             },
         )
-        if self.trace is not None:
-            self.trace.write(ControllerRow.from_terms(j, terms))
 
 
 def run_controller(node: ControllerNode) -> int:

@@ -395,7 +395,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         """One platform period: the loop's step, then the feedback and truth frames."""
         row = self.loop.step(k, self.clock.now())
         p = self.emu.plant
-        self.send("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance})
+        if self.sc.timing.telemetry_due(k - (self.loop.run_origin or 0)):
+            self.send("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance})
         # The feedback is the step's last frame: the conductor ends a lockstep run on it, so
         # every frame of the step is on the bus before its STOP.
         failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL

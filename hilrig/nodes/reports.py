@@ -275,6 +275,8 @@ class ConductorReport(NodeReport):
     steps_planned: int = 0
     #: Run steps the platform completed: sensor frames of the run that the conductor heard.
     steps: int = 0
+    #: Real time, the commands it heard; lockstep, the controller's telemetry frames (one
+    #: each `timing.telemetry_every` steps), the last of its frames in a step.
     commands_seen: int = 0
     references_sent: int = 0
     #: Longest stretch of the run's sensor frames that no command answered.

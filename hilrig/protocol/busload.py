@@ -12,6 +12,8 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING, NamedTuple
 
 if TYPE_CHECKING:
+    from cantools.database.can import Message
+
     from hilrig.protocol.binding import Binding
 
 #: hilrig's DBC cycles its control-path messages at this GenMsgCycleTime (ms): once a control
@@ -23,12 +25,23 @@ class Periodic(NamedTuple):
     """A periodic frame: its data bytes, how often it goes (per second), and whether its ID is 29-bit.
 
     *per_step*: it goes once a control step, so its rate is the loop's (the rest keep their own).
+    *telemetry*: only the monitor reads it (is_telemetry), so it may go less often.
     """
 
     data_bytes: int
     rate_hz: float
     extended: bool = False
     per_step: bool = False
+    telemetry: bool = False
+
+
+def is_telemetry(m: Message) -> bool:
+    """Whether *m* is telemetry: it cycles once a control step and only the monitor reads it (the DBC's receivers).
+
+    A scenario's `timing.telemetry_every` sends these every so many steps; nothing on the
+    control path depends on them.
+    """
+    return m.cycle_time == CONTROL_CYCLE_MS and all(set(s.receivers) <= {"MONITOR"} for s in m.signals)
 
 
 def frame_bits(data_bytes: int, worst_case_stuffing: bool = True, extended: bool = False) -> int:
@@ -43,11 +56,14 @@ def bus_load(frames: Iterable[Periodic], bitrate: int) -> float:
     return bits / bitrate
 
 
-def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None = None) -> list[Periodic]:
+def run_frames(
+    sample_time: float, heartbeat_s: float, binding: Binding | None = None, telemetry_every: int = 1
+) -> list[Periodic]:
     """The periodic frames of a rig run, from the DBCs: what its bus must carry.
 
     hilrig's own cyclic messages go once a control step (those at CONTROL_CYCLE_MS in its
-    DBC) or once a heartbeat period (the heartbeats). With a rig's own DBC bound, its
+    DBC), its telemetry once every *telemetry_every* steps, and the heartbeats once a
+    heartbeat period. With a rig's own DBC bound, its
     sensor and command messages take the place of hilrig's Sensor and ServoCommand: the
     trigger and the command once a step, the others at their own periods.
     """
@@ -59,7 +75,9 @@ def run_frames(sample_time: float, heartbeat_s: float, binding: Binding | None =
     if b.foreign and b.reference.message.name in b.messages:
         replaced.add("Reference")  # the rig binds a reference message of its own
     frames = [
-        Periodic(m.length, 1.0 / sample_time, per_step=True)
+        Periodic(m.length, 1.0 / (sample_time * telemetry_every), per_step=telemetry_every == 1, telemetry=True)
+        if is_telemetry(m)
+        else Periodic(m.length, 1.0 / sample_time, per_step=True)
         if m.cycle_time == CONTROL_CYCLE_MS
         else Periodic(m.length, 1.0 / heartbeat_s)
         for m in own.db.messages

@@ -123,7 +123,7 @@ class ChildProcess:
 
 
 def bus_load_figures(sc: Scenario, bitrate: int, binding: Binding | None = None) -> dict[str, Any]:
-    frames = run_frames(sc.sample_time, sc.timing.heartbeat_s, binding)
+    frames = run_frames(sc.sample_time, sc.timing.heartbeat_s, binding, sc.timing.telemetry_every)
     load = bus_load(frames, bitrate)
     return {"bitrate": bitrate, "frames_per_s": sum(f.rate_hz for f in frames), "worst_case_load": load}
 
