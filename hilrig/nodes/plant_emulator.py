@@ -97,6 +97,7 @@ class CanLink:
         t_sent = now()
         self._sent_at[raw] = t_sent
         self.last_sent = (step, t_sent)
+        node.send_held()  # lockstep: the last step's feedback and truth, while the controller computes
         if self.realtime and node.binding.timer:
             return self._timer_commands(t_sent)
         command: float | None = None
@@ -260,6 +261,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self._wall = WallClock()
         self.stopping = False
         self.estopped = False
+        #: Frames of the last step not yet sent (see _tick).
+        self._held: list[tuple[str, dict[str, float]]] = []
         self._t0 = 0.0  # real time: the wall-clock time of platform step 0
         self.steps_to_run: int | None = None  # lockstep: from the conductor's START
         self.link = CanLink(self, self.clock, self.realtime)
@@ -392,11 +395,17 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         r.write(self.out / "plant.json")
 
     def _tick(self, k: int) -> None:
-        """One platform period: the loop's step, then the feedback and truth frames."""
+        """One platform period: the loop's step, then the feedback and truth frames.
+
+        Lockstep holds those until the next step's Sensor frame is out (send_held): the
+        controller's next step waits for no frame of this one. Two sends of about 77 us each
+        (tools/bench/send_cpu.py) come off each step's critical path.
+        """
         row = self.loop.step(k, self.clock.now())
         p = self.emu.plant
+        held = self._held
         if self.sc.timing.telemetry_due(k - (self.loop.run_origin or 0)):
-            self.send("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance})
+            held.append(("PlantTelemetry", {"TrueAngle": p.phi, "TrueRate": p.r, "Disturbance": row.disturbance}))
         # The feedback is the step's last frame: the conductor ends a lockstep run on it, so
         # every frame of the step is on the bus before its STOP.
         failsafe = ServoFeedbackStatus.FAILSAFE if row.failsafe else ServoFeedbackStatus.NORMAL
@@ -404,9 +413,17 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         fb = self.binding.servo_feedback
         if fb is not None and fb.message.name != "ServoFeedback" and k % self.every_feedback == 0:
             # The rig's own feedback frame, beside hilrig's (whose status and step the conductor and monitor read).
-            self.send(fb.message.name, fb.message.fill({fb.signal: fb.from_hilrig(position)}, k & 0xFF))
-        self.send("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": position})
+            held.append((fb.message.name, fb.message.fill({fb.signal: fb.from_hilrig(position)}, k & 0xFF)))
+        held.append(("ServoFeedback", {"Status": failsafe, "Step": k & 0xFF, "Position": position}))
         self.report.steps = k + 1
+        if self.realtime:
+            self.send_held()
+
+    def send_held(self) -> None:
+        """The frames a step holds back (see _tick), in their order."""
+        held, self._held = self._held, []
+        for name, signals in held:
+            self.send(name, signals)
 
     def run(self) -> int:
         try:
@@ -476,6 +493,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         progress = max(1, round(5.0 / dt))
         for k in range(n):
             if self.stopping:
+                self.send_held()
                 return
             self._tick(k)
             self.clock.wait_until((k + 1) * dt)
@@ -485,6 +503,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
                     f"hilrig plant: t = {(k + 1) * self.sc.sample_time:6.1f} s of {n * self.sc.sample_time:g} s",
                     flush=True,
                 )
+        self.send_held()  # the last step's: no Sensor frame follows it
         # Done: hold, with the servo where it is, until the conductor ends the run.
         while not self.stopping:
             self.hb.poll(self.now())
