@@ -25,6 +25,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -52,11 +53,20 @@ class Plan:
     lockstep_s: float
     realtime_s: float
     step_repeats: int
+    #: The scale figure's runs at 1 kHz, in seconds (none in --quick: 11 minutes).
+    scale_s: tuple[float, ...] = ()
 
     @classmethod
     def named(cls, name: str) -> Plan:
         return {
-            "full": cls(round_trips=3000, idle_s=30.0, lockstep_s=60.0, realtime_s=60.0, step_repeats=2000),
+            "full": cls(
+                round_trips=3000,
+                idle_s=30.0,
+                lockstep_s=60.0,
+                realtime_s=60.0,
+                step_repeats=2000,
+                scale_s=(60.0, 600.0),
+            ),
             "quick": cls(round_trips=2000, idle_s=10.0, lockstep_s=60.0, realtime_s=10.0, step_repeats=1000),
             # About a second a figure: for the test that every figure is there, never for its value.
             "smoke": cls(round_trips=200, idle_s=1.0, lockstep_s=1.0, realtime_s=1.0, step_repeats=50),
@@ -250,6 +260,75 @@ def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99
     }
 
 
+# -- scale: does a long run cost more per minute than a short one? ---------------------------
+
+
+def rss_kib(out: Path) -> dict[str, int]:
+    """Resident memory (KiB) of each node of the run writing to *out*, by role (Linux's /proc)."""
+    found: dict[str, int] = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            argv = [a.decode() for a in (d / "cmdline").read_bytes().split(b"\0")]
+            status = (d / "status").read_text()
+        except OSError:
+            continue
+        if "hilrig" not in argv or not any(str(out) in a for a in argv):
+            continue
+        role = next((a for a in argv if a in ROLES), None)
+        if role is not None:
+            found[role] = next(int(line.split()[1]) for line in status.splitlines() if line.startswith("VmRSS:"))
+    return found
+
+
+#: The processes of a run whose memory the scale figure follows.
+ROLES = ("plant", "controller", "conductor", "log", "monitor")
+#: Scale: the loop, and where in the run its memory is read (the share of the run's duration).
+SCALE_CASE = RealtimeCase(1000.0, 0.0005, "pid")
+RSS_AT = (0.2, 0.9)
+
+
+def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
+    """A real-time run at 1 kHz of *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
+    case = SCALE_CASE
+    name = f"scale-{seconds:g}"
+    sc = _scenario(
+        tmp / f"{name}.yaml",
+        1.0 / case.rate_hz,
+        case.controller,
+        deadline_s=case.deadline_s,
+        watchdog_s=3.0 / case.rate_hz,
+    )
+    out = tmp / name
+    rss: dict[str, dict[str, int]] = {}
+    timers = []
+    for at in RSS_AT:
+        # From the run's start-up (about 6 s here) on: a little late, never before the run.
+        t = threading.Timer(8.0 + at * seconds, lambda at=at: rss.__setitem__(f"{at:.0%}", rss_kib(out)))
+        t.start()
+        timers.append(t)
+    try:
+        m = _rig([str(sc), "--mode", "realtime", "--duration", str(seconds)], out, bus)
+    finally:
+        for t in timers:
+            t.cancel()
+    minutes = seconds / 60.0
+    disk = {p.name: p.stat().st_size for p in out.iterdir() if p.is_file()}
+    ctl = m["controller_node"]["compute_us"]
+    return {
+        "seconds": seconds,
+        "cycles": m["timing"]["cycles"],
+        "cycles_planned": m["timing"]["cycles_planned"],
+        "controller_step_us": {k: ctl.get(k) or math.nan for k in ("p50", "p99", "max")},
+        "latency_us": {k: m["timing"]["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
+        "rss_kib": rss,
+        "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
+        "frames_log_bytes_per_hour": disk.get("frames.log", 0) / minutes * 60.0,
+        "wall_s": m["_wall_s"],
+    }
+
+
 # -- the parts -----------------------------------------------------------------------------
 
 
@@ -342,6 +421,7 @@ class BenchResult:
     floor: dict[str, Any] = field(default_factory=dict)
     lockstep: list[dict[str, Any]] = field(default_factory=list)
     realtime: list[dict[str, Any]] = field(default_factory=list)
+    scale: list[dict[str, Any]] = field(default_factory=list)
     step_us: dict[str, float] = field(default_factory=dict)
     bus_load: dict[str, Any] = field(default_factory=dict)
     wall_s: float = 0.0
@@ -377,6 +457,9 @@ def run_bench(plan_name: str, progress: Callable[[str], None] = print) -> BenchR
         for case in RATES:
             progress(f"real time at {case.rate_hz:g} Hz, telemetry every {case.telemetry_every} steps")
             res.realtime.append(realtime(tmp, bus, case, plan.realtime_s, rtt["p99"]))
+        for seconds in plan.scale_s:
+            progress(f"scale: {seconds:g} s at {SCALE_CASE.rate_hz:g} Hz")
+            res.scale.append(scale(tmp, bus, seconds))
     progress("step costs")
     res.step_us = step_costs(plan.step_repeats)
     res.bus_load = bus_loads()
@@ -396,17 +479,19 @@ def main() -> None:
         _idle(float(sys.argv[2]), float(sys.argv[3]))
 
 
-def to_json(res: BenchResult) -> str:
-    def clean(x: Any) -> Any:
-        if isinstance(x, float) and not math.isfinite(x):
-            return None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, list):
-            return [clean(v) for v in x]
-        return x
+def to_plain(x: Any) -> Any:
+    """*x* for JSON: a figure that could not be measured (NaN) is null."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: to_plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [to_plain(v) for v in x]
+    return x
 
-    return json.dumps(clean(asdict(res)), indent=2) + "\n"
+
+def to_json(res: BenchResult) -> str:
+    return json.dumps(to_plain(asdict(res)), indent=2) + "\n"
 
 
 if __name__ == "__main__":
@@ -489,6 +574,7 @@ def to_markdown(res: BenchResult) -> str:
         "controller's and the transport's count against a run's limit, and a run whose misses were the",
         "host's is inconclusive.",
         "",
+        *_scale_lines(res, n),
         "## One step, in microseconds (median)",
         "",
         "| " + " | ".join(res.step_us) + " |",
@@ -524,3 +610,25 @@ def to_markdown(res: BenchResult) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _scale_lines(res: BenchResult, n: Callable[..., str]) -> list[str]:
+    """The scale figure's table, when the plan measured it (not --quick)."""
+    if not res.scale:
+        return []
+    lines = [
+        f"## Scale: real time at {SCALE_CASE.rate_hz:g} Hz, a long run against a short one",
+        "",
+        "| run | cycles | controller step p50 / p99 (us) | latency p50 / p99 (us) |"
+        " RSS at 20% / 90%, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for sc in res.scale:
+        step, lat, rss = sc["controller_step_us"], sc["latency_us"], sc["rss_kib"]
+        mem = " / ".join(f"{rss.get('20%', {}).get(r, '-')}-{rss.get('90%', {}).get(r, '-')}" for r in ROLES)
+        lines.append(
+            f"| {sc['seconds'] / 60:g} min | {sc['cycles']} of {sc['cycles_planned']} |"
+            f" {n(step['p50'])} / {n(step['p99'])} | {n(lat['p50'])} / {n(lat['p99'])} | {mem} |"
+            f" {n(sc['frames_log_bytes_per_hour'] / 1e6)} |"
+        )
+    return [*lines, ""]

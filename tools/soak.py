@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from hilrig.perf import rss_kib
+
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = [
     {"kind": "drop", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
@@ -48,29 +50,6 @@ KINDS = [
     {"kind": "servo_slowed", "duration": 1.0, "rate_limit": 10.0, "expect": {"detected": False, "reaction": "none"}},
     {"kind": "drop", "target": "ServoCommand", "duration": 0.02, "expect": {"detected": False, "reaction": "none"}},
 ]
-
-
-def rss_kib(out: Path) -> dict[str, int]:
-    """Resident memory of each `hilrig ROLE ... --out OUT` process."""
-    found = {}
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            argv = (d / "cmdline").read_bytes().split(b"\0")
-            status = (d / "status").read_text()
-        except OSError:
-            continue
-        if b"hilrig" not in argv or not any(str(out).encode() in a for a in argv):
-            continue
-        role = next(
-            (a.decode() for a in argv if a.decode() in ("plant", "controller", "conductor", "log", "sentinel")), None
-        )
-        if role is None:
-            continue
-        kib = next(int(line.split()[1]) for line in status.splitlines() if line.startswith("VmRSS:"))
-        found[role] = kib
-    return found
 
 
 def main() -> int:
