@@ -6,13 +6,16 @@ and noisy: a ratio to a floor measured an hour ago says nothing.
 - **Floor.** A bare python-can ping-pong between two processes (one frame each way), and
   an idle loop in a process of its own that only sleeps to 1 kHz ticks: how late the host
   itself wakes a sleeping process.
-- **Lockstep** on the paper scenario, with and without the monitor: steps per second, times
-  real time, and the median step (the gap between Sensor frames in the frame log) over the
-  floor's median round trip.
+- **Lockstep** on the paper scenario, with and without the monitor, and with telemetry every
+  10th step: steps per second, times real time, and the median step (the gap between Sensor
+  frames in the frame log) over the floor's median round trip.
 - **Real time** at 100 Hz, 500 Hz and 1 kHz: latency, period jitter, deadline misses, the
   rig's p99 over the floor's p99, each node's CPU use.
 - **The cost of one step** of each controller, and of a frame's encode and decode with E2E.
-- **Bus load** of each loop rate on classic CAN at 500 kbit/s and 1 Mbit/s, from the DBC.
+- **Bus load** of each loop rate on classic CAN at 500 kbit/s and 1 Mbit/s, from the DBC,
+  with the telemetry every step and at 100 Hz.
+- **Scale** (not --quick): real time at 500 Hz for 1 and 10 minutes, the controller's step
+  time, each node's memory early and late in the run, and each file's disk per minute.
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ class Plan:
     lockstep_s: float
     realtime_s: float
     step_repeats: int
-    #: The scale figure's runs at 1 kHz, in seconds (none in --quick: 11 minutes).
+    #: The scale figure's runs (SCALE_CASE), in seconds (none in --quick: 11 minutes).
     scale_s: tuple[float, ...] = ()
 
     @classmethod
@@ -69,7 +72,7 @@ class Plan:
             ),
             "quick": cls(round_trips=2000, idle_s=10.0, lockstep_s=60.0, realtime_s=10.0, step_repeats=1000),
             # About a second a figure: for the test that every figure is there, never for its value.
-            "smoke": cls(round_trips=200, idle_s=1.0, lockstep_s=1.0, realtime_s=1.0, step_repeats=50),
+            "smoke": cls(round_trips=200, idle_s=1.0, lockstep_s=1.0, realtime_s=1.0, step_repeats=50, scale_s=(3.0,)),
         }[name]
 
 
@@ -284,13 +287,38 @@ def rss_kib(out: Path) -> dict[str, int]:
 
 #: The processes of a run whose memory the scale figure follows.
 ROLES = ("plant", "controller", "conductor", "log", "monitor")
-#: Scale: the loop, and where in the run its memory is read (the share of the run's duration).
-SCALE_CASE = RealtimeCase(1000.0, 0.0005, "pid")
-RSS_AT = (0.2, 0.9)
+#: Scale: the loop it runs. The issue asks for 1 kHz, but here a run at 1 kHz does not last:
+#: its processes need about 2 ms of CPU a cycle on 2 CPUs, the controller falls tens of
+#: frames behind and answers each in order, and the conductor declares it lost (a 60 s run
+#: ended after 33398 cycles, a 600 s one after 62625). At 500 Hz the rig keeps up.
+SCALE_CASE = RealtimeCase(500.0, 0.001, "pid")
+
+
+class _MemorySampler(threading.Thread):
+    """Reads the run's memory once a second while every node of it is up."""
+
+    def __init__(self, out: Path) -> None:
+        super().__init__(daemon=True)
+        self.out = out
+        self.samples: list[tuple[float, dict[str, int]]] = []
+        self.done = threading.Event()
+
+    def run(self) -> None:
+        while not self.done.wait(1.0):
+            rss = rss_kib(self.out)
+            if set(rss) >= set(ROLES):
+                self.samples.append((time.monotonic(), rss))
+
+    def early_and_late(self) -> dict[str, Any]:
+        """A fifth into the run and at its last reading, with how far apart they were."""
+        if not self.samples:
+            return {}
+        (t0, early), (t1, late) = self.samples[len(self.samples) // 5], self.samples[-1]
+        return {"early": early, "late": late, "apart_s": t1 - t0}
 
 
 def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
-    """A real-time run at 1 kHz of *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
+    """A real-time run (SCALE_CASE) of *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
     case = SCALE_CASE
     name = f"scale-{seconds:g}"
     sc = _scenario(
@@ -301,18 +329,13 @@ def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
         watchdog_s=3.0 / case.rate_hz,
     )
     out = tmp / name
-    rss: dict[str, dict[str, int]] = {}
-    timers = []
-    for at in RSS_AT:
-        # From the run's start-up (about 6 s here) on: a little late, never before the run.
-        t = threading.Timer(8.0 + at * seconds, lambda at=at: rss.__setitem__(f"{at:.0%}", rss_kib(out)))
-        t.start()
-        timers.append(t)
+    memory = _MemorySampler(out)
+    memory.start()
     try:
         m = _rig([str(sc), "--mode", "realtime", "--duration", str(seconds)], out, bus)
     finally:
-        for t in timers:
-            t.cancel()
+        memory.done.set()
+        memory.join()
     minutes = seconds / 60.0
     disk = {p.name: p.stat().st_size for p in out.iterdir() if p.is_file()}
     ctl = m["controller_node"]["compute_us"]
@@ -320,9 +343,10 @@ def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
         "seconds": seconds,
         "cycles": m["timing"]["cycles"],
         "cycles_planned": m["timing"]["cycles_planned"],
+        "outcome": m["conductor"]["outcome"],
         "controller_step_us": {k: ctl.get(k) or math.nan for k in ("p50", "p99", "max")},
         "latency_us": {k: m["timing"]["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
-        "rss_kib": rss,
+        "rss_kib": memory.early_and_late(),
         "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
         "frames_log_bytes_per_hour": disk.get("frames.log", 0) / minutes * 60.0,
         "wall_s": m["_wall_s"],
@@ -620,7 +644,7 @@ def _scale_lines(res: BenchResult, n: Callable[..., str]) -> list[str]:
         f"## Scale: real time at {SCALE_CASE.rate_hz:g} Hz, a long run against a short one",
         "",
         "| run | cycles | controller step p50 / p99 (us) | latency p50 / p99 (us) |"
-        " RSS at 20% / 90%, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
+        " RSS early and late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for sc in res.scale:

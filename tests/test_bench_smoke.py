@@ -81,8 +81,16 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
     assert load[(1000, 10, 1_000_000)] < load[(1000, 1, 1_000_000)]
     limit, lean = b["bus_load"]["max_rate_hz"], b["bus_load"]["max_rate_hz_telemetry_at_100_hz"]
     assert lean["500000"]["at_70_percent"] > limit["500000"]["at_70_percent"]
+    [scale] = b["scale"]  # the full plan's 1- and 10-minute runs at 500 Hz, here one of 3 s
+    assert scale["seconds"] == 3.0 and scale["cycles_planned"] == 1500
+    assert all(finite(scale["controller_step_us"][k]) for k in ("p50", "p99", "max")), scale
+    memory = scale["rss_kib"]
+    for when in ("early", "late"):
+        assert set(memory[when]) == {"plant", "controller", "conductor", "log", "monitor"}, memory
+        assert all(kib > 0 for kib in memory[when].values())
+    assert scale["bytes_per_minute"]["frames.log"] > 0 and finite(scale["frames_log_bytes_per_hour"])
     text = md.read_text()
-    for heading in ("## The floor", "## Lockstep", "## Real time", "## One step", "## Bus load"):
+    for heading in ("## The floor", "## Lockstep", "## Real time", "## Scale", "## One step", "## Bus load"):
         assert heading in text
 
 

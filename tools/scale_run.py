@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""The scale figure: a 10-minute real-time run at 1 kHz against a 1-minute one.
+"""The scale figure: a 10-minute real-time run at 500 Hz against a 1-minute one.
 
     .venv/bin/python tools/scale_run.py [--minutes 1 10] [--out FILE.json]
 
 Step time (the controller's, from its sensor frame to its command sent), platform latency,
 each node's resident memory at 20 % and 90 % of the run, and the disk each file of the run
-takes per minute. The same figure as `hilrig bench`'s full plan (hilrig.perf.scale), on a
+takes per minute. At 500 Hz, not the 1 kHz the issue asks for: there a run does not last
+(hilrig.perf.SCALE_CASE says why). The same figure as `hilrig bench`'s full plan (hilrig.perf.scale), on a
 bus of its own. Not a CI step: its figures go in the issue notes. Run it on an otherwise
 idle machine.
 """

@@ -9,7 +9,7 @@ from pathlib import Path
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="measure the rig against the bare bus and the host, in one run")
     size = p.add_mutually_exclusive_group()
-    size.add_argument("--quick", action="store_true", help="10 s real-time runs instead of 60 s")
+    size.add_argument("--quick", action="store_true", help="10 s real-time runs, not 60 s; no scale runs")
     size.add_argument("--smoke", action="store_true", help="about a second a figure: to check the bench, not the rig")
     p.add_argument("--out", default="runs/bench.json", help="JSON of every figure (default: runs/bench.json)")
     p.add_argument("--markdown", help="also write the markdown tables here (docs/performance.md)")
