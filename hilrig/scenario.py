@@ -60,7 +60,16 @@ class Scenario(StrictModel):
         On a real rig an operator's ARM has no conductor's STOP to end it: this bounds what
         a forgotten run can do. By default the run's duration and 5 s more.
         """
-        return self.timing.max_armed_s if self.timing.max_armed_s is not None else self.duration + 5.0
+        return self.armed_limit_s(None)
+
+    def armed_limit_s(self, steps: int | None) -> float:
+        """As max_armed_s, for a run of *steps* (the conductor's ARM says how many; None: the scenario's).
+
+        A run given a `--duration` longer than its scenario's is armed that much longer.
+        """
+        if self.timing.max_armed_s is not None:
+            return self.timing.max_armed_s
+        return (self.duration if not steps else steps * self.sample_time) + 5.0
 
     @property
     def guard(self) -> FailsafeConfig:

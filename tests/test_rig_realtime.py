@@ -68,3 +68,20 @@ def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
     check = {c["name"]: c for c in m["checks"]}["deadline_misses"]
     assert check["passed"] is False
     assert "FAIL] deadline_misses" in r.stdout
+
+
+def test_a_run_longer_than_its_scenario_keeps_its_controller_armed_to_the_end(tmp_path, udp_bus):
+    # The controller disarms itself after the run's length and 5 s (an ARM no STOP ends);
+    # the run's length is the conductor's --duration, here past the scenario's 0.5 s + 5 s.
+    sc = short_scenario(
+        tmp_path,
+        duration=0.5,
+        timing={"deadline_s": 0.004, "max_deadline_misses": 10**6},
+        acceptance={"max_rmse_after_10s_deg": None},
+    )
+    r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--duration", "7", "--no-monitor", timeout=120)
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["conductor"]["outcome"] == "completed", r.stdout + r.stderr
+    assert m["timing"]["cycles"] == 700
+    arming = json.loads((tmp_path / "run" / "controller.json").read_text())["arming"]
+    assert not any("max run time" in e for e in arming), arming

@@ -200,6 +200,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.plant = SilenceWatch(scenario.timing.lockstep_timeout_s)
         #: Lockstep: the steps the conductor armed for, and a sensor frame waiting for its reference.
         self.steps_armed: int | None = None
+        #: Real time: armed this long at most (Scenario.armed_limit_s); the conductor's ARM sets it for its run.
+        self.max_armed_s = scenario.max_armed_s
         self.sensors = 0
         self._pending: tuple[int, tuple[float, float] | None] | None = None
         self._pending_at = 0.0
@@ -256,10 +258,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         while True:
             t = now()
             self.hb.poll(t)
-            if self.mode == RunControlMode.REALTIME and self.arming.armed_for(t) > self.sc.max_armed_s:
+            if self.mode == RunControlMode.REALTIME and self.arming.armed_for(t) > self.max_armed_s:
                 # The maximum run time: commands stop, and the platform's watchdog takes the servo to failsafe.
-                self.disarm(f"max run time ({self.sc.max_armed_s:g} s armed)")
-                print(f"hilrig controller: disarmed: armed for {self.sc.max_armed_s:g} s, the maximum", flush=True)
+                self.disarm(f"max run time ({self.max_armed_s:g} s armed)")
+                print(f"hilrig controller: disarmed: armed for {self.max_armed_s:g} s, the maximum", flush=True)
             timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
             expected = self._expected
             if self.mode == RunControlMode.REALTIME and expected is not None:
@@ -384,6 +386,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             if cmd == RunControlCommand.ARM:
                 self.arm("conductor", RunControlMode(int(f["Mode"])))
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
+                # The run's own length (a --duration past the scenario's), not the scenario's.
+                self.max_armed_s = self.sc.armed_limit_s(int(f["Arg"]))
             elif cmd == RunControlCommand.START and self.mode == RunControlMode.REALTIME:
                 # The platform step of the run's step 0 (mod 256): placed on this node's count
                 # at its next step, when that count is surely running.
