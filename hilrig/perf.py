@@ -534,8 +534,7 @@ def to_markdown(res: BenchResult) -> str:
     f = res.floor
     rtt, idle = f["round_trip_us"], f["idle_loop_late_us"]
 
-    def n(x: float | None, spec: str = ".0f") -> str:
-        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+    n = _figure
 
     m, bl = res.machine, res.bus_load
     lines = [
@@ -598,7 +597,7 @@ def to_markdown(res: BenchResult) -> str:
         "controller's and the transport's count against a run's limit, and a run whose misses were the",
         "host's is inconclusive.",
         "",
-        *_scale_lines(res, n),
+        *scale_table(res.scale),
         "## One step, in microseconds (median)",
         "",
         "| " + " | ".join(res.step_us) + " |",
@@ -636,20 +635,26 @@ def to_markdown(res: BenchResult) -> str:
     return "\n".join(lines)
 
 
-def _scale_lines(res: BenchResult, n: Callable[..., str]) -> list[str]:
-    """The scale figure's table, when the plan measured it (not --quick)."""
-    if not res.scale:
+def _figure(x: float | None, spec: str = ".0f") -> str:
+    """A figure for a table; "-" for one that could not be measured."""
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+def scale_table(runs: list[dict[str, Any]]) -> list[str]:
+    """The scale figure's table (markdown lines), for the full bench and tools/scale_run.py; none without runs."""
+    if not runs:
         return []
+    n = _figure
     lines = [
         f"## Scale: real time at {SCALE_CASE.rate_hz:g} Hz, a long run against a short one",
         "",
         "| run | cycles | controller step p50 / p99 (us) | latency p50 / p99 (us) |"
-        " RSS early and late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
+        " RSS early-late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
-    for sc in res.scale:
+    for sc in runs:
         step, lat, rss = sc["controller_step_us"], sc["latency_us"], sc["rss_kib"]
-        mem = " / ".join(f"{rss.get('20%', {}).get(r, '-')}-{rss.get('90%', {}).get(r, '-')}" for r in ROLES)
+        mem = " / ".join(f"{rss.get('early', {}).get(r, '-')}-{rss.get('late', {}).get(r, '-')}" for r in ROLES)
         lines.append(
             f"| {sc['seconds'] / 60:g} min | {sc['cycles']} of {sc['cycles_planned']} |"
             f" {n(step['p50'])} / {n(step['p99'])} | {n(lat['p50'])} / {n(lat['p99'])} | {mem} |"
