@@ -289,8 +289,8 @@ def rss_kib(out: Path) -> dict[str, int]:
 ROLES = ("plant", "controller", "conductor", "log", "monitor")
 #: Scale: the loop it runs. The issue asks for 1 kHz, but here a run at 1 kHz does not last:
 #: its processes need about 2 ms of CPU a cycle on 2 CPUs, the controller falls tens of
-#: frames behind and answers each in order, and the conductor declares it lost (a 60 s run
-#: ended after 33398 cycles, a 600 s one after 62625). At 500 Hz the rig keeps up.
+#: frames behind (platform latency p50 58 ms) and answers each in order, and the conductor
+#: declares it lost (two 60 s runs ended after 33398 and 252 cycles). At 500 Hz it keeps up.
 SCALE_CASE = RealtimeCase(500.0, 0.001, "pid")
 
 
