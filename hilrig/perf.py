@@ -192,13 +192,29 @@ def _cpu(m: dict[str, Any]) -> dict[str, float]:
     }
 
 
-def _scenario(path: Path, sample_time: float, controller: str, **timing: float) -> Path:
-    """The paper scenario at *sample_time*, with *controller* and these `timing:` settings, written to *path*."""
+def paper_scenario(
+    path: Path,
+    sample_time: float,
+    controller: str,
+    duration: float | None = None,
+    judge_tracking: bool = True,
+    **timing: float | bool,
+) -> Path:
+    """The paper scenario at *sample_time*, with *controller* and these `timing:` settings, written to *path*.
+
+    For the bench and the scripts beside it (tools/realtime_series.py): paper_fig4.yaml is
+    read, not typed again. *duration*: the scenario's own (a run's `--duration` may differ).
+    *judge_tracking* False: no tracking limit, so that a verdict is the timing's alone.
+    """
     from hilrig.paths import CONFIG_DIR
 
     sc = yaml.safe_load((CONFIG_DIR / "scenarios" / "paper_fig4.yaml").read_text())
     sc["sample_time"] = sample_time
     sc["controller"] = str(CONFIG_DIR / "controllers" / f"{controller}.yaml")
+    if duration is not None:
+        sc["duration"] = duration
+    if not judge_tracking:
+        sc["acceptance"] = {"max_rmse_after_10s_deg": None}
     sc["timing"].update(timing)
     path.write_text(yaml.safe_dump(sc, sort_keys=False))
     return path
@@ -208,7 +224,7 @@ def lockstep(
     tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: float, telemetry_every: int = 1
 ) -> dict[str, Any]:
     name = f"lockstep-{'monitor' if monitor else 'plain'}-{telemetry_every}"
-    sc = _scenario(tmp / f"{name}.yaml", 0.01, "enhanced_mfac", telemetry_every=telemetry_every)
+    sc = paper_scenario(tmp / f"{name}.yaml", 0.01, "enhanced_mfac", telemetry_every=telemetry_every)
     args = [str(sc), "--mode", "lockstep", "--duration", str(seconds), *([] if monitor else ["--no-monitor"])]
     out = tmp / name
     m = _rig(args, out, bus)
@@ -232,7 +248,7 @@ def lockstep(
 def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99_us: float) -> dict[str, Any]:
     rate = case.rate_hz
     name = f"rt-{rate:g}-{case.telemetry_every}"
-    sc = _scenario(
+    sc = paper_scenario(
         tmp / f"{name}.yaml",
         1.0 / rate,
         case.controller,
@@ -321,7 +337,7 @@ def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
     """A real-time run (SCALE_CASE) of *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
     case = SCALE_CASE
     name = f"scale-{seconds:g}"
-    sc = _scenario(
+    sc = paper_scenario(
         tmp / f"{name}.yaml",
         1.0 / case.rate_hz,
         case.controller,

@@ -25,6 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from hilrig.perf import paper_scenario
+
 
 def _us(v: float | None) -> str:
     return "-" if v is None else f"{v:.0f} us"
@@ -44,7 +46,21 @@ def main() -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        scenarios = {pin: _scenario(Path(tmp), args.duration, args.rate_hz, pin) for pin in (True, False)}
+        scenarios = {
+            pin: paper_scenario(
+                Path(tmp) / f"series-{'pinned' if pin else 'unpinned'}.yaml",
+                1.0 / args.rate_hz,
+                "enhanced_mfac",
+                duration=args.duration,
+                judge_tracking=False,
+                deadline_s=0.002,
+                watchdog_s=0.03,
+                max_deadline_misses=0,
+                pinned_sentinels=True,
+                pin_cpus=pin,
+            )
+            for pin in (True, False)
+        }
         for i in range(args.runs):
             pinned = (i % 2 == 0) if args.pin_pairs else not args.no_pin
             out = args.out / f"run-{i:02d}"
@@ -99,20 +115,6 @@ def main() -> int:
         print(f"summary: {summary}")
     (args.out / "series.json").write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
     return 0
-
-
-def _scenario(tmp: Path, duration: float, rate_hz: float, pinned: bool) -> Path:
-    path = tmp / f"series-{'pinned' if pinned else 'unpinned'}.yaml"
-    path.write_text(
-        f"name: series\nduration: {duration}\nsample_time: {1.0 / rate_hz}\n"
-        "controller: enhanced_mfac\n"
-        "plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, phi0: 5.0, r0: 0.0}\n"
-        "reference: {initial: 10.0, steps: [[20.0, 15.0], [40.0, 25.0]], filter_pole: 0.8, start: 5.0}\n"
-        "disturbance: [{type: paper_eq25, t_on: 10.0}]\n"
-        "timing: {deadline_s: 0.002, watchdog_s: 0.03, max_deadline_misses: 0, pinned_sentinels: true"
-        f", pin_cpus: {'true' if pinned else 'false'}}}\n"
-    )
-    return path
 
 
 def _median(values: list[float]) -> float | None:
