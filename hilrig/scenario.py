@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,9 @@ from hilrig.model.sensors import SensorsConfig
 from hilrig.model.servo import ServoConfig
 from hilrig.paths import resolve_config
 from hilrig.timing import TimingConfig
+
+#: Real time: the controller stays armed this long past its run's length, for the STOP that ends it.
+ARMED_MARGIN_S = 5.0
 
 
 class Acceptance(StrictModel):
@@ -69,7 +73,19 @@ class Scenario(StrictModel):
         """
         if self.timing.max_armed_s is not None:
             return self.timing.max_armed_s
-        return (self.duration if not steps else steps * self.sample_time) + 5.0
+        return (self.duration if not steps else steps * self.sample_time) + ARMED_MARGIN_S
+
+    def armed_limit_steps(self, steps: int) -> int | None:
+        """A conductor's real-time run of *steps*: the run step at which the controller disarms itself.
+
+        Counted in the platform's steps, not in seconds armed: a platform that cannot keep its
+        rate takes longer than its steps' nominal time (under the VM's emulation the platform's
+        mean period was seen at 54.7 to 61.5 ms for 50 ms), and a limit in seconds would end a
+        healthy run short of its last step. None when `timing.max_armed_s` sets it in seconds.
+        """
+        if self.timing.max_armed_s is not None:
+            return None
+        return steps + math.ceil(ARMED_MARGIN_S / self.sample_time)
 
     @property
     def guard(self) -> FailsafeConfig:

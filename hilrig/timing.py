@@ -58,7 +58,8 @@ class TimingConfig(StrictModel):
     max_armed_s: float | None = Field(
         default=None,
         gt=0.0,
-        description="real time: the controller disarms itself once armed this long (default: duration + 5 s)",
+        description="real time: the controller disarms itself once armed this long (default: duration + 5 s;"
+        " a conductor's run: its last step and 5 s more of steps)",
     )
     max_deadline_misses: int = Field(default=0, ge=0)
     max_latency_p99_us: float | None = Field(default=None, gt=0.0)

@@ -1,4 +1,5 @@
-"""The controller's own timer in real time: a late frame it already covered sets the timer, not just the stale count.
+"""The controller node in real time: a late frame it already covered sets its timer, not just the stale
+count; a conductor's run bounds how long it stays armed in the run's steps.
 
 The node runs in this process on python-can's virtual bus, fed frames through the real
 codec; the frames' arrival times are made up (a late platform cannot be had on demand).
@@ -9,17 +10,19 @@ the test process, and is not what is tested.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 import yaml
 
 import hilrig.nodes.controller as controller_module
 from hilrig.bus import BusConfig
+from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
-from hilrig.scenario import build_controller, load_scenario
+from hilrig.scenario import ARMED_MARGIN_S, build_controller, load_scenario
 
 
 @pytest.fixture
@@ -71,6 +74,31 @@ def test_a_replayed_old_frame_does_not_move_the_timer(node):
         frame(codec, "Sensor", expected + 0.9 * dt, node.clock_offset, Status=0, Step=1, YawAngle=5.0, YawRate=0.0)
     )
     assert node.port.health.stale == 1 and node._expected == pytest.approx(expected + dt, abs=1e-6)
+
+
+def test_a_conductors_run_stays_armed_to_its_last_step_and_margin_counted_in_steps_not_seconds(node):
+    # A platform that cannot keep its rate (the VM's emulator, CPU-bound) takes longer than
+    # its steps' nominal time: the run is armed to its last step and 5 s more of steps,
+    # however long that takes. Only until its step 0 is placed do seconds bound it.
+    codec, dt = Codec(), node.sc.sample_time
+    n, s0 = 100, 2
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=n))
+    limit = n + math.ceil(ARMED_MARGIN_S / dt)
+    assert node.run_limit == limit
+    armed_s = n * dt + ARMED_MARGIN_S
+    assert not node._armed_too_long(now() + armed_s - 0.5)
+    assert node._armed_too_long(now() + armed_s + 0.5), "no START yet: the seconds of the run's length bound it"
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.START, Mode=RunControlMode.REALTIME, Arg=s0))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    for k in range(s0 + limit + 10):
+        node.handle(frame(codec, "Sensor", Status=0, Step=k & 0xFF, YawAngle=5.0, YawRate=0.0))
+        if k == s0:
+            assert node.run_origin == s0
+            assert not node._armed_too_long(now() + 10 * armed_s), "run step 0 placed: seconds no longer count"
+    # Commanded the lead's steps and run steps 0 .. limit - 1, then disarmed at run step *limit*.
+    assert node.report.commands == s0 + limit
+    assert not node.arming.armed
+    assert any(f"max run time (run step {limit}" in e.source for e in node.arming.events), node.arming.events
 
 
 @pytest.fixture

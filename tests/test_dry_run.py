@@ -57,6 +57,9 @@ def test_the_controller_disarms_itself_at_the_maximum_run_time_and_the_platform_
     assert r.returncode == 1 and m["conductor"]["outcome"] == "controller_lost", r.stdout + r.stderr
     arming = m["controller_node"]["arming"]
     assert any("disarmed by max run time (1 s armed)" in e for e in arming), arming
+    # The verdict says the controller stopped on its own, not just that it went silent.
+    completed = {c["name"]: c for c in m["checks"]}["run_completed"]
+    assert "it had disarmed itself" in completed["detail"], completed
     # About 1 s of the 4 s run was commanded (ARM comes 0.1 s before the run's step 0).
     assert 70 <= m["timing"]["cycles"] <= 130, m["timing"]["cycles"]
     assert m["plant"]["watchdog_latches"] >= 1

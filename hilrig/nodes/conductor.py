@@ -475,10 +475,11 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     r.max_unanswered = max(r.max_unanswered, self.controller.unanswered)
                     if lost and not self._holds_silence(j):
                         self.outcome = Outcome.CONTROLLER_LOST
-                        self.events.append(f"controller lost at run step {j}")
+                        said = self._controller_said()
+                        self.events.append(f"controller lost at run step {j}{said}")
                         raise PeerLostError(
                             f"controller lost: {self.controller.unanswered} sensor frames unanswered"
-                            f" at run step {j}; the platform's watchdog holds the servo in failsafe"
+                            f" at run step {j}{said}; the platform's watchdog holds the servo in failsafe"
                         )
             elif f.name == "ControllerHeartbeat":
                 self.controller_state = int(f["State"])
@@ -486,6 +487,14 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 return self._estop(f)
         self.outcome = Outcome.COMPLETED
         return EXIT_OK
+
+    def _controller_said(self) -> str:
+        """What a lost controller's last heartbeat said, when it was not OPERATIONAL: it had stopped on its own."""
+        state = self.controller_state
+        if state is None or state == HeartbeatState.OPERATIONAL:
+            return ""
+        name = HeartbeatState(state).name if state in set(HeartbeatState) else str(state)
+        return f" (its last heartbeat said {name}: it had disarmed itself; controller.json's arming says why)"
 
     def _holds_silence(self, j: int) -> bool:
         """Whether a controller silent for `peer_timeout_periods` is held rather than lost (module doc)."""

@@ -69,7 +69,7 @@ from hilrig.protocol.vocabulary import (
     RunControlMode,
 )
 from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchAction
-from hilrig.scenario import Scenario
+from hilrig.scenario import ARMED_MARGIN_S, Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
 #: Who armed it, in its arming log, when the rig's own switch did.
@@ -202,6 +202,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.steps_armed: int | None = None
         #: Real time: armed this long at most (Scenario.armed_limit_s); the conductor's ARM sets it for its run.
         self.max_armed_s = scenario.max_armed_s
+        #: Real time, a conductor's run: the run step at which it disarms instead (Scenario.armed_limit_steps).
+        self.run_limit: int | None = None
         self.sensors = 0
         self._pending: tuple[int, tuple[float, float] | None] | None = None
         self._pending_at = 0.0
@@ -258,10 +260,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         while True:
             t = now()
             self.hb.poll(t)
-            if self.mode == RunControlMode.REALTIME and self.arming.armed_for(t) > self.max_armed_s:
-                # The maximum run time: commands stop, and the platform's watchdog takes the servo to failsafe.
-                self.disarm(f"max run time ({self.max_armed_s:g} s armed)")
-                print(f"hilrig controller: disarmed: armed for {self.max_armed_s:g} s, the maximum", flush=True)
+            if self._armed_too_long(t):
+                self._time_up(f"max run time ({self.max_armed_s:g} s armed)")
             timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
             expected = self._expected
             if self.mode == RunControlMode.REALTIME and expected is not None:
@@ -388,6 +388,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
                 # The run's own length (a --duration past the scenario's), not the scenario's.
                 self.max_armed_s = self.sc.armed_limit_s(int(f["Arg"]))
+                realtime = self.mode == RunControlMode.REALTIME
+                self.run_limit = self.sc.armed_limit_steps(int(f["Arg"])) if realtime else None
             elif cmd == RunControlCommand.START and self.mode == RunControlMode.REALTIME:
                 # The platform step of the run's step 0 (mod 256): placed on this node's count
                 # at its next step, when that count is surely running.
@@ -483,6 +485,23 @@ class ControllerNode(ReportingNode[ControllerReport]):
         else:
             self.plant.timeout = self.sc.timing.lockstep_timeout_s
             self.port.pass_invalid = frozenset({self.trigger})
+
+    def _armed_too_long(self, t: float) -> bool:
+        """Real time: armed past the limit in seconds, where the limit is in seconds.
+
+        A conductor's run counts its limit in run steps once its step 0 is placed (step());
+        until then, should its START never come, the seconds of its length bound it.
+        """
+        if self.mode != RunControlMode.REALTIME or not self.arming.armed:
+            return False
+        if self.run_limit is not None and self.start.origin is not None:
+            return False
+        return self.arming.armed_for(t) > self.max_armed_s
+
+    def _time_up(self, reason: str) -> None:
+        """The maximum run time: commands stop, and the platform's watchdog takes the servo to failsafe."""
+        self.disarm(reason)
+        print(f"hilrig controller: disarmed at its {reason}", flush=True)
 
     def disarm(self, source: str) -> None:
         self.arming.disarm(now(), source)
@@ -635,6 +654,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         origin = 0 if lockstep else self.start.place(k)
         self.run_origin = origin or 0
         j = k - self.run_origin
+        if self.run_limit is not None and origin is not None and j >= self.run_limit:
+            self._time_up(f"max run time (run step {self.run_limit}: the run's steps and {ARMED_MARGIN_S:g} s)")
+            return
         if lockstep and not self.refs.has(j + 1):
             # Lockstep holds time until every input of the step is here: the conductor sends
             # the reference ahead, and should it fall behind, the step waits for it.
