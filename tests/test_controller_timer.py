@@ -76,6 +76,32 @@ def test_a_replayed_old_frame_does_not_move_the_timer(node):
     assert node.port.health.stale == 1 and node._expected == pytest.approx(expected + dt, abs=1e-6)
 
 
+def test_a_frame_lost_while_the_node_woke_late_is_still_a_missing_sample_to_the_guard(node, monkeypatch):
+    # A reorder sends frame 3 before frame 2; a node that wakes after both came (the VM's
+    # guest stalls it for tens of ms) reads 3 first, before its timer gave up on 2. The guard
+    # steps once per period, sample or not: period 2 is a missing sample (hold) all the same,
+    # and frame 2, coming after 3, is stale. (Before: period 2 was never stepped, and in CI a
+    # reorder went undetected, or was credited with a later stall's hold 926 ms on.)
+    codec, dt = Codec(), node.sc.sample_time
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    for k in (0, 1):
+        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0))
+    sensor = [frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0) for k in (2, 3)]
+    due = node._expected  # frame 2's
+    late = due + 1.2 * dt  # when this node got to read its socket
+    monkeypatch.setattr(controller_module, "now", lambda: late)
+    node.handle(dataclasses.replace(sensor[1], timestamp=late - dt / 5 + node.clock_offset))
+    node.handle(dataclasses.replace(sensor[0], timestamp=late - dt / 10 + node.clock_offset))
+    assert node.report.gap_periods == 1
+    assert node.report.commands == 3, "periods 0, 1 and 3 commanded; period 2 is over, nothing to send"
+    assert node.port.health.stale == 1, "frame 2 after frame 3"
+    hold, ok = node.report.guard[-2:]
+    assert (hold.state, hold.cause, ok.state) == ("hold", "missing", "ok")
+    assert ok.step == hold.step + 1
+    assert hold.late_ms >= 1000 * 1.2 * dt - 1, "how late period 2 was seen: the detection time counts it"
+
+
 def test_a_conductors_run_stays_armed_to_its_last_step_and_margin_counted_in_steps_not_seconds(node):
     # A platform that cannot keep its rate (the VM's emulator, CPU-bound) takes longer than
     # its steps' nominal time: the run is armed to its last step and 5 s more of steps,

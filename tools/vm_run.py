@@ -253,6 +253,9 @@ def run_in_vm(cmd: list[str]) -> int:
         "modprobe -a virtio_blk ext4",
         *(im.mount_script() for im in images),
         f"cd {shlex.quote(str(PROJECT))}",
+        # The guest's root is read-only: matplotlib, finding no writable config directory,
+        # would build its font cache again in every run's report (under emulation, slowly).
+        "mkdir -p /tmp/matplotlib && export MPLCONFIGDIR=/tmp/matplotlib",
         f"export PATH={shlex.quote(str(PROJECT / '.venv/bin'))}:$PATH HILRIG_IN_VM=1 {env_pass}",
         "unset PYTHONDONTWRITEBYTECODE",
         f".venv/bin/hilrig vcan && ip link show vcan0 >/dev/null && {{ {shlex.join(cmd)}; }}",

@@ -354,6 +354,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     elif raw == self._timed_out:
                         self._late(arrived)
                     return None
+                if self.mode == RunControlMode.REALTIME and last is not None:
+                    self._gap(last, raw, t_read)
                 self.sensors += 1
                 # How long the frame sat in this process's socket before it was read: while
                 # the controller was still busy with its previous step, its own backlog;
@@ -604,6 +606,28 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._expected += self.sc.sample_time
         self._timed_out = (self._last_step + 1) & 0xFF
         self.step(self._timed_out, None, received=t, late=t - due)
+        self._note_latch(latched_before, t)
+
+    def _gap(self, last: int, raw: int, t: float) -> None:
+        """Real time: the periods between the last one taken and frame *raw*'s, which nothing ran.
+
+        Their frames never came (lost, broken, or sent after a later one by a reorder), and
+        this process read the next frame before its timer gave up on them: it woke late by
+        half a period or more. The input guard steps once per period, sample or not, so each
+        is stepped through it now with no sample: the loss is seen (hold, and past the hold
+        the latch) as if it had woken on time. A period that is over has no command to send.
+        """
+        gap = (raw - last) % STEP_MODULO - 1
+        ref = self.refs.freshest
+        if gap <= 0 or ref is None or self._expected is None:
+            return
+        latched_before = self.guard.state is LossState.LATCHED
+        for i in range(gap):
+            step = (last + 1 + i) % STEP_MODULO
+            self._last_step = step
+            j = self.run_steps.advance(step) - self.run_origin
+            self._update(j, None, ref, t, late=max(t - (self._expected + i * self.sc.sample_time), 0.0))
+            self.report.gap_periods += 1
         self._note_latch(latched_before, t)
 
     def _missed(self, step: int) -> None:

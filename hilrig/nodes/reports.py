@@ -218,6 +218,9 @@ class ControllerReport(NodeReport):
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.
     bad_samples: int = 0
     guard: list[GuardChange] = Field(default_factory=list)
+    #: Real time: periods whose frame never came, seen from the gap in the stream's steps
+    #: when the next frame came before the timer gave up on them (this process woke late).
+    gap_periods: int = 0
     faults: list[Injected] = Field(default_factory=list)
     #: `trigger: timer`: the steps its own timer ran, and those that missed the deadline (how
     #: late the tick fired plus the step's compute), as the platform's misses are recorded.
