@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import os
 import socket
+import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -194,6 +195,13 @@ def open_bus(
         ) from None
 
 
+#: Linux's SO_RCVBUFFORCE (asm-generic/socket.h), which Python's socket module does not define:
+#: without it the VM's guest (root, but net.core.rmem_max 212992) gave every node 416 KiB, a few
+#: hundred CAN frames: a run there whose nodes lost no frame logged 23 counter gaps after the
+#: guest stalled 1.5 s, most likely the logger's buffer overflowing.
+SO_RCVBUFFORCE: int | None = getattr(socket, "SO_RCVBUFFORCE", 33 if sys.platform == "linux" else None)
+
+
 def enlarge_receive_buffer(bus: can.BusABC, size: int = 8 << 20) -> int:
     """Best effort: a larger kernel receive buffer, so a listener that falls behind drops nothing.
 
@@ -204,7 +212,7 @@ def enlarge_receive_buffer(bus: can.BusABC, size: int = 8 << 20) -> int:
     sock = getattr(bus, "socket", None) or getattr(getattr(bus, "_multicast", None), "_socket", None)
     if not isinstance(sock, socket.socket):
         return 0
-    for opt in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+    for opt in (SO_RCVBUFFORCE, socket.SO_RCVBUF):
         if opt is None:
             continue
         try:

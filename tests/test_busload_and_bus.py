@@ -1,9 +1,12 @@
 """Bus-load figures and bus selection."""
 
+import os
+from pathlib import Path
+
 import pytest
 from helpers import PAPER
 
-from hilrig.bus import BusConfig, has_socketcan, open_bus, pick_bus
+from hilrig.bus import BusConfig, enlarge_receive_buffer, free_udp_port, has_socketcan, loopback_bus, open_bus, pick_bus
 from hilrig.errors import BusError
 from hilrig.protocol.binding import hilrig_binding, load_binding
 from hilrig.protocol.busload import Periodic, bus_load, frame_bits, is_telemetry, run_frames
@@ -81,3 +84,15 @@ def test_missing_interface_gets_a_fix():
         open_bus(BusConfig(interface="socketcan", channel="vcan7"))
     with pytest.raises(BusError, match=r"not available|cannot open"):
         open_bus(BusConfig(interface="nosuchinterface", channel="x"))
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="SO_RCVBUFFORCE needs CAP_NET_ADMIN (root)")
+def test_a_listeners_receive_buffer_is_forced_past_rmem_max_when_privileged():
+    # Python's socket module has no SO_RCVBUFFORCE: looked up by name, the force was never
+    # tried, and a node's buffer was capped at net.core.rmem_max (212992 in the VM's guest).
+    # Asked for more than rmem_max: unforced, the kernel caps it there (and doubles it).
+    rmem_max = int(Path("/proc/sys/net/core/rmem_max").read_text())
+    wanted = 2 * rmem_max + (1 << 20)
+    with open_bus(loopback_bus(free_udp_port())) as bus:
+        size = enlarge_receive_buffer(bus, wanted)
+    assert size >= wanted, (size, rmem_max)
