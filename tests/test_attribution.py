@@ -152,21 +152,26 @@ def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts()
     assert host_latch([_latch(2.0)], [Stall(t=100.5, late=0.05)], 0.03, never) is None
 
 
-def test_a_fault_after_a_host_latch_is_not_judged_and_one_before_it_is():
+def test_a_fault_after_a_host_latch_or_with_one_in_its_window_is_not_judged_and_one_before_it_is():
+    # The latch at run step 2078. A fault's window runs from its start to its last step, the
+    # hold (3 steps of the paper's 30 ms) and 2 more: 20.72 s + 20 ms reaches 2079, so the
+    # latch is in its window; 20.60 s reaches 2067, before it.
+    starts = (10.0, 20.6, 20.72, 30.0)
     sc = load_scenario(
         "paper_fig4",
-        {"faults": [{"kind": "drop", "target": "Sensor", "start": s, "duration": 0.02} for s in (10.0, 30.0)]},
+        {"faults": [{"kind": "drop", "target": "Sensor", "start": s, "duration": 0.02} for s in starts]},
     )
     missed = {"detected": False, "detected_by": None, "detection_s": None, "reaction": "none"}
     recs = [
         FaultRecord(
             index=i, kind="drop", target="Sensor", owner="plant", start_s=s, end_s=s + 0.02, injected=2, **missed
         )
-        for i, s in enumerate((10.0, 30.0))
+        for i, s in enumerate(starts)
     ]
-    first, second = fault_checks(sc, recs, _latch(52.2, step=2078))
-    assert first.verdict is Verdict.FAIL, first.detail
-    assert second.verdict is Verdict.INCONCLUSIVE and "latched at 20.78 s" in second.detail, second.detail
+    verdicts = [c.verdict for c in fault_checks(sc, recs, _latch(52.2, step=2078))]
+    assert verdicts == [Verdict.FAIL, Verdict.FAIL, Verdict.INCONCLUSIVE, Verdict.INCONCLUSIVE], verdicts
+    last = fault_checks(sc, recs, _latch(52.2, step=2078))[-1]
+    assert "latched at 20.78 s" in last.detail, last.detail
 
 
 def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs(monkeypatch):

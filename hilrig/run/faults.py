@@ -41,6 +41,11 @@ def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None
     return float(np.max(np.abs(err[sel]))) if sel.any() else None
 
 
+def _horizon(sc: Scenario, last: int | None) -> int | None:
+    """The last run step of a fault's window: from its start until it has had time to show its end (None: the run's)."""
+    return None if last is None else last + round(sc.guard.hold_s / sc.sample_time) + 2
+
+
 def fault_records(
     sc: Scenario, cond: ConductorReport, plant: PlantReport, ctl: ControllerReport, trace: Trace | None
 ) -> list[FaultRecord]:
@@ -60,8 +65,7 @@ def fault_records(
             injected=0 if inj is None else inj.count,
             detected=False,
         )
-        # The guard's changes from the fault's start until it has had time to show the end.
-        horizon = None if last is None else last + round(sc.guard.hold_s / dt) + 2
+        horizon = _horizon(sc, last)
         window = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
         # Only the changes this kind of fault can cause are its doing; the others are counted apart.
         changes = [g for g in window if g.cause is None or g.cause in spec.guard_causes]
@@ -100,8 +104,10 @@ def fault_records(
 def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChange | None = None) -> list[Check]:
     """One check per fault: injected, detected (or not) within its bound, the reaction and recovery it expects.
 
-    A fault that began after the host's stalls latched the controller's failsafe (*host_latch*)
-    and did not show what it expects is not judged: the failsafe was answering it.
+    A fault whose window the host's stalls latched the controller's failsafe in, or before
+    it (*host_latch*), and that did not show what it expects is not judged: the failsafe
+    was answering it. (In the VM's guest a drop of two frames was judged "reaction failsafe"
+    when a stall of 1.5 s latched the failsafe 23 steps after it, inside its window.)
     """
     checks = []
     dt = sc.sample_time
@@ -140,7 +146,8 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
             )
         )
         detail += "".join(f"; {p}" for p in problems)
-        if problems and host_latch is not None and rec.start_s >= host_latch.step * dt:
+        until = _horizon(sc, None if rec.end_s is None else round(rec.end_s / dt))
+        if problems and host_latch is not None and (until is None or host_latch.step <= until):
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
             continue
         checks.append(Check.of(name, not problems, detail))

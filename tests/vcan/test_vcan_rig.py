@@ -229,13 +229,25 @@ def test_input_faults_in_real_time_on_socketcan_are_held_or_latch_as_the_rule_sa
         sample_time=dt,
         faults=realtime_fault_mix(dt, timing["watchdog_s"]),
     )
-    out = tmp_path / "run"
-    r = run_rig(sc, "realtime", VCAN_BUS, out, "--duration", "9", "--no-monitor", timeout=900)
-    m = json.loads((out / "metrics.json").read_text())
-    seen = [f"{f['kind']} {f['target']}: {f['reaction']} after {f['detection_s'] or 0:.3f} s" for f in m["faults"]]
-    findings.append("real-time faults on socketcan: " + "; ".join(seen))
-    assert m["bus"]["interface"] == "socketcan"
-    assert r.returncode in (0, 1, 5), r.stdout + r.stderr
+    # A fault check the host's stalls made inconclusive (they latched the failsafe in its
+    # window: the guest once went 1.5 s without running the controller) is the rig's honest
+    # verdict, not a result: the run is tried once more, as a user would, and if the host
+    # stalls again the test says so and is skipped. A failed check fails it at once.
+    for attempt in (1, 2):
+        out = tmp_path / f"run-{attempt}"
+        r = run_rig(sc, "realtime", VCAN_BUS, out, "--duration", "9", "--no-monitor", timeout=900)
+        m = json.loads((out / "metrics.json").read_text())
+        seen = [f"{f['kind']} {f['target']}: {f['reaction']} after {f['detection_s'] or 0:.3f} s" for f in m["faults"]]
+        findings.append(f"real-time faults on socketcan, try {attempt}: " + "; ".join(seen))
+        assert m["bus"]["interface"] == "socketcan"
+        assert r.returncode in (0, 1, 5), r.stdout + r.stderr
+        checks = [c for c in m["checks"] if c["name"].startswith("fault_")]
+        assert not [c for c in checks if c["verdict"] == "fail"], [c["detail"] for c in checks]
+        unjudged = [c["detail"] for c in checks if c["verdict"] == "inconclusive"]
+        if not unjudged:
+            break
+    else:
+        pytest.skip(f"the host's stalls left fault checks unjudged in both tries: {unjudged[0]}")
     judge_realtime_faults(m)
 
 
