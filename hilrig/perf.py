@@ -14,6 +14,9 @@ and noisy: a ratio to a floor measured an hour ago says nothing.
 - **The cost of one step** of each controller, and of a frame's encode and decode with E2E.
 - **Bus load** of each loop rate on classic CAN at 500 kbit/s and 1 Mbit/s, from the DBC,
   with the telemetry every step and at 100 Hz.
+- **The frame log's format**, by measurement: the rig's own frames (the lockstep run's log)
+  written as candump text, BLF and ASC through python-can, each one's write cost per frame,
+  bytes per frame and per hour at each loop rate, and what a logger killed with -9 leaves.
 - **Scale** (not --quick): real time at 500 Hz for 1 and 10 minutes, the controller's step
   time, each node's memory early and late in the run, and each file's disk per minute.
 """
@@ -43,6 +46,7 @@ from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bu
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
 from hilrig.protocol.busload import bus_load, frame_bits, run_frames
+from hilrig.run.supervisor import FRAME_LOG
 
 PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
 
@@ -56,6 +60,8 @@ class Plan:
     lockstep_s: float
     realtime_s: float
     step_repeats: int
+    #: Writes of the frame log in each format, for the median cost.
+    log_repeats: int = 5
     #: The scale figure's runs (SCALE_CASE), in seconds (none in --quick: 11 minutes).
     scale_s: tuple[float, ...] = ()
 
@@ -72,7 +78,15 @@ class Plan:
             ),
             "quick": cls(round_trips=2000, idle_s=10.0, lockstep_s=60.0, realtime_s=10.0, step_repeats=1000),
             # About a second a figure: for the test that every figure is there, never for its value.
-            "smoke": cls(round_trips=200, idle_s=1.0, lockstep_s=1.0, realtime_s=1.0, step_repeats=50, scale_s=(3.0,)),
+            "smoke": cls(
+                round_trips=200,
+                idle_s=1.0,
+                lockstep_s=1.0,
+                realtime_s=1.0,
+                step_repeats=50,
+                log_repeats=1,
+                scale_s=(3.0,),
+            ),
         }[name]
 
 
@@ -220,15 +234,20 @@ def paper_scenario(
     return path
 
 
+def _lockstep_name(monitor: bool, telemetry_every: int) -> str:
+    """The lockstep case's scenario and run directory, under the bench's temporary directory."""
+    return f"lockstep-{'monitor' if monitor else 'plain'}-{telemetry_every}"
+
+
 def lockstep(
     tmp: Path, bus: Path, seconds: float, monitor: bool, floor_p50_us: float, telemetry_every: int = 1
 ) -> dict[str, Any]:
-    name = f"lockstep-{'monitor' if monitor else 'plain'}-{telemetry_every}"
+    name = _lockstep_name(monitor, telemetry_every)
     sc = paper_scenario(tmp / f"{name}.yaml", 0.01, "enhanced_mfac", telemetry_every=telemetry_every)
     args = [str(sc), "--mode", "lockstep", "--duration", str(seconds), *([] if monitor else ["--no-monitor"])]
     out = tmp / name
     m = _rig(args, out, bus)
-    gaps = sensor_gaps_s(out / "frames.log")
+    gaps = sensor_gaps_s(out / FRAME_LOG)
     step_us = statistics.median(gaps) * 1e6 if gaps else math.nan
     cycles = m["timing"]["cycles"]
     loop_s = sum(gaps) if gaps else math.nan
@@ -364,7 +383,7 @@ def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
         "latency_us": {k: m["timing"]["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
         "rss_kib": memory.early_and_late(),
         "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
-        "frames_log_bytes_per_hour": disk.get("frames.log", 0) / minutes * 60.0,
+        "frames_log_bytes_per_hour": disk.get(FRAME_LOG, 0) / minutes * 60.0,
         "wall_s": m["_wall_s"],
     }
 
@@ -450,6 +469,84 @@ def bus_loads() -> dict[str, Any]:
     }
 
 
+#: The frame-log formats a run's log could take, by python-can's extension. Not MF4: python-can's
+#: MF4Writer builds the file in asammdf's temporary file and writes it only at stop()
+#: (can/io/mf4.py, python-can 4.6.1), so a logger killed with -9 would leave nothing to read.
+LOG_FORMATS = (".log", ".blf", ".asc")
+
+
+def _killed_writer(source: str, path: str) -> None:
+    """Child: *source*'s frames written to *path* as the logger writes them, flushed, then killed by the parent."""
+    writer = can.Logger(path)
+    for msg in can.LogReader(source):
+        writer.on_message_received(msg)
+    file = getattr(writer, "file", None)
+    if file is not None:
+        file.flush()  # the logger's own flush, every FLUSH_S: what a kill -9 must not lose
+    print("written", flush=True)
+    time.sleep(600)
+
+
+def _readable(path: Path) -> int:
+    """How many frames a reader gets from *path* before its end, or before the first thing it cannot read."""
+    n = 0
+    try:
+        for _ in can.LogReader(str(path)):
+            n += 1
+    except Exception:  # a cut file: what came before the cut is what survived
+        pass
+    return n
+
+
+def frame_log_formats(source: Path, tmp: Path, repeats: int) -> list[dict[str, Any]]:
+    """Each of LOG_FORMATS, for the frames of *source* (a run's frame log): cost, size, and a kill -9.
+
+    Write cost: the median over *repeats* writes of all the frames, per frame. Bytes per hour:
+    at the frames a second each loop rate of RATES puts on the bus (run_frames, telemetry every
+    step). Killed: a writer that wrote and flushed them all is killed with -9; the frames a
+    reader then gets back.
+    """
+    frames = list(can.LogReader(str(source)))
+    per_s = {rate: sum(f.rate_hz for f in run_frames(1.0 / rate, 0.1)) for rate in sorted({c.rate_hz for c in RATES})}
+    rows = []
+    for ext in LOG_FORMATS:
+        path = tmp / f"format{ext}"
+        costs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            writer = can.Logger(str(path))
+            for msg in frames:
+                writer.on_message_received(msg)
+            writer.stop()
+            costs.append((time.perf_counter() - t0) / max(len(frames), 1))
+        size = path.stat().st_size
+        killed = tmp / f"killed{ext}"
+        child = subprocess.Popen(
+            [sys.executable, "-m", "hilrig.perf", "killed-writer", str(source), str(killed)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        assert child.stdout is not None
+        child.stdout.readline()
+        child.kill()
+        child.wait()
+        survived = _readable(killed)
+        per_frame = size / max(len(frames), 1)
+        rows.append(
+            {
+                "format": ext,
+                "frames": len(frames),
+                "write_us_per_frame": statistics.median(costs) * 1e6,
+                "bytes_per_frame": per_frame,
+                "read_back": _readable(path),
+                "mb_per_hour": {f"{rate:g}": per_frame * n * 3600 / 1e6 for rate, n in per_s.items()},
+                "killed_readable": survived,
+                "killed_lost": len(frames) - survived,
+            }
+        )
+    return rows
+
+
 # -- the whole bench -----------------------------------------------------------------------
 
 
@@ -464,6 +561,7 @@ class BenchResult:
     scale: list[dict[str, Any]] = field(default_factory=list)
     step_us: dict[str, float] = field(default_factory=dict)
     bus_load: dict[str, Any] = field(default_factory=dict)
+    frame_log: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
 
 
@@ -500,6 +598,10 @@ def run_bench(plan_name: str, progress: Callable[[str], None] = print) -> BenchR
         for seconds in plan.scale_s:
             progress(f"scale: {seconds:g} s at {SCALE_CASE.rate_hz:g} Hz")
             res.scale.append(scale(tmp, bus, seconds))
+        progress("frame-log formats")
+        # The rig's own frames, as the first lockstep case logged them.
+        log = tmp / _lockstep_name(*LOCKSTEP_CASES[0]) / FRAME_LOG
+        res.frame_log = frame_log_formats(log, tmp, plan.log_repeats)
     progress("step costs")
     res.step_us = step_costs(plan.step_repeats)
     res.bus_load = bus_loads()
@@ -517,6 +619,8 @@ def main() -> None:
         _echo(sys.argv[2], int(sys.argv[3]))
     elif sys.argv[1] == "idle":
         _idle(float(sys.argv[2]), float(sys.argv[3]))
+    elif sys.argv[1] == "killed-writer":
+        _killed_writer(sys.argv[2], sys.argv[3])
 
 
 def to_plain(x: Any) -> Any:
@@ -647,8 +751,38 @@ def to_markdown(res: BenchResult) -> str:
         f" telemetry at {TELEMETRY_HZ:g} Hz, above {limit(bl['max_rate_hz_telemetry_at_100_hz'])}. udp_loopback and"
         " vcan have no bitrate: there the bus is not a limit.",
         "",
+        *frame_log_table(res.frame_log),
     ]
     return "\n".join(lines)
+
+
+def frame_log_table(rows: list[dict[str, Any]]) -> list[str]:
+    """The frame-log formats' table (markdown lines); none without rows."""
+    if not rows:
+        return []
+    n = _figure
+    rates = list(rows[0]["mb_per_hour"])
+    lines = [
+        f"## The frame log's format ({rows[0]['frames']} of the rig's frames, through python-can)",
+        "",
+        "| format | write per frame (us, median) | bytes per frame |"
+        + "".join(f" MB per hour at {r} Hz |" for r in rates)
+        + " frames readable after kill -9 (of those flushed) |",
+        "| --- | --- | --- |" + " --- |" * len(rates) + " --- |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['format']} | {n(r['write_us_per_frame'], '.1f')} | {n(r['bytes_per_frame'], '.1f')} |"
+            + "".join(f" {n(r['mb_per_hour'][rate])} |" for rate in rates)
+            + f" {r['killed_readable']} of {r['frames']} |"
+        )
+    return [
+        *lines,
+        "",
+        "MF4 is not measured: python-can's MF4Writer writes the file only when it stops, so a logger",
+        "killed with -9 leaves nothing. The write cost includes opening and closing the file once.",
+        "",
+    ]
 
 
 def _figure(x: float | None, spec: str = ".0f") -> str:

@@ -89,8 +89,25 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
         assert set(memory[when]) == {"plant", "controller", "conductor", "log", "monitor"}, memory
         assert all(kib > 0 for kib in memory[when].values())
     assert scale["bytes_per_minute"]["frames.log"] > 0 and finite(scale["frames_log_bytes_per_hour"])
+    # The frame log's formats, measured on the lockstep run's own frames: each written and read
+    # back whole, and the candump text the rig logs survives a kill -9 up to its last flush.
+    logs = {r["format"]: r for r in b["frame_log"]}
+    assert list(logs) == [".log", ".blf", ".asc"]
+    for r in logs.values():
+        assert r["frames"] > 0 and r["read_back"] == r["frames"], r
+        assert finite(r["write_us_per_frame"]) and finite(r["bytes_per_frame"]), r
+        assert set(r["mb_per_hour"]) == {"100", "500", "1000"} and all(map(finite, r["mb_per_hour"].values()))
+    assert logs[".log"]["killed_readable"] == logs[".log"]["frames"]
     text = md.read_text()
-    for heading in ("## The floor", "## Lockstep", "## Real time", "## Scale", "## One step", "## Bus load"):
+    for heading in (
+        "## The floor",
+        "## Lockstep",
+        "## Real time",
+        "## Scale",
+        "## One step",
+        "## Bus load",
+        "## The frame log's format",
+    ):
         assert heading in text
 
 
