@@ -24,7 +24,6 @@ from rrd import scalars
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
-from hilrig.nodes.conductor import ARM_SETTLE_S
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
@@ -154,11 +153,15 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     assert checks["tracking"]["verdict"] == "pass", checks["tracking"]
     ctl = m["controller_node"]
     # The steps were its timer's (a frame-triggered controller counts no ticks): one a
-    # period from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's first step, to STOP,
-    # but for those a stall of a period or more passed (a CI run counted 1196 ticks in 1200 periods).
-    lead = round(ARM_SETTLE_S / 0.01)
+    # period while it was armed, from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's
+    # first step, to STOP, but for those a stall of a period or more passed (a CI run counted
+    # 1196 ticks in 1200 periods). The first tick comes half a period after the first frame
+    # after ARM, up to 1.5 periods in; the time is the controller's own record of its arming.
+    armed, disarmed = (float(e.split()[0]) for e in ctl["arming"][:2])
+    assert ctl["arming"][1].endswith("disarmed by conductor (end of run)"), ctl["arming"]
     periods = ctl["ticks"] + ctl["tick_regrid_s"] / 0.01
-    assert CYCLES - 1 <= periods <= CYCLES + lead + 3, (ctl["ticks"], ctl["tick_regrid_s"])
+    window = (disarmed - armed) / 0.01
+    assert window - 2 <= periods <= window + 1, (ctl["ticks"], ctl["tick_regrid_s"], window)
     assert ctl["sent"]["ServoCmd"] == ctl["ticks"], (ctl["ticks"], ctl["sent"])
     cond = {c["name"]: c for c in m["conductor"]["checks"]}
     assert cond["deadline_misses"]["verdict"] == "not_applicable", cond["deadline_misses"]
