@@ -79,6 +79,13 @@ def test_a_frame_left_in_the_controllers_socket_is_a_stall_of_the_host_not_trans
     # A queue wait does not excuse compute: 6 ms of it, 3 ms queued, is still the controller's.
     both = [SlowStep(step=1, t_rx=10.003, compute_s=0.006, queued_s=0.003)]
     assert attribute([miss(1, 10.0)], both, [], DEADLINE).causes == [Cause.CONTROLLER]
+    # Nor a longer one: a slowed controller's step of a local run (4 ms deadline), 6.3 ms of
+    # compute, 6.2 of it its own CPU, read 4.9 ms after its frame came: once put to the host.
+    long_wait = [SlowStep(step=1, t_rx=10.0049, compute_s=0.00633, queued_s=0.0049, cpu_s=0.00624, write_cpu_s=0.00023)]
+    assert attribute([miss(1, 10.0)], long_wait, [], 0.004).causes == [Cause.CONTROLLER]
+    # The same wait with 0.3 ms of compute: the host's.
+    light = [SlowStep(step=1, t_rx=10.0049, compute_s=0.0003, queued_s=0.0049, cpu_s=0.0003, write_cpu_s=0.0001)]
+    assert attribute([miss(1, 10.0)], light, [], 0.004).causes == [Cause.HOST_STALL]
 
 
 def test_a_step_preempted_mid_compute_is_the_hosts_and_its_own_cpu_time_the_controllers():

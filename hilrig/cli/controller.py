@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_binding_arg(p)
     p.add_argument("--controller", help="controller name or YAML path (default: the scenario's)")
     p.add_argument("--out", help="directory for controller.json")
-    p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: add this much compute time per step")
+    p.add_argument("--slow-ms", type=float, default=0.0, help="fault injection: add this much CPU time to each step")
     p.add_argument(
         "--dry-run",
         action="store_true",

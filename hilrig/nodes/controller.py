@@ -693,8 +693,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self.slow_s:
             # Fault injection: an artificially slow controller, spinning as a slow law
             # computes (a sleep would be no compute at all, and read as the host's stall).
-            spin_end = now() + self.slow_s
-            while now() < spin_end:
+            # On its own CPU clock: a law costs its CPU time however often it is preempted.
+            # Spun to the wall clock, a step preempted 10 ms got 0.9 ms of CPU, and read as
+            # the host's stall (a clean CI run here put 107 of a slowed controller's 296 misses so).
+            spin_end = time.thread_time() + self.slow_s
+            while time.thread_time() < spin_end:
                 pass
         u = self._update(j, sample, ref, t_rx, late)
         cpu_law = time.thread_time()

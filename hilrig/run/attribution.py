@@ -8,8 +8,11 @@ woke, which counts as a stall too.
 
 1. **controller**, when its own compute for that step (measured from reading the Sensor
    frame to sending the command, less the CPU the send took, and with the wait behind its
-   previous step less what the host took from that one) exceeds what a stall of the host
-   explains by half the deadline or more: a slow controller cannot hide behind a stall;
+   previous step less what the host took from that one) exceeds what the host took while
+   it computed (preempted, a write held up, a stall a sentinel saw in the window) by half
+   the deadline or more: a slow controller cannot hide behind a stall, nor behind the time
+   its frame sat queued before it began (a 6 ms step at a 4 ms deadline, read 4.9 ms late,
+   was once put to the host);
 2. **host stall**, when the platform's own loop woke late for that step, or the sentinel
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
@@ -103,14 +106,15 @@ def attribute(
         compute = max(
             [s.compute_s - (s.write_cpu_s or 0.0) + s.backlog_s - s.backlog_host_s for s in mine], default=0.0
         )
+        seen = [s.late for s in stalls if s.t < end and s.t + s.late > start]  # the sentinels' and the emulator's
+        # Of that cost, what the host took while the step ran: what it took from the thread,
+        # or a stall seen in the window (a vCPU taken away reads as the thread's own CPU).
+        # Not the wait before the step began: time the frame sat queued excuses no compute.
+        inside = max([_host_inside(s) for s in mine] + seen, default=0.0)
         # The host stalled for this step: a node's own loop woke late, the sentinel slept
         # through the window, or the controller's process let the frame sit in its queue.
-        host_late = max(
-            [m.wake_late_s]
-            + [s.late for s in stalls if s.t < end and s.t + s.late > start]
-            + [_host_part(s) for s in mine]
-        )
-        if compute and compute - host_late >= 0.5 * deadline_s:
+        host_late = max([m.wake_late_s] + seen + [_host_part(s) for s in mine])
+        if compute and compute - inside >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
         elif host_late > WAKE_LATE_S:
             cause = Cause.HOST_STALL
@@ -121,13 +125,17 @@ def attribute(
     return out
 
 
+def _host_inside(s: SlowStep) -> float:
+    """What the host took of one step while it computed: preempted, and holding the CPU in its write."""
+    return (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0) + s.write_host_s
+
+
 def _host_part(s: SlowStep) -> float:
     """What the host took of one step, as the controller measured it: disjoint parts, summed."""
     return (
         s.queued_s  # the frame sat in its socket, the process not running
-        + (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0)  # preempted mid-step
+        + _host_inside(s)  # preempted mid-step, and writing its command held the CPU past what a write costs
         + s.backlog_host_s  # the step before, the host's part of it, held this frame up
-        + s.write_host_s  # writing its command held the CPU past what a write costs
     )
 
 
