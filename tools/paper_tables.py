@@ -143,7 +143,7 @@ def fair_tuning() -> str:
     ]
     ratios: dict[str, list[float]] = {}
     for name in TUNED:
-        cells = []
+        cells: list[float] = []
         for spec in (name, f"tuned/paper_fair/{name}", f"tuned/robust_fair/{name}"):
             cells += figures(spec)
         ratios[name] = cells
@@ -168,7 +168,11 @@ def render(text: str) -> str:
         if not pattern.search(text):
             raise SystemExit(f"{DOC}: no <!-- BEGIN:{name} --> ... <!-- END:{name} --> markers")
         table = make()
-        text = pattern.sub(lambda m, t=table: m.group(1) + t + "\n" + m.group(2), text)
+
+        def fill(m: re.Match[str], t: str = table) -> str:
+            return m.group(1) + t + "\n" + m.group(2)
+
+        text = pattern.sub(fill, text)
     return text
 
 

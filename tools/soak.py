@@ -20,6 +20,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -27,7 +28,7 @@ import yaml
 from hilrig.perf import rss_kib
 
 ROOT = Path(__file__).resolve().parents[1]
-KINDS = [
+KINDS: list[dict[str, Any]] = [
     {"kind": "drop", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
     {"kind": "corrupt", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},
     {"kind": "counter_skip", "target": "Sensor", "duration": 0.02, "expect": {"reaction": "hold"}},

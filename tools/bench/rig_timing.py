@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -114,7 +115,7 @@ def main() -> None:
         rt = rig("realtime", bus_yaml, args.duration, Path(tmp) / "rt")
         ls = rig("lockstep", bus_yaml, 60.0, Path(tmp) / "ls")
     off = offline()
-    res = {
+    res: dict[str, Any] = {
         "bus": cfg.model_dump(mode="json"),
         "baseline_round_trip": base,
         "realtime": rt,
