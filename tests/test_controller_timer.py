@@ -16,9 +16,11 @@ import pytest
 import yaml
 
 import hilrig.nodes.controller as controller_module
+from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig
-from hilrig.nodes.common import now
+from hilrig.nodes.common import EXIT_OK, EXIT_PEER_LOST, now
 from hilrig.nodes.controller import ControllerNode
+from hilrig.nodes.reports import Outcome
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
@@ -183,3 +185,30 @@ def test_on_its_own_timer_the_controller_will_not_arm_in_lockstep(timer_node):
     codec = Codec()
     timer_node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.LOCKSTEP, Arg=9))
     assert not timer_node.arming.armed
+
+
+@pytest.mark.parametrize(("stop_after_s", "outcome"), [(0.01, Outcome.COMPLETED), (0.3, Outcome.PLANT_LOST)])
+def test_at_stop_the_platforms_silence_is_judged_on_when_the_frames_came_not_when_they_were_read(
+    node, monkeypatch, stop_after_s, outcome
+):
+    # A stall latched the failsafe mid-run; the platform streamed on to the end. The host
+    # then did not run this node for 0.5 s, and it reads the last sensor frame and STOP
+    # together: the platform was not silent when STOP came (the VM's guest: such runs were
+    # said to end with the platform lost). STOP 0.3 s after the last frame is a silence.
+    codec, dt = Codec(), node.sc.sample_time
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    node.handle(frame(codec, "Sensor", Status=0, Step=0, YawAngle=5.0, YawRate=0.0))
+    due = node._expected
+    for i in range(6):  # the platform's frames stop: periods run without them, past the hold
+        node._missed_realtime(due + (i + 0.5) * dt)
+    assert node.guard.state is LossState.LATCHED and node.plant_lost_at is not None
+    came = now()
+    monkeypatch.setattr(controller_module, "now", lambda: came + 0.5)  # when this node got to read them
+    node.handle(frame(codec, "Sensor", came, node.clock_offset, Status=0, Step=7, YawAngle=5.0, YawRate=0.0))
+    stop = frame(
+        codec, "RunControl", came + stop_after_s, node.clock_offset, Command=RunControlCommand.STOP, Mode=0, Arg=0
+    )
+    code = node.handle(stop)
+    assert node.outcome is outcome
+    assert code == (EXIT_OK if outcome is Outcome.COMPLETED else EXIT_PEER_LOST)

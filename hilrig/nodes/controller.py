@@ -400,7 +400,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self.disarm("conductor")
             elif cmd == RunControlCommand.STOP:
                 self.disarm("conductor (end of run)")
-                silent = self._silence(now()) > self.sc.guard.hold_s
+                # Silent when STOP came, on the frames' own arrival stamps: a controller the
+                # host had not run for a while reads its last sensor frames and STOP together,
+                # long after they came (the VM's guest: a run the platform streamed to its end
+                # was said to end with the platform lost).
+                silent = self.fresh.oldest(host_time(f, self.clock_offset, now())) > self.sc.guard.hold_s
                 if self.plant_lost_at is not None and self.guard.state is LossState.LATCHED and silent:
                     self.outcome = Outcome.PLANT_LOST  # the run ended with the platform silent
                     return EXIT_PEER_LOST
