@@ -181,6 +181,33 @@ def test_a_fault_after_a_host_latch_or_with_one_in_its_window_is_not_judged_and_
     assert "latched at 20.78 s" in last.detail, last.detail
 
 
+def test_a_fault_seen_at_its_first_step_which_the_host_ran_late_is_not_judged_and_one_seen_steps_late_is():
+    # The VM's guest, 20 Hz: a 2-frame drop seen at its first step, which ran 0.6 s late
+    # (the guest had not run the controller), read "detected after 680 ms" (bound 150 ms).
+    sc = load_scenario(
+        "paper_fig4",
+        {"sample_time": 0.05, "faults": [{"kind": "drop", "target": "Sensor", "start": 1.5, "duration": 0.1}]},
+    )
+
+    def seen(detection_s: float, late_s: float) -> FaultRecord:
+        return FaultRecord(
+            index=0, kind="drop", target="Sensor", owner="plant", start_s=1.5, end_s=1.6, injected=2,
+            detected=True, detected_by="controller", detection_s=detection_s, detection_late_s=late_s,
+            reaction="hold", release_step_deg=0.08,
+        )  # fmt: skip
+
+    (late,) = fault_checks(sc, [seen(0.68, 0.63)])
+    assert late.verdict is Verdict.INCONCLUSIVE and "ran 605 ms late" in late.detail, late.detail
+    # Seen 4 periods on (200 ms) by a step on time but for the timer's half period: the controller's.
+    (slow,) = fault_checks(sc, [seen(0.225, 0.025)])
+    assert slow.verdict is Verdict.FAIL, slow.detail
+    # Seen 4 periods on and late as well: over the bound by its steps alone, judged.
+    (both,) = fault_checks(sc, [seen(0.8, 0.6)])
+    assert both.verdict is Verdict.FAIL, both.detail
+    # On time: passed.
+    assert fault_checks(sc, [seen(0.025, 0.025)])[0].verdict is Verdict.PASS
+
+
 def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs(monkeypatch):
     """A vCPU taken away mid-write cannot be had on demand, and a real write's CPU time
     varies with the host's stalls (a CI run read 3 ms for a 2 ms spin): the thread's CPU

@@ -77,6 +77,7 @@ def fault_records(
             # (Not the silence: a gyro 30 ms old in a step that ran on time was seen on time.)
             late = bad.late_ms / 1000
             rec.detected, rec.detected_by, rec.detection_s = True, "controller", (bad.step - first) * dt + late
+            rec.detection_late_s = late
             rec.reaction = Reaction.FAILSAFE if any(g.state == "latched" for g in changes) else Reaction.HOLD
             back: GuardChange | None = next((g for g in changes if g.state == "ok" and g.step > bad.step), None)
             if back is not None and last is not None:
@@ -120,8 +121,13 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
         if rec.detected != ex.detected:
             problems.append("detected, though it should not be" if rec.detected else "not detected")
         bound = ex.within_periods * dt
+        late_only = False  # over the bound only because the step that saw it ran late
         if rec.detected and ex.detected and rec.detection_s is not None and rec.detection_s > bound + 1e-9:
             problems.append(f"detected after {rec.detection_s * 1000:.0f} ms (bound {bound * 1000:.0f} ms)")
+            # A missing sample is given up on half a period after it was due, by design;
+            # later than that, the host was not running the controller (the VM's guest: a
+            # drop seen at its first step, which ran 0.6 s late, read "detected after 680 ms").
+            late_only = rec.detection_s - max(rec.detection_late_s - 0.5 * dt, 0.0) <= bound + 1e-9
         if rec.reaction is not ex.reaction:
             problems.append(f"reaction {rec.reaction.value} (expected {ex.reaction.value})")
         if ex.max_release_step_deg is not None:
@@ -149,6 +155,11 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
         until = _horizon(sc, None if rec.end_s is None else round(rec.end_s / dt))
         if problems and host_latch is not None and (until is None or host_latch.step <= until):
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
+            continue
+        if late_only and len(problems) == 1:
+            late_ms = (rec.detection_late_s - 0.5 * dt) * 1000
+            reason = f"seen at the right step, which ran {late_ms:.0f} ms late: the host did not run the controller"
+            checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {reason}"))
             continue
         checks.append(Check.of(name, not problems, detail))
     return checks

@@ -96,6 +96,9 @@ class FaultRecord(BaseModel):
     detected: bool
     detected_by: str | None = None  # "controller" (input guard) or "platform" (servo watchdog)
     detection_s: float | None = None  # from the fault's start
+    #: Of detection_s, how late the step that saw it ran past when it was due (real time):
+    #: beyond half a period, the host not running the controller, not its logic.
+    detection_late_s: float = 0.0
     reaction: Reaction = Reaction.NONE
     recovery_s: float | None = None  # from the fault's end to the guard's return to ok
     release_step_deg: float | None = None  # command step when a held loss ended
