@@ -161,7 +161,10 @@ def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime,
     )
     try:
         assert listener.stdout is not None and listener.stdout.readline().strip() == "READY decode"
-        subprocess.run(["canplayer", "-I", str(capture)], check=True, timeout=120)
+        # At 2 ms a frame, not at the capture's own pace: the capture spans the nodes' start-up
+        # too (minutes under emulation: one run's took 249 s of wall for its 10 s), and what
+        # is tested is what the listener decodes, not when.
+        subprocess.run(["canplayer", "-t", "-g", "2", "-I", str(capture)], check=True, timeout=300)
         listener.wait(timeout=60)  # it stops at the run's end-of-run frame
     finally:
         if listener.poll() is None:
