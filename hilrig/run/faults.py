@@ -122,12 +122,13 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
             problems.append("detected, though it should not be" if rec.detected else "not detected")
         bound = ex.within_periods * dt
         late_only = False  # over the bound only because the step that saw it ran late
+        # A missing sample is given up on half a period after it was due, by design; later
+        # than that, the host was not running the controller (the VM's guest: a drop seen
+        # at its first step, which ran 0.6 s late, read "detected after 680 ms").
+        ran_late = max(rec.detection_late_s - 0.5 * dt, 0.0)
         if rec.detected and ex.detected and rec.detection_s is not None and rec.detection_s > bound + 1e-9:
             problems.append(f"detected after {rec.detection_s * 1000:.0f} ms (bound {bound * 1000:.0f} ms)")
-            # A missing sample is given up on half a period after it was due, by design;
-            # later than that, the host was not running the controller (the VM's guest: a
-            # drop seen at its first step, which ran 0.6 s late, read "detected after 680 ms").
-            late_only = rec.detection_s - max(rec.detection_late_s - 0.5 * dt, 0.0) <= bound + 1e-9
+            late_only = rec.detection_s - ran_late <= bound + 1e-9
         if rec.reaction is not ex.reaction:
             problems.append(f"reaction {rec.reaction.value} (expected {ex.reaction.value})")
         if ex.max_release_step_deg is not None:
@@ -157,8 +158,8 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
             continue
         if late_only and len(problems) == 1:
-            late_ms = (rec.detection_late_s - 0.5 * dt) * 1000
-            reason = f"seen at the right step, which ran {late_ms:.0f} ms late: the host did not run the controller"
+            reason = f"seen at the right step, which ran {ran_late * 1000:.0f} ms late"
+            reason += ": the host did not run the controller"
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {reason}"))
             continue
         checks.append(Check.of(name, not problems, detail))
