@@ -244,3 +244,15 @@ def test_a_sentinel_whose_own_cpu_share_passes_the_bound_is_told_so():
     assert not watch.over(cpu=0.0065, wall=0.5) and watch.duty == pytest.approx(0.013)
     assert watch.over(cpu=0.0065 + 0.1, wall=1.0) and watch.duty == pytest.approx(0.2)
     assert not watch.over(cpu=0.2, wall=1.0), "no time passed: nothing to judge"
+
+
+def test_a_miss_that_the_hosts_part_alone_took_past_a_short_deadline_is_the_hosts():
+    # 500 Hz, a 1 ms deadline: the frame sat 0.85 ms in the controller's socket and was
+    # computed in 0.21 ms; the response took 1.14 ms. Under the 1 ms that makes a stall, but
+    # without it the response was 0.29 ms: the host's (a run here put 362 such to the transport).
+    step = [SlowStep(step=1, t_rx=10.00085, compute_s=0.00021, queued_s=0.00085, cpu_s=0.0002, write_cpu_s=0.0001)]
+    assert attribute([miss(1, 10.0, latency=0.00114)], step, [], 0.001).causes == [Cause.HOST_STALL]
+    # The same wait in a response of 2.25 ms: 1.4 ms that the host does not explain.
+    assert attribute([miss(1, 10.0, latency=0.00225)], step, [], 0.001).causes == [Cause.TRANSPORT]
+    # Never answered: no response to take the host's part from.
+    assert attribute([miss(1, 10.0)], step, [], 0.001).causes == [Cause.TRANSPORT]

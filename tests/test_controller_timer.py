@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import can
 import pytest
 import yaml
 
@@ -212,3 +213,43 @@ def test_at_stop_the_platforms_silence_is_judged_on_when_the_frames_came_not_whe
     code = node.handle(stop)
     assert node.outcome is outcome
     assert code == (EXIT_OK if outcome is Outcome.COMPLETED else EXIT_PEER_LOST)
+
+
+def test_a_controller_behind_sends_no_command_for_a_late_sample_when_the_next_one_is_already_queued(node):
+    """The queued frame is real, sent by a second virtual bus on the node's channel; the commands are read off it."""
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    platform = can.Bus(interface="virtual", channel="timer-test")
+    try:
+        node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+        for k in range(1, 5):
+            node.handle(frame(codec, "Reference", Status=0, Step=k, RefAngle=10.0, RefRate=0.0))
+
+        def sensor(step: int, arrived: float | None = None) -> Frame:
+            return frame(codec, "Sensor", arrived, node.clock_offset, Status=0, Step=step, YawAngle=5.0, YawRate=0.0)
+
+        node.handle(sensor(0))
+        # Step 1's frame read two deadlines after it came, with step 2's already in the socket:
+        # its answer would come late and be overridden at once. The law takes the sample; no
+        # frame goes out for it.
+        platform.send(codec.encode("Sensor", {"Status": 0, "Step": 2, "YawAngle": 5.0, "YawRate": 0.0}))
+        node.handle(sensor(1, now() - 2 * deadline))
+        assert (node.report.commands, node.report.superseded, node._last_step) == (1, 1, 1)
+        # The frame it looked at is still the next one read, and is answered.
+        queued = node.port.recv(0.0)
+        assert queued is not None and queued.name == "Sensor" and int(queued["Step"]) == 2
+        node.handle(queued)
+        assert node.report.commands == 2 and node.report.gap_periods == 0, "a sample taken is no gap"
+        # Late with nothing newer queued: the freshest sample there is, answered late.
+        node.handle(sensor(3, now() - 2 * deadline))
+        # On time, with the next frame already queued (a platform that runs fast): answered.
+        platform.send(codec.encode("Sensor", {"Status": 0, "Step": 5, "YawAngle": 5.0, "YawRate": 0.0}))
+        node.handle(sensor(4))
+        assert (node.report.commands, node.report.superseded) == (4, 1)
+        steps = []
+        while (m := platform.recv(0.0)) is not None:
+            f = codec.decode(m)
+            if f.name == "ServoCommand":
+                steps.append(int(f["Step"]))
+        assert steps == [0, 2, 3, 4], "no command for the step whose sample was superseded"
+    finally:
+        platform.shutdown()

@@ -366,7 +366,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 # Of the backlog, what the host took from that previous step is the host's.
                 backlog_host = min(backlog, self._busy_host)
                 # The freshest valid values, each within its age (bound by the binding), or none.
-                self.sample(raw, self.fresh.sample(arrived).usable, queued, backlog, backlog_host)
+                values = self.fresh.sample(arrived).usable
+                self.sample(raw, values, queued, backlog, backlog_host, send=not self._superseded(arrived, t_read))
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -425,6 +426,24 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.outcome = Outcome.EMERGENCY_STOP
             return EXIT_ESTOP
         return None
+
+    def _superseded(self, arrived: float, t_read: float) -> bool:
+        """Real time, behind: this sample's answer would be late, and the next sample is already queued.
+
+        Its command would reach the servo past the deadline, just before the next one's
+        overrides it: a controller behind spends its time on the freshest sample, as an ECU
+        whose loop overran does, and catches up. The law still takes this sample (it stays
+        fixed-step); its command and telemetry frames are not sent. The writes are most of
+        a step's cost (WRITE_CPU_S: about 130 us each, three a step at telemetry_every 1).
+        Not under a scenario's faults: their steps are the ones the scenario names.
+        """
+        return (
+            self.mode == RunControlMode.REALTIME
+            and not self.timer
+            and not self.faults
+            and t_read - arrived >= self.sc.timing.deadline_s
+            and self.port.queued(self.trigger)
+        )
 
     def _switch(self, at_arm: bool) -> None:
         """A frame of the rig's arm switch: moved to ARM, it arms by hand; moved to SAFE, it disarms."""
@@ -648,16 +667,18 @@ class ControllerNode(ReportingNode[ControllerReport]):
         queued: float = 0.0,
         backlog: float = 0.0,
         backlog_host: float = 0.0,
+        send: bool = True,
     ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
         *queued*, *backlog*: how long the frame waited in the socket before this process
         read it, when it was not running, and while it was still busy with its last step.
+        *send* False: a newer sample is already queued; the step sends no frame (_superseded).
         """
         t_rx = now()
         self._heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog, backlog_host=backlog_host)
+        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog, backlog_host=backlog_host, send=send)
 
     def step(
         self,
@@ -668,11 +689,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
         backlog: float = 0.0,
         backlog_host: float = 0.0,
         late: float = 0.0,
+        send: bool = True,
     ) -> None:
         """read → update → write for one sample period.
 
         *late*: how long after it was due the step ran (real time: a sample given up on half
         a period after it was due, a tick that fired late; a frame's own step runs on it).
+        *send* False: the law takes the sample, and its command and telemetry are not sent.
         """
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
@@ -705,8 +728,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 pass
         u = self._update(j, sample, ref, t_rx, late)
         cpu_law = time.thread_time()
-        self._write(step, j, u)
-        self.report.commands += 1
+        if send:
+            self._write(step, j, u)
+            self.report.commands += 1
+        else:
+            self.report.superseded += 1
         compute = now() - t_rx
         cpu_end = time.thread_time()
         cpu = min(cpu_end - cpu0, compute)
@@ -726,7 +752,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             )
             self.report.slow_steps.append(slow)
         telemetry0 = self.port.write_host_s
-        self._telemetry(step, j, compute)
+        self._telemetry(step, j, compute, send)
         end = now()
         self._busy = (t_rx, end)
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
@@ -776,12 +802,12 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if not out.intact and self.mode == RunControlMode.LOCKSTEP:
             port.send("LockstepSkip", {"Step": step, "Skipped": MessageId.ServoCommand & 0xFF})
 
-    def _telemetry(self, step: int, j: int, compute: float) -> None:
-        """The step's telemetry frames (with the platform's *step*), when due, and its trace row (by run step *j*)."""
+    def _telemetry(self, step: int, j: int, compute: float, send: bool = True) -> None:
+        """The step's trace row (by run step *j*); its telemetry frames (the platform's *step*) when due and *send*."""
         terms = self.ctl.internals
         if self.trace is not None:
             self.trace.write(ControllerRow.from_terms(j, terms))
-        if not self.sc.timing.telemetry_due(j):
+        if not send or not self.sc.timing.telemetry_due(j):
             return
         guard = self.guard
         self.port.send(

@@ -10,6 +10,7 @@ Every node talks through one Port, so three rules live in one place:
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Collection, Iterator, Mapping, Sequence
 
 import can
@@ -56,6 +57,8 @@ class Port:
         #: only once the run is over costs it no decoding while the loop runs.
         self.defer: frozenset[FrameKey] = frozenset()
         self._deferred: list[can.Message] = []
+        #: Frames already read by queued(), returned by recv before any read after them.
+        self._ahead: deque[Frame] = deque()
         self.bus: can.BusABC = open_bus(bus_cfg, filters=self.accept)
         if large_buffer:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
@@ -83,6 +86,25 @@ class Port:
         Frames not listened to are dropped unread. Undecodable frames and frames that fail
         their E2E check are counted and skipped: a flood of them does not stop the node.
         """
+        if self._ahead:
+            return self._ahead.popleft()
+        return self._read(timeout)
+
+    def queued(self, name: str) -> bool:
+        """Whether a frame of message *name* whose data may be used is already waiting, unread.
+
+        Looks without waiting. What it reads to see is kept, and recv returns it, in the
+        order it came, before anything read after it: a look changes no frame's turn.
+        """
+        if any(f.name == name for f in self._ahead):
+            return True
+        while (f := self._read(0.0)) is not None:
+            self._ahead.append(f)
+            if f.name == name:
+                return True
+        return False
+
+    def _read(self, timeout: float) -> Frame | None:
         deadline = time.perf_counter() + max(timeout, 0.0)
         while True:
             msg = self.bus.recv(max(deadline - time.perf_counter(), 0.0))
@@ -147,6 +169,8 @@ class Port:
         receive queue that overflowed meanwhile (socketcan's holds a few hundred frames)
         would show up as a counter jump in the first fresh frame.
         """
+        self.health.discarded_backlog += len(self._ahead)
+        self._ahead.clear()
         while self.bus.recv(0.0) is not None:
             self.health.discarded_backlog += 1
 

@@ -221,6 +221,9 @@ class ControllerReport(NodeReport):
     #: Real time: periods whose frame never came, seen from the gap in the stream's steps
     #: when the next frame came before the timer gave up on them (this process woke late).
     gap_periods: int = 0
+    #: Real time: steps whose command was not sent, being late with the next sample already
+    #: queued (the law took their sample; ControllerNode._superseded).
+    superseded: int = 0
     faults: list[Injected] = Field(default_factory=list)
     #: `trigger: timer`: the steps its own timer ran, and those that missed the deadline (how
     #: late the tick fired plus the step's compute), as the platform's misses are recorded.

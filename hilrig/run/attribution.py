@@ -20,7 +20,8 @@ woke, which counts as a stall too.
    host preempted the step mid-compute (its wall time over its own CPU time), or writing
    its command held the CPU past what a write costs (hilrig.nodes.port.WRITE_CPU_S: a
    vCPU taken away is charged to the thread that ran). These parts of one step are disjoint, and
-   are summed. The sentinel, on the other vCPU, cannot see a stall of one process;
+   are summed: over 1 ms, or enough that without them the response would have met the
+   deadline, they are the host's. The sentinel, on the other vCPU, cannot see a stall of one process;
 3. **controller** again when it was slow at all, else **transport**: the frames were
    late on the bus itself, or in the platform's or the conductor's queue, or the send
    itself took the time (on a udp bus the sender's kernel delivers the frame to every
@@ -114,9 +115,13 @@ def attribute(
         # The host stalled for this step: a node's own loop woke late, the sentinel slept
         # through the window, or the controller's process let the frame sit in its queue.
         host_late = max([m.wake_late_s] + seen + [_host_part(s) for s in mine])
+        # Or less than that, but without it the response would have met the deadline: under
+        # a 1 ms deadline (500 Hz), a frame read 0.85 ms after it came, then computed in
+        # 0.21 ms, was put to the transport (362 of one run's 363 transport misses were so).
+        explains = m.latency_s is not None and host_late > 0.0 and m.latency_s - host_late <= deadline_s
         if compute and compute - inside >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
-        elif host_late > WAKE_LATE_S:
+        elif host_late > WAKE_LATE_S or explains:
             cause = Cause.HOST_STALL
         else:
             # Slow at all: its compute alone took half the deadline (a record may be its queue wait only).
