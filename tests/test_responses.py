@@ -107,3 +107,34 @@ def test_the_clock_offset_keeps_its_tightest_reading_so_a_stall_mid_reading_does
     # The first reading alone, as before: off by half the stall.
     readings, walls = iter([0.0, 0.005]), iter([true_offset])
     assert abs(clock_offset(samples=1) - true_offset) > 0.002
+
+
+def test_steps_left_unanswered_after_the_controller_said_it_disarmed_are_not_misses():
+    w = watch()
+    w.controller_armed(True, 0.99)
+    w.sensor(100, 1.000)  # unanswered, its deadline passed while the controller was armed: missed
+    w.controller_armed(False, 1.005)  # its arm switch went to SAFE: it commands nothing from here
+    w.sensor(101, 1.010)
+    w.sensor(102, 1.020)
+    w.sensor(103, 1.030)
+    r = w.finish(1.04)
+    assert (r.judged, r.deadline_misses, r.after_disarm) == (1, 1, 3)
+    assert [m.step for m in r.misses] == [100]
+    # Armed again (by hand): its steps are judged again, and one it answers late is a miss.
+    w = watch()
+    w.controller_armed(False, 0.99)
+    w.controller_armed(True, 0.995)
+    w.sensor(100, 1.000)
+    w.command(100, 1.004)
+    w.sensor(101, 1.010)
+    r = w.finish(1.02)
+    assert (r.judged, r.deadline_misses, r.after_disarm) == (2, 2, 0)
+
+
+def test_a_step_answered_late_after_the_controller_disarmed_is_still_a_miss():
+    w = watch()
+    w.sensor(100, 1.000)
+    w.controller_armed(False, 1.001)
+    w.command(100, 1.004)  # its answer came, late: the disarm does not excuse it
+    r = w.finish(1.02)
+    assert (r.judged, r.deadline_misses, r.after_disarm) == (1, 1, 0)

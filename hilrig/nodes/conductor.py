@@ -483,6 +483,9 @@ class ConductorNode(ReportingNode[ConductorReport]):
                         )
             elif f.name == "ControllerHeartbeat":
                 self.controller_state = int(f["State"])
+                responses.controller_armed(
+                    self.controller_state == HeartbeatState.OPERATIONAL, host_time(f, self.clock_offset, t)
+                )
             elif f.name == "EmergencyStop":
                 return self._estop(f)
         self.outcome = Outcome.COMPLETED

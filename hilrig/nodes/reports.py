@@ -245,6 +245,9 @@ class BusResponses(BaseModel):
     #: Run steps commanded before their Sensor frame arrived: the platform sent it late, and
     #: the controller commanded on its own timer. Not judged: the platform's lateness.
     sensor_late: int = 0
+    #: Run steps left unanswered once the controller said it had disarmed itself (its
+    #: heartbeat): not misses of its compute or of the transport; the run's end says why.
+    after_disarm: int = 0
     deadline_misses: int = 0
     misses: list[DeadlineMiss] = Field(default_factory=list)
 

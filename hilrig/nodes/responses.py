@@ -89,6 +89,19 @@ class ResponseWatch:
         self._pending: dict[int, float] = {}  # platform step -> its Sensor frame's arrival
         self._early: set[int] = set()  # platform steps commanded before their Sensor frame came
         self.last_sensor = origin - 1
+        #: When the controller said it had disarmed (None while it says it is armed).
+        self._disarmed_at: float | None = None
+
+    def controller_armed(self, armed: bool, t: float) -> None:
+        """The controller's heartbeat at *t* said whether it is armed: from its disarm on, it commands nothing.
+
+        A step it leaves unanswered then is not a miss: no compute ran late, no frame was
+        held up. The first heartbeat that says so counts, until one says it is armed again.
+        """
+        if armed:
+            self._disarmed_at = None
+        elif self._disarmed_at is None:
+            self._disarmed_at = t
 
     def sensor(self, k: int, t: float) -> None:
         self.last_sensor = max(self.last_sensor, k)
@@ -123,6 +136,10 @@ class ResponseWatch:
 
     def _judge(self, k: int, t_sensor: float, latency: float | None) -> None:
         r = self.report
+        stopped = self._disarmed_at
+        if latency is None and stopped is not None and t_sensor + self.policy.deadline_s > stopped:
+            r.after_disarm += 1  # its deadline had not passed when the controller disarmed
+            return
         r.judged += 1
         before = self.policy.misses
         self.policy.judge(latency)
