@@ -253,3 +253,29 @@ def test_a_controller_behind_sends_no_command_for_a_late_sample_when_the_next_on
         assert steps == [0, 2, 3, 4], "no command for the step whose sample was superseded"
     finally:
         platform.shutdown()
+
+
+def test_a_tick_is_judged_to_its_command_not_to_the_telemetry_after_it(timer_node, monkeypatch):
+    """A slow telemetry write cannot be had on demand: the node's telemetry is made to spin 3 ms
+    (a stand-in for a slow host's two writes); the law's slowness is the node's own fault injection."""
+    node, codec, dt = timer_node, Codec(), timer_node.sc.sample_time
+    deadline = node.sc.timing.deadline_s
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    t0 = controller_module.now() - 0.5
+    node.handle(frame(codec, "Sensor", t0, node.clock_offset, Status=0, Step=0, YawAngle=5.0, YawRate=0.0))
+    telemetry = node._telemetry
+
+    def slow_telemetry(*args, **kwargs):
+        telemetry(*args, **kwargs)
+        end = controller_module.now() + 1.5 * deadline
+        while controller_module.now() < end:
+            pass
+
+    monkeypatch.setattr(node, "_telemetry", slow_telemetry)
+    node._tick(t0 + 0.5 * dt)  # on time, its command out at once, then 3 ms of telemetry
+    assert (node.report.commands, node.report.tick_miss_count) == (1, 0)
+    node.slow_s = 1.5 * deadline  # a law slower than the deadline: its command goes out late
+    node._tick(t0 + 1.5 * dt)
+    assert (node.report.commands, node.report.tick_miss_count) == (2, 1)
+    assert node.report.tick_misses[0].latency_s > deadline

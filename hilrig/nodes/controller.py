@@ -594,10 +594,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
         latched_before = self.guard.state is LossState.LATCHED
         self.sensors += 1
         self.report.ticks += 1
+        # From the tick it was due at to its command sent: the answer the deadline is on. Not
+        # to its telemetry too: on a slow host two telemetry writes after an on-time command
+        # made 2.3 ms ticks of 2 ms deadlines, which the attribution put to the transport
+        # (28 and 30 of two 20 s runs' misses; the tick had woken 2 to 760 us late).
         began = now()
-        self.step(step, self.fresh.sample(t).usable, received=t, queued=late, late=late)
+        sent_at = self.step(step, self.fresh.sample(t).usable, received=t, queued=late, late=late)
         self._note_latch(latched_before, t)
-        took = late + now() - began  # from the tick it was due at to its command and telemetry sent
+        took = late + ((sent_at or began) - began)
         if took > deadline:
             self.report.tick_miss_count += 1
             if len(self.report.tick_misses) < MAX_EVENTS:
@@ -690,8 +694,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         backlog_host: float = 0.0,
         late: float = 0.0,
         send: bool = True,
-    ) -> None:
-        """read → update → write for one sample period.
+    ) -> float | None:
+        """read → update → write for one sample period; when its command went out (None: it sent none).
 
         *late*: how long after it was due the step ran (real time: a sample given up on half
         a period after it was due, a tick that fired late; a frame's own step runs on it).
@@ -707,16 +711,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
         j = k - self.run_origin
         if self.run_limit is not None and origin is not None and j >= self.run_limit:
             self._time_up(f"max run time (run step {self.run_limit}: the run's steps and {ARMED_MARGIN_S:g} s)")
-            return
+            return None
         if lockstep and not self.refs.has(j + 1):
             # Lockstep holds time until every input of the step is here: the conductor sends
             # the reference ahead, and should it fall behind, the step waits for it.
             self._pending, self._pending_at = (step, sample), t_rx
-            return
+            return None
         # References are keyed by run step; before the run's START names step 0, the freshest.
         ref = self.refs.for_step(j + 1, t_rx) if origin is not None else self.refs.freshest
         if ref is None:
-            return  # no reference at all yet: nothing to track
+            return None  # no reference at all yet: nothing to track
         if self.slow_s:
             # Fault injection: an artificially slow controller, spinning as a slow law
             # computes (a sleep would be no compute at all, and read as the host's stall).
@@ -733,7 +737,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.report.commands += 1
         else:
             self.report.superseded += 1
-        compute = now() - t_rx
+        sent_at = now()
+        compute = sent_at - t_rx
         cpu_end = time.thread_time()
         cpu = min(cpu_end - cpu0, compute)
         write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
@@ -757,6 +762,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._busy = (t_rx, end)
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
         self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0
+        return sent_at if send else None
 
     def _update(
         self, j: int, sample: tuple[float, float] | None, ref: tuple[float, float], t_rx: float, late: float
