@@ -30,7 +30,8 @@ def test_a_dry_run_sends_no_command_and_logs_each_it_would_have_sent(tmp_path, u
     assert (r.returncode, m["verdict"]) in ((0, "pass"), (5, "inconclusive")), r.stdout + r.stderr
     ids = Counter(f.arbitration_id for f in read_frame_log(out / "frames.log"))
     assert ids[MessageId.ServoCommand] == 0, "a dry run puts no command on the bus"
-    assert ids[MessageId.DryRunCommand] >= CYCLES, ids
+    # One for each step, but for those a controller behind superseded (it sends none for them).
+    assert ids[MessageId.DryRunCommand] + m["controller_node"]["superseded"] >= CYCLES, ids
     assert m["controller_node"]["sent"].get("ServoCommand", 0) == 0
     # The platform's servo never left failsafe: no command ever reached it.
     assert m["plant"]["failsafe_steps"] >= CYCLES

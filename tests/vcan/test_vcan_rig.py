@@ -139,12 +139,16 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     for name in ("Sensor", "PlantTelemetry"):
         mean = rep.mean_interval_s[name]
         assert 0.04 <= mean <= 0.1, (name, mean, rep.interval_spread_s, rep.counts)
-    # The commands answer the sensor frames one for one. Their own mean interval is not the
-    # platform's period: a run that starts while the emulator is catching up on its grid
-    # gets its frames faster than 50 ms for a while (a ServoCommand mean of 34 ms was seen).
+    # The commands answer the sensor frames one for one, but for those a controller behind
+    # left unanswered with the next one already queued (superseded, as it counted them).
+    # Their own mean interval is not the platform's period: a run that starts while the
+    # emulator is catching up on its grid gets its frames faster than 50 ms for a while (a
+    # ServoCommand mean of 34 ms was seen).
     commands = rep.times["ServoCommand"]
+    superseded = m["controller_node"]["superseded"]
     during = [t for t in rep.times["Sensor"] if commands[0] - 0.05 <= t <= commands[-1]]
-    assert len(commands) >= 200 and abs(len(commands) - len(during)) <= 1, (len(commands), len(during))
+    assert len(commands) + superseded >= 200, (len(commands), superseded)
+    assert abs(len(commands) + superseded - len(during)) <= 1, (len(commands), superseded, len(during))
     # Heartbeats at their own 10 Hz, by class as above (their grid restarts after a stall
     # longer than a period, so a slow guest stretches them).
     assert 0.08 <= rep.mean_interval_s["PlantHeartbeat"] <= 0.2, rep.mean_interval_s
@@ -189,7 +193,8 @@ def test_a_dry_run_puts_no_servo_command_on_the_wire(vcan0, tmp_path, findings):
     run = captured_run(tmp_path, findings, "realtime", 5.0, timing=VM_REALTIME, extra=("--dry-run",), sample_time=0.05)
     counts = run.wire.counts
     assert counts.get("ServoCommand", 0) == 0, "candump saw a servo command in a dry run"
-    assert counts["DryRunCommand"] >= 100, counts  # the 100 steps' would-be commands
+    superseded = run.metrics["controller_node"]["superseded"]  # a controller behind sends none for those
+    assert counts["DryRunCommand"] + superseded >= 100, (counts, superseded)  # the 100 steps' would-be commands
     assert counts["Sensor"] >= 100 and run.metrics["dry_run"] is True
 
 
