@@ -10,10 +10,9 @@ dbc: rig_example.dbc
 # own message, sent just before). `trigger: timer` runs them on the controller's own
 # clock at the scenario's sample time instead, in real time (docs/bindings.md).
 #
-# The gyro must come at the control rate: with it every 20 ms (every other step, its
-# value held in between), the enhanced MFAC oscillates. Measured on this binding, paper
-# scenario, 20 s in real time: RMS error after 10 s 1.64 deg with the gyro at 20 ms,
-# 0.027 deg at 10 ms (hilrig's own DBC: 0.020 deg).
+# The gyro may come at half the control rate. Measured on this binding, paper scenario,
+# 20 s in real time, two runs each: RMS error after 10 s 0.0207 and 0.0205 deg with the
+# gyro at 10 ms, 0.0242 and 0.0234 deg at 20 ms (hilrig's own DBC: 0.0210, 0.0206 deg).
 trigger: YawAngleMsg
 # The DBC's RigPanel carries the panel's key switch; to arm only while it is at ARM, add
 # `RigPanel: {protection: none}` under messages and `arm: {message: RigPanel, signal:
