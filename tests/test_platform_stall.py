@@ -18,6 +18,9 @@ from helpers import short_scenario
 from test_binding_rig import _timer_binding
 from test_rig_processes import node_pid, start, wait_for_frame
 
+from hilrig.protocol import Codec
+from hilrig.protocol.binding import load_binding
+
 STOPPED_S = 0.08  # past the 30 ms hold (guard.hold_s): the failsafe latches
 HOLD_S = 0.03
 
@@ -44,8 +47,10 @@ def test_a_stopped_platform_latches_the_failsafe_and_the_run_is_inconclusive_not
             "--quiet",
         ]
     )
-    # hilrig's ServoFeedback goes out beside the rig's ServoFb every step: 300 of them is 3 s in.
-    wait_for_frame(udp_bus, "ServoFeedback", count=300)
+    # The controller commands only once armed: 100 of its ServoCmd frames is 1 s into the run.
+    # (Counted in the platform's frames, which stream from its start-up, the stop once came
+    # before the run began, on a host slow to start the other nodes, and nothing latched.)
+    wait_for_frame(udp_bus, "ServoCmd", count=100, codec=Codec(binding=load_binding(binding)))
     pid = node_pid("plant", out)
     os.kill(pid, signal.SIGSTOP)
     time.sleep(STOPPED_S)  # the stall itself, not a wait for something

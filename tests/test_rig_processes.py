@@ -25,14 +25,15 @@ from hilrig.protocol.vocabulary import ServoFeedbackStatus
 PERIOD_MS = 10.0
 
 
-def wait_for_frame(bus_yaml: Path, name: str, count: int = 30, timeout: float = 30.0) -> None:
-    """Listen on the test's bus until *count* frames *name* have passed: the rig is live.
+def wait_for_frame(
+    bus_yaml: Path, name: str, count: int = 30, timeout: float = 30.0, codec: Codec | None = None
+) -> None:
+    """Listen on the test's bus until *count* frames *name* (of *codec*'s DBC, hilrig's by default) have passed.
 
     30 ServoCommands are more than the controller answers between its ARM and the run's
     first step (the conductor lets it settle for 0.1 s), so the run itself has begun.
     """
-    codec = Codec()
-    frame_id = codec.frame_id(name)
+    frame_id = (codec or Codec()).frame_id(name)
     seen = 0
     with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
         while seen < count:
