@@ -1,5 +1,6 @@
 """Each deadline miss is put to its cause, and only the controller's and the transport's count."""
 
+import json
 import time
 
 import pytest
@@ -10,7 +11,7 @@ from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
 from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
-from hilrig.run.attribution import Cause, Stall, attribute, host_latch
+from hilrig.run.attribution import Cause, Stall, attribute, cpu_busy, host_latch
 from hilrig.run.checks import Verdict, deadline_check, run_verdict
 from hilrig.run.faults import fault_checks
 from hilrig.run.results import FaultRecord
@@ -256,3 +257,23 @@ def test_a_miss_that_the_hosts_part_alone_took_past_a_short_deadline_is_the_host
     assert attribute([miss(1, 10.0, latency=0.00225)], step, [], 0.001).causes == [Cause.TRANSPORT]
     # Never answered: no response to take the host's part from.
     assert attribute([miss(1, 10.0)], step, [], 0.001).causes == [Cause.TRANSPORT]
+
+
+def test_how_busy_the_cpus_were_is_taken_over_the_run_from_the_samples_that_bracket_it(tmp_path):
+    # The machine's CPU time every half second: idle to 10.5 s, then both CPUs busy.
+    ticks = [[10.0, 100, 1000], [10.5, 150, 1100], [11.0, 350, 1300], [11.5, 550, 1500], [12.0, 560, 1600]]
+    (tmp_path / "sentinel-cpu0.json").write_text(json.dumps({"stalls": [], "cpu_ticks": ticks}))
+    assert cpu_busy(tmp_path, 10.6, 11.4) == pytest.approx((550 - 150) / (1500 - 1100))
+    assert cpu_busy(tmp_path, 10.0, 12.0) == pytest.approx(460 / 600)
+    assert cpu_busy(tmp_path, 12.0, 12.0) is None, "one sample spans no time"
+    (tmp_path / "sentinel-cpu0.json").write_text(json.dumps({"stalls": []}))  # a sentinel from before it sampled
+    assert cpu_busy(tmp_path, 10.6, 11.4) is None
+
+
+def test_the_deadline_check_says_how_busy_the_cpus_were_and_what_lightens_a_saturated_rig():
+    stalls = attribute([miss(1, 1.0, wake_late=0.01)], [], [], DEADLINE)
+    light = deadline_check(stalls, misses=1, limit=0, cpu_busy=0.38)
+    assert light.verdict is Verdict.INCONCLUSIVE and light.detail.endswith("the CPUs were 38% busy in the run")
+    heavy = deadline_check(stalls, misses=1, limit=0, cpu_busy=0.99)
+    assert "99% busy" in heavy.detail and "--no-monitor" in heavy.detail
+    assert "--no-monitor" not in deadline_check(None, misses=0, limit=0, cpu_busy=0.99).detail, "no misses, no advice"

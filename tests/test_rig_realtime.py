@@ -41,6 +41,7 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert by_cause["controller"] + by_cause["transport"] <= MISS_LIMIT, by_cause
     assert sum(by_cause.values()) == m["timing"]["deadline_misses"], "every miss is attributed"
     assert m["timing"]["host_stalls"] is not None, "the sentinel reported"
+    assert 0.0 < m["timing"]["cpu_busy"] <= 1.0, "the sentinel sampled the machine's CPU time over the run"
     assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]
     assert 9000 < period["p50"] < 11000

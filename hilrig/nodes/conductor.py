@@ -193,7 +193,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
         r = self.report
         r.faults = list(self.faults.injected.values())
         if self.responses is not None:
-            r.responses = self.responses.finish(now())
+            r.ended_at = now()
+            r.responses = self.responses.finish(r.ended_at)
         self._judge()
         try:
             self._send_control(RunControlCommand.STOP, 0)
@@ -425,7 +426,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self._send_reference(k + self.lead)  # ref[0] until the run starts
         self._send_faults()
         self._send_control(RunControlCommand.ARM, self.n)
-        self._start_sent = now()
+        self._start_sent = r.started_at = now()
         self._send_control(RunControlCommand.START, RunStart.arg(self.stream.counted, self.s0, lead))
         self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")
         responses = self.responses = ResponseWatch(

@@ -296,6 +296,9 @@ class ConductorReport(NodeReport):
     faults: list[Injected] = Field(default_factory=list)
     #: Real time: the loop's response times as the bus showed them, the deadline's verdict.
     responses: BusResponses = Field(default_factory=BusResponses)
+    #: Real time: when it sent START and when the run ended, on the host's monotonic clock.
+    started_at: float | None = None
+    ended_at: float | None = None
     #: Tracking as the bus showed it, run step by run step.
     tracking: BusTracking = Field(default_factory=BusTracking)
     #: The conductor's own verdict, from what it saw on the bus: the run's end, the deadline

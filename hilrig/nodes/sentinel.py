@@ -5,7 +5,9 @@ here. When the sentinel saw a stall at the moment a deadline was missed, the hos
 the controller, is to blame. It is a process and not a thread, because a thread would
 share the GIL with a spinning node loop and see stalls that are only the GIL.
 Steal time in /proc/stat reads 0 under TCG emulation, so it cannot be the only signal;
-the sentinel records it beside its own lateness where the kernel has it.
+the sentinel records it beside its own lateness where the kernel has it, and how busy the
+machine's CPUs were, every half second: a rig that takes all the CPUs there are stalls its
+own loops, and no sentinel at SCHED_FIFO sees that.
 
 It writes sentinel.json at SIGTERM or SIGINT: every wake-up later than STALL_S, with its
 time on the host's monotonic clock (the same clock the nodes stamp their events with).
@@ -25,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from hilrig.nodes.common import announce_ready
@@ -32,16 +35,30 @@ from hilrig.nodes.common import announce_ready
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
 MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very bad host
+MAX_CPU_SAMPLES = 100_000  # the machine's CPU time every PARENT_CHECK_S: 14 hours
 #: How often it looks whether its parent still lives.
 PARENT_CHECK_S = 0.5
 
 
-def steal_ticks() -> int | None:
+@dataclass(frozen=True)
+class CpuTicks:
+    """The kernel's count of every CPU's time since boot, in clock ticks (/proc/stat's first line)."""
+
+    busy: int  # user, nice, system, irq, softirq and steal
+    total: int  # busy, idle and iowait
+    steal: int  # the hypervisor's (0 under TCG emulation)
+
+
+def cpu_ticks() -> CpuTicks | None:
+    """The machine's CPU time so far; None off Linux or where /proc/stat cannot be read."""
     try:
-        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
-        return int(fields[8]) if len(fields) > 8 else None
+        user, nice, system, idle, iowait, irq, softirq, steal = (
+            int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]
+        )
     except (OSError, ValueError):
         return None
+    busy = user + nice + system + irq + softirq + steal
+    return CpuTicks(busy=busy, total=busy + idle + iowait, steal=steal)
 
 
 #: Its priority at SCHED_FIFO: above any SCHED_OTHER loop; it runs a few microseconds a tick.
@@ -98,7 +115,10 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
     stalls: list[tuple[float, float]] = []
     scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
     fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
-    steal0 = steal_ticks()
+    ticks0 = cpu_ticks()
+    # The machine's CPU time, every parent check: how busy its CPUs were over a run's window
+    # (hilrig.run.attribution.cpu_busy), which no stall of one process shows.
+    busy: list[tuple[float, int, int]] = []
     start = t0 = time.perf_counter()
     k = 0
     parent = os.getppid()
@@ -111,6 +131,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             tick = t0 + k * period
             if tick - checked > PARENT_CHECK_S:
                 checked = tick
+                if (c := cpu_ticks()) is not None and len(busy) < MAX_CPU_SAMPLES:
+                    busy.append((time.perf_counter(), c.busy, c.total))
                 if os.getppid() != parent:
                     break  # `hilrig run` was killed: the sentinel, on no bus, would never hear a STOP
                 if duty.over(time.process_time(), time.perf_counter()) and fifo:
@@ -130,7 +152,9 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
     except KeyboardInterrupt:
         pass
     finally:
-        steal1 = steal_ticks()
+        ticks1 = cpu_ticks()
+        if ticks1 is not None:
+            busy.append((time.perf_counter(), ticks1.busy, ticks1.total))
         report = {
             "period_s": period,
             "cpu": cpu,
@@ -139,7 +163,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             "seconds": time.perf_counter() - start,
             "duty": duty.duty,  # its own CPU share over its last check period
             "stalls": stalls,
-            "steal_ticks": None if steal0 is None or steal1 is None else steal1 - steal0,
+            "steal_ticks": None if ticks0 is None or ticks1 is None else ticks1.steal - ticks0.steal,
+            "cpu_ticks": busy,  # [when, busy, total]: the machine's, every half second
         }
         path = out / f"{node_name(cpu)}.json"
         tmp = path.with_suffix(".json.tmp")

@@ -89,6 +89,25 @@ def read_stalls(run_dir: Path) -> list[Stall] | None:
     return sorted(stalls, key=lambda s: s.t) if found else None
 
 
+def cpu_busy(run_dir: Path, start: float, end: float) -> float | None:
+    """How busy the machine's CPUs were from *start* to *end* (host monotonic clock), 0 to 1, from /proc/stat.
+
+    From the sentinel's samples (one every half second) that bracket the window most
+    tightly; None when no sentinel wrote any that span it.
+    """
+    for path in sorted(run_dir.glob("sentinel*.json")):
+        try:
+            samples = [(float(t), int(b), int(n)) for t, b, n in json.loads(path.read_text()).get("cpu_ticks", [])]
+        except (OSError, ValueError, TypeError):
+            continue
+        before = [s for s in samples if s[0] <= start] or samples[:1]
+        after = [s for s in samples if s[0] >= end] or samples[-1:]
+        if before and after and after[0][2] > before[-1][2]:
+            (_, b0, n0), (_, b1, n1) = before[-1], after[0]
+            return (b1 - b0) / (n1 - n0)
+    return None
+
+
 def attribute(
     misses: list[DeadlineMiss], slow: list[SlowStep], stalls: list[Stall] | None, deadline_s: float
 ) -> Attribution:

@@ -81,22 +81,36 @@ def host_latch_reason(g: GuardChange, dt: float) -> str:
     )
 
 
-def deadline_check(att: Attribution | None, misses: int, limit: int) -> Check:
+#: The machine's CPUs this busy in a run with misses: the rig itself leaves its loops no CPU
+#: to spare, and the check says what lightens it. 10 s runs on this 2-vCPU VM, on a slow
+#: day: 100 Hz 38% busy (17 misses); 500 Hz 99% (1469 misses); 500 Hz with no monitor and
+#: the telemetry every 5th step 83% (487 misses).
+SATURATED = 0.9
+SATURATION_FIX = (
+    "a rig this heavy stalls its own loops: --no-monitor, timing.telemetry_every or a lower rate lighten it"
+)
+
+
+def deadline_check(att: Attribution | None, misses: int, limit: int, cpu_busy: float | None = None) -> Check:
     """Only the controller's and the transport's misses count against the limit.
 
     When they are within it but all the misses are not, the host's stalls decided the
-    outcome: the check is inconclusive.
+    outcome: the check is inconclusive. *cpu_busy*: how busy the machine's CPUs were in the
+    run (0 to 1), said with the misses: a rig that takes them all stalls its own loops.
     """
+    busy = "" if cpu_busy is None else f"; the CPUs were {cpu_busy:.0%} busy in the run"
+    if cpu_busy is not None and cpu_busy >= SATURATED and misses > limit:
+        busy += f" ({SATURATION_FIX})"
     if att is None or not att.causes:
-        return Check.of("deadline_misses", misses <= limit, f"{misses} misses (limit {limit})")
+        return Check.of("deadline_misses", misses <= limit, f"{misses} misses (limit {limit}){busy}")
     counts = ", ".join(f"{att.count(c)} {c.value.replace('_', ' ')}" for c in Cause)
     detail = f"{att.judged} misses of the controller or the transport (limit {limit}); all {misses}: {counts}"
     if att.judged > limit:
-        return Check("deadline_misses", Verdict.FAIL, detail)
+        return Check("deadline_misses", Verdict.FAIL, detail + busy)
     if misses <= limit:
-        return Check("deadline_misses", Verdict.PASS, detail)  # within the limit even with the host's
+        return Check("deadline_misses", Verdict.PASS, detail + busy)  # within the limit even with the host's
     detail += ": the host stalled, so those cycles were not judged"
-    return Check("deadline_misses", Verdict.INCONCLUSIVE, detail)
+    return Check("deadline_misses", Verdict.INCONCLUSIVE, detail + busy)
 
 
 def run_verdict(checks: list[Check]) -> Verdict:
@@ -171,7 +185,7 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
         # Real time: the conductor's own figure, now put to its causes with the host's stall record.
-        deadline_check(facts.attribution, facts.timing.deadline_misses, tm.max_deadline_misses),
+        deadline_check(facts.attribution, facts.timing.deadline_misses, tm.max_deadline_misses, facts.timing.cpu_busy),
         Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
             "crc_errors",

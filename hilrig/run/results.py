@@ -53,6 +53,8 @@ class TimingSummary(BaseModel):
     misses_by_cause: dict[str, int] = Field(default_factory=dict)
     #: Real time: the sentinel's count of host stalls (wake-ups more than 1 ms late), None if it wrote none.
     host_stalls: int | None = None
+    #: Real time: how busy the machine's CPUs were during the run, 0 to 1 (/proc/stat, from the sentinel).
+    cpu_busy: float | None = None
 
 
 class FrameTotals(BaseModel):

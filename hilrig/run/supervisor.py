@@ -43,7 +43,7 @@ from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
-from hilrig.run.attribution import Stall, attribute, host_latch, read_stalls
+from hilrig.run.attribution import Stall, attribute, cpu_busy, host_latch, read_stalls
 from hilrig.run.checks import Check, RunFacts, Verdict, host_latch_reason, run_checks, run_verdict
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
@@ -451,6 +451,8 @@ class Orchestrator:
             attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
+            if cond.started_at is not None:
+                metrics.timing.cpu_busy = cpu_busy(self.out, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
             host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted)
             if host is not None:
