@@ -295,6 +295,10 @@ def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99
         "verdict": m.get("verdict"),
         "p99_over_floor_p99": p99 / floor_p99_us,
         "cpu_share": _cpu(m),
+        # All the machine's CPUs, every process's (/proc/stat): a rig that takes them stalls its loops.
+        "cpu_busy": t.get("cpu_busy") if t.get("cpu_busy") is not None else math.nan,
+        # Steps whose command a controller behind did not send, the next sample already queued.
+        "superseded": m["controller_node"]["superseded"],
     }
 
 
@@ -694,8 +698,8 @@ def to_markdown(res: BenchResult) -> str:
         "| rate | telemetry every | controller | deadline (us) | cycles | latency p50 / p99 / max (us) |"
         " response on the bus p50 / p99 / max (us) | jitter p99 (us) |"
         " misses: controller / transport / host stall | p99 / floor p99 | CPU plant / controller / conductor |"
-        " outcome | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        " the machine's CPUs busy | superseded | outcome | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for rt in res.realtime:
         lat, rsp, cpu = rt["latency_us"], rt["response_us"], rt["cpu_share"]
@@ -707,7 +711,7 @@ def to_markdown(res: BenchResult) -> str:
             f" {n(rt['jitter_p99_us'])} |"
             f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} |"
             f" {n(cpu['plant'], '.0%')} / {n(cpu['controller'], '.0%')} / {n(cpu['conductor'], '.0%')} |"
-            f" {rt['outcome']} | {rt['verdict']} |"
+            f" {n(rt['cpu_busy'], '.0%')} | {rt['superseded']} | {rt['outcome']} | {rt['verdict']} |"
         )
     lines += [
         "",
@@ -715,7 +719,10 @@ def to_markdown(res: BenchResult) -> str:
         "judged on the response on the bus (both frames' receive timestamps on the conductor's socket),",
         "which an outside platform has too. Each miss is attributed (hilrig.run.attribution); only the",
         "controller's and the transport's count against a run's limit, and a run whose misses were the",
-        "host's is inconclusive.",
+        "host's is inconclusive. The machine's CPUs busy is every process's share of both, from",
+        "/proc/stat over the run: near 100 %, the rig itself leaves its loops no CPU to spare.",
+        "Superseded: steps whose sample a controller behind took with the next one already queued,",
+        "sending no command for it (their steps are misses, put to their cause).",
         "",
         *scale_table(res.scale),
         "## One step, in microseconds (median)",

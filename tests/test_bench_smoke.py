@@ -47,8 +47,11 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             "deadline_misses",
             "p99_over_floor_p99",
             "cpu_share",
+            "cpu_busy",
+            "superseded",
         }, rt
         assert finite(rt["jitter_p99_us"]), rt
+        assert 0.0 < rt["cpu_busy"] <= 1.0 and rt["superseded"] >= 0, rt
         if rt["rate_hz"] == 100:
             # The paper's rate completes; at 500 Hz and 1 kHz a run can die of a host stall in
             # its first steps (the open issue on attribution), and then it has no latency to
