@@ -23,6 +23,22 @@ def test_reference_is_the_exact_first_order_response():
     assert ref.command[2000] == 10.0 and ref.command[2001] == 15.0  # switches just after t = 20
 
 
+def test_reference_filter_is_scipys_zero_order_hold():
+    from scipy import signal
+
+    cfg = ReferenceConfig(initial=10.0, steps=[(0.05, 15.0)], start=5.0)
+    for ts in (0.001, 0.01, 0.05):
+        a = cfg.filter_pole
+        ad, bd, _, _, _ = signal.cont2discrete(
+            (np.array([[-a]]), np.array([[a]]), np.array([[1.0]]), np.array([[0.0]])), ts, method="zoh"
+        )
+        ref = sample_reference(cfg, ts, 200)
+        x = [ref.angle[0]]
+        for c in ref.command[:-1]:
+            x.append(float(ad[0, 0]) * x[-1] + float(bd[0, 0]) * c)
+        assert np.max(np.abs(ref.angle - np.array(x))) < 1e-12, ts
+
+
 def test_reference_rejects_unsorted_steps():
     with pytest.raises(ValueError, match="increasing time order"):
         ReferenceConfig(steps=[(40.0, 25.0), (20.0, 15.0)])

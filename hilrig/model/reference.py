@@ -1,12 +1,16 @@
 """The reference of section 4: steps in phi_c, passed through 0.8 / (s + 0.8).
 
-The filter is discretised exactly (zero-order hold on phi_c) by scipy's cont2discrete.
+The filter is discretised exactly (zero-order hold on phi_c): for a first-order lag the
+zero-order hold has a closed form, phi_d[k+1] = e^(-a Ts) phi_d[k] + (1 - e^(-a Ts)) phi_c[k],
+what scipy's cont2discrete gives (tests/test_reference_and_disturbance.py). Written out, it
+spares the conductor importing scipy.signal as it starts: 1.8 to 2.5 s on this VM today.
 The filter's state is phi_d and its derivative is -a phi_d + a phi_c, so the reference
 rate comes from the same state, with no numerical differencing.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,13 +55,9 @@ def command_at(cfg: ReferenceConfig, t: np.ndarray) -> np.ndarray:
 
 def sample_reference(cfg: ReferenceConfig, sample_time: float, n: int) -> Reference:
     """phi_d and its rate at the n sample instants k Ts, k = 0 .. n-1."""
-    from scipy import signal  # imported here: the nodes start faster without scipy
-
     a = cfg.filter_pole
-    ad, bd, _, _, _ = signal.cont2discrete(
-        (np.array([[-a]]), np.array([[a]]), np.array([[1.0]]), np.array([[0.0]])), sample_time, method="zoh"
-    )
-    ad_f, bd_f = float(ad[0, 0]), float(bd[0, 0])
+    ad_f = math.exp(-a * sample_time)  # the zero-order hold of a / (s + a), exactly
+    bd_f = -math.expm1(-a * sample_time)  # 1 - e^(-a Ts), without the cancellation at small a Ts
     t = np.arange(n) * sample_time
     cmd = command_at(cfg, t)
     x = np.empty(n)
