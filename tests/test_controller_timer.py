@@ -221,7 +221,7 @@ def test_a_controller_behind_sends_no_command_for_a_late_sample_when_the_next_on
     platform = can.Bus(interface="virtual", channel="timer-test")
     try:
         node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
-        for k in range(1, 5):
+        for k in range(1, 9):
             node.handle(frame(codec, "Reference", Status=0, Step=k, RefAngle=10.0, RefRate=0.0))
 
         def sensor(step: int, arrived: float | None = None) -> Frame:
@@ -241,16 +241,26 @@ def test_a_controller_behind_sends_no_command_for_a_late_sample_when_the_next_on
         assert node.report.commands == 2 and node.report.gap_periods == 0, "a sample taken is no gap"
         # Late with nothing newer queued: the freshest sample there is, answered late.
         node.handle(sensor(3, now() - 2 * deadline))
-        # On time, with the next frame already queued (a platform that runs fast): answered.
+        assert (node.report.commands, node.report.superseded) == (3, 1)
+        # Late with the next one queued, but no command for a period: answered, late as it is,
+        # for a late command still keeps the platform's watchdog fed.
+        node._commanded_at = now() - 1.5 * node.sc.sample_time
         platform.send(codec.encode("Sensor", {"Status": 0, "Step": 5, "YawAngle": 5.0, "YawRate": 0.0}))
-        node.handle(sensor(4))
+        node.handle(sensor(4, now() - 2 * deadline))
         assert (node.report.commands, node.report.superseded) == (4, 1)
+        node.handle(node.port.recv(0.0))  # step 5, on time
+        assert (node.report.commands, node.report.superseded) == (5, 1)
+        # On time, with the next frame already queued (a platform that runs fast): answered.
+        platform.send(codec.encode("Sensor", {"Status": 0, "Step": 7, "YawAngle": 5.0, "YawRate": 0.0}))
+        node.handle(sensor(6))
+        assert (node.report.commands, node.report.superseded) == (6, 1)
+        node.handle(node.port.recv(0.0))  # step 7
         steps = []
         while (m := platform.recv(0.0)) is not None:
             f = codec.decode(m)
             if f.name == "ServoCommand":
                 steps.append(int(f["Step"]))
-        assert steps == [0, 2, 3, 4], "no command for the step whose sample was superseded"
+        assert steps == [0, 2, 3, 4, 5, 6, 7], "no command for the step whose sample was superseded"
     finally:
         platform.shutdown()
 

@@ -214,6 +214,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._timed_out: int | None = None
         #: Real time: the silence, ms, at which a loss of sensor frames latched the failsafe.
         self.plant_lost_at: float | None = None
+        #: When its last command went out (host clock): a late sample is superseded only within a period of it.
+        self._commanded_at: float | None = None
 
     def close(self) -> None:
         self.hb.stop()
@@ -428,20 +430,26 @@ class ControllerNode(ReportingNode[ControllerReport]):
         return None
 
     def _superseded(self, arrived: float, t_read: float) -> bool:
-        """Real time, behind: this sample's answer would be late, and the next sample is already queued.
+        """Real time, catching up: this sample's answer would be late, the next sample is already
+        queued, and a command went out less than a period ago.
 
         Its command would reach the servo past the deadline, just before the next one's
-        overrides it: a controller behind spends its time on the freshest sample, as an ECU
-        whose loop overran does, and catches up. The law still takes this sample (it stays
-        fixed-step); its command and telemetry frames are not sent. The writes are most of
-        a step's cost (WRITE_CPU_S: about 130 us each, three a step at telemetry_every 1).
-        Not under a scenario's faults: their steps are the ones the scenario names.
+        overrides it: a controller catching up spends its time on the freshest sample, as an
+        ECU whose loop overran does. The law still takes this sample (it stays fixed-step);
+        its command and telemetry frames are not sent. The writes are most of a step's cost
+        (WRITE_CPU_S: about 130 us each, three a step at telemetry_every 1). Only within a
+        period of the last command: a late command still feeds the platform's watchdog, and
+        skipping every late one left the servo 50 ms without a command after a 12 ms stall
+        (three skipped in a row), past a 30 ms watchdog. Not under a scenario's faults: their
+        steps are the ones the scenario names.
         """
         return (
             self.mode == RunControlMode.REALTIME
             and not self.timer
             and not self.faults
             and t_read - arrived >= self.sc.timing.deadline_s
+            and self._commanded_at is not None
+            and t_read - self._commanded_at < self.sc.sample_time
             and self.port.queued(self.trigger)
         )
 
@@ -739,6 +747,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.report.superseded += 1
         sent_at = now()
         compute = sent_at - t_rx
+        if send:
+            self._commanded_at = sent_at
         cpu_end = time.thread_time()
         cpu = min(cpu_end - cpu0, compute)
         write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
