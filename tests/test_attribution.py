@@ -277,3 +277,24 @@ def test_the_deadline_check_says_how_busy_the_cpus_were_and_what_lightens_a_satu
     heavy = deadline_check(stalls, misses=1, limit=0, cpu_busy=0.99)
     assert "99% busy" in heavy.detail and "--no-monitor" in heavy.detail
     assert "--no-monitor" not in deadline_check(None, misses=0, limit=0, cpu_busy=0.99).detail, "no misses, no advice"
+
+
+def test_a_fault_that_came_while_the_guard_was_already_holding_for_another_cause_is_not_judged():
+    # A CI run: a host stall's missing sample put the guard in hold at run step 549, the step
+    # before an out-of-range gyro of two steps; the hold went on through it, and the fault
+    # read "not detected, reaction none".
+    sc = load_scenario(
+        "paper_fig4",
+        {"faults": [{"kind": "out_of_range", "target": "yaw_rate", "start": 5.5, "duration": 0.02}]},
+    )
+
+    def unseen(guard_at_start: str | None) -> FaultRecord:
+        return FaultRecord(
+            index=0, kind="out_of_range", target="yaw_rate", owner="plant", start_s=5.5, end_s=5.52,
+            injected=2, detected=False, reaction="none", guard_at_start=guard_at_start,
+        )  # fmt: skip
+
+    (masked,) = fault_checks(sc, [unseen("hold (missing) since run step 549")])
+    assert masked.verdict is Verdict.INCONCLUSIVE and "already in hold (missing) since run step 549" in masked.detail
+    (missed,) = fault_checks(sc, [unseen(None)])
+    assert missed.verdict is Verdict.FAIL, "a guard at ok that did not see it: the controller's"

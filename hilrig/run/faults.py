@@ -70,6 +70,10 @@ def fault_records(
         # Only the changes this kind of fault can cause are its doing; the others are counted apart.
         changes = [g for g in window if g.cause is None or g.cause in spec.guard_causes]
         rec.coincident_guard_changes = sum(g.state != "ok" and g.cause not in spec.guard_causes for g in window)
+        before = [g for g in ctl.guard if g.step < first]
+        if before and before[-1].state != "ok":
+            b = before[-1]
+            rec.guard_at_start = f"{b.state} ({b.cause}) since run step {b.step}"
         bad = next((g for g in changes if g.state != "ok"), None)
         if bad is not None:
             # In steps, plus, in real time, how long after it was due its step ran: a missing
@@ -156,6 +160,13 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
         until = _horizon(sc, None if rec.end_s is None else round(rec.end_s / dt))
         if problems and host_latch is not None and (until is None or host_latch.step <= until):
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
+            continue
+        if problems and rec.guard_at_start is not None:
+            # A guard already holding or latched shows no change of its own for this fault's
+            # samples (a CI run: a host stall's missing sample put it in hold the step before
+            # an out-of-range gyro, and the fault read "not detected"): not judged.
+            reason = f"the controller's guard was already in {rec.guard_at_start} when it came"
+            checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {reason}: it could not be told apart"))
             continue
         if late_only and len(problems) == 1:
             reason = f"seen at the right step, which ran {ran_late * 1000:.0f} ms late"

@@ -109,6 +109,9 @@ class FaultRecord(BaseModel):
     #: Input-guard changes in the fault's window of a cause this fault cannot make (a sample
     #: the host delayed during a servo fault): not credited to it as its detection.
     coincident_guard_changes: int = 0
+    #: The controller's guard already out of "ok" when the fault came, for another cause (a
+    #: host stall's missing sample, an earlier fault): what it was, and since which run step.
+    guard_at_start: str | None = None
 
 
 class RunMetrics(BaseModel):
