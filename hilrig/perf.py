@@ -289,6 +289,9 @@ def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99
         "latency_us": {k: t["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
         # What the deadline verdict judges: the response on the conductor's socket.
         "response_us": {k: (t.get("response_us") or {}).get(k) or math.nan for k in ("p50", "p99", "max")},
+        # How many answers the bus timed: none when the controller ran so far behind that every
+        # step was judged missed before its answer came (a 1 s run at 1 kHz here, 0.3 s behind).
+        "responses_timed": (t.get("response_us") or {}).get("count") or 0,
         "jitter_p99_us": t["jitter_us"].get("p99") or math.nan,
         "deadline_misses": t["deadline_misses"],
         "misses_by_cause": t.get("misses_by_cause") or {},

@@ -49,6 +49,7 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             "cpu_share",
             "cpu_busy",
             "superseded",
+            "responses_timed",
         }, rt
         assert finite(rt["jitter_p99_us"]), rt
         assert 0.0 < rt["cpu_busy"] <= 1.0 and rt["superseded"] >= 0, rt
@@ -56,11 +57,14 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             # The paper's rate completes; at 500 Hz and 1 kHz a run can die of a host stall in
             # its first steps (the open issue on attribution), and then it has no latency to
             # report: its outcome says why, and the markdown shows "-".
-            assert rt["outcome"] == "completed", rt
+            assert rt["outcome"] == "completed" and rt["responses_timed"] > 0, rt
         if rt["outcome"] == "completed":
             assert all(finite(rt["latency_us"][k]) for k in ("p50", "p99", "max")), rt
-            assert all(finite(rt["response_us"][k]) for k in ("p50", "p99", "max")), rt
             assert finite(rt["p99_over_floor_p99"]), rt
+        if rt["responses_timed"] > 0:
+            # A controller far behind has every step judged missed before its answer comes:
+            # then the bus timed no response, and none can be given (a 1 s run at 1 kHz, 0.3 s behind).
+            assert all(finite(rt["response_us"][k]) for k in ("p50", "p99", "max")), rt
         else:
             assert rt["outcome"] in ("controller_lost", "plant_lost"), rt
     assert set(b["step_us"]) == {
