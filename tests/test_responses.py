@@ -95,6 +95,21 @@ def test_a_command_before_its_sensor_frame_is_the_platforms_lateness_not_a_miss(
     assert (r.sensor_late, r.deadline_misses, r.judged) == (1, 0, 2)
 
 
+def test_a_command_read_before_its_sensor_frame_but_stamped_after_it_is_timed_by_the_stamps():
+    # Two senders' datagrams delivered from two CPUs: the conductor's socket is handed the
+    # command first, though the kernel stamped the sensor frame 6 us before it.
+    w = watch()
+    w.command(100, 1.000406)
+    w.sensor(100, 1.000400)
+    w.command(101, 1.0125)  # stamped 2.5 ms after its sensor frame: a miss, whichever was read first
+    w.sensor(101, 1.0100)
+    w.command(101, 1.0126)  # a repeat answer counts for nothing
+    r = w.finish(1.02)
+    assert (r.sensor_late, r.judged, r.deadline_misses) == (0, 2, 1)
+    assert [m.step for m in r.misses] == [101] and r.misses[0].latency_s == pytest.approx(0.0025)
+    assert r.response_us.max == pytest.approx(2500)
+
+
 def test_the_clock_offset_keeps_its_tightest_reading_so_a_stall_mid_reading_does_not_skew_the_run(monkeypatch):
     """A preemption between the two clocks' readings cannot be had on demand: made-up clocks
     stand in, the first reading stalled 5 ms after time.time() was read."""

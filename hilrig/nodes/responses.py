@@ -30,6 +30,7 @@ from collections.abc import Callable
 
 from hilrig.nodes.reports import MAX_EVENTS, BusResponses, DeadlineMiss, Stats
 from hilrig.protocol import Frame
+from hilrig.protocol.steps import Answers
 from hilrig.safety import DeadlinePolicy
 
 #: A step still unanswered when the sensor frame this many steps later arrives was missed.
@@ -86,9 +87,7 @@ class ResponseWatch:
         self.broken = broken
         self.stats = Stats()
         self.report = BusResponses()
-        self._pending: dict[int, float] = {}  # platform step -> its Sensor frame's arrival
-        self._early: set[int] = set()  # platform steps commanded before their Sensor frame came
-        self.last_sensor = origin - 1
+        self._answers = Answers()  # platform step -> its Sensor frame's arrival, and the first command to it
         #: When the controller said it had disarmed (None while it says it is armed).
         self._disarmed_at: float | None = None
 
@@ -104,33 +103,32 @@ class ResponseWatch:
             self._disarmed_at = t
 
     def sensor(self, k: int, t: float) -> None:
-        self.last_sensor = max(self.last_sensor, k)
-        for old in [old for old in self._pending if old <= k - SETTLE_STEPS]:
-            self._judge(old, self._pending.pop(old), None)
-        self._early = {e for e in self._early if e > k - SETTLE_STEPS}
+        for old, t_sensor in self._answers.expire(k - SETTLE_STEPS + 1).items():
+            self._judge(old, t_sensor, None)
+        response = self._answers.trigger(k, t)
         if self.broken(k - self.origin):
+            self._answers.waiting.pop(k, None)
             self.report.unjudged += 1
-        elif k in self._early:
+        elif response is not None and response < 0.0:
             self.report.sensor_late += 1
-        elif k not in self._pending:
-            self._pending[k] = t
+        elif response is not None:  # read after its command, though sent before it
+            self._answered(k, t, response)
 
     def command(self, k: int, t: float) -> None:
         """A ServoCommand answering platform step *k* arrived at *t*: only the first one counts."""
-        t_sensor = self._pending.pop(k, None)
-        if t_sensor is None and k > self.last_sensor:
-            self._early.add(k)
-        elif t_sensor is not None:
-            latency = max(t - t_sensor, 0.0)
-            self.stats.add(latency)
-            self._judge(k, t_sensor, latency)
+        response = self._answers.answer(k, t)
+        if response is not None:
+            self._answered(k, t - response, response)
+
+    def _answered(self, k: int, t_sensor: float, latency: float) -> None:
+        self.stats.add(latency)
+        self._judge(k, t_sensor, latency)
 
     def finish(self, t: float) -> BusResponses:
         """The run ended at *t*: a step unanswered for longer than the deadline was missed."""
-        for k, t_sensor in sorted(self._pending.items()):
+        for k, t_sensor in sorted(self._answers.expire(self._answers.last + 1).items()):
             if t - t_sensor > self.policy.deadline_s:
                 self._judge(k, t_sensor, None)
-        self._pending.clear()
         self.report.response_us = self.stats.summary(1e6)
         return self.report
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from hilrig.protocol import Frame
 from hilrig.protocol.binding import Binding, values_of
 from hilrig.protocol.busload import frame_bits
-from hilrig.protocol.steps import STEP_MODULO, RunStart, StepClock, StreamSteps
+from hilrig.protocol.steps import STEP_MODULO, Answers, RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
 
 #: Entity path -> (label, colour) for the static styling and the blueprint.
@@ -103,7 +103,7 @@ class ChannelMapper:
         self.window_s = window_s
         self.clock = StepClock()
         self._origin = 0  # the platform step (mod 256) of run step 0
-        self._sensor_wall: dict[int, float] = {}
+        self._answers = Answers()  # each sensor frame and the command answering it, by stamp
         self._ref: dict[int, float] = {}
         self._last_sensor_wall: float | None = None
         self.deadline_misses = 0
@@ -139,7 +139,7 @@ class ChannelMapper:
             k = self.clock.advance(int(s["Step"]))
             emit(k, BOUND_PATHS["yaw_angle"], s["YawAngle"])
             emit(k, BOUND_PATHS["yaw_rate"], s["YawRate"])
-            self._sensor_wall[k & 0xFF] = wall
+            out.extend(self._sent(k, wall))
             if self._last_sensor_wall is not None and self.deadline is not None:  # real time only
                 emit(k, "/timing/period_jitter_us", abs(wall - self._last_sensor_wall - self.dt) * 1e6)
             self._last_sensor_wall = wall
@@ -156,13 +156,7 @@ class ChannelMapper:
             emit(
                 k, BOUND_PATHS["servo_command"] if name == "ServoCommand" else "/actuator/dry_run_command", s["Command"]
             )
-            sent = self._sensor_wall.pop(k & 0xFF, None)
-            if sent is not None:
-                latency = wall - sent
-                emit(k, "/timing/latency_us", latency * 1e6)
-                if self.deadline is not None and latency > self.deadline:
-                    self.deadline_misses += 1
-                emit(k, "/timing/deadline_misses", self.deadline_misses)
+            out.extend(self._latency(k, wall, self._answers.answer(k, wall)))
         elif name == "ServoFeedback":
             k = self.clock.near(int(s["Step"]))
             if self._hilrig_position:
@@ -197,17 +191,30 @@ class ChannelMapper:
         out: list[Sample] = []
         if f.name == self.binding.stream.name:
             k = self.clock.advance(self.stream.next_raw(f.signals, f.lost, self.start))
-            self._sensor_wall[k & 0xFF] = wall
+            out.extend(self._sent(k, wall))
             out.extend(self._bus_window(k, wall))
         k = max(self.clock.current, 0)  # a frame with no step of its own belongs to the last sensor frame's
         for role, value in values_of(self.binding, dict(f.signals), f.name).items():
             out.append(Sample(BOUND_PATHS[role], k * self.dt, wall, value))
-            if role == "servo_command" and (sent := self._sensor_wall.pop(k & 0xFF, None)) is not None:
-                latency = wall - sent
-                out.append(Sample("/timing/latency_us", k * self.dt, wall, latency * 1e6))
-                if self.deadline is not None and latency > self.deadline:
-                    self.deadline_misses += 1
+            if role == "servo_command":
+                out.extend(self._latency(k, wall, self._answers.answer(k, wall)))
         return out
+
+    def _sent(self, k: int, wall: float) -> list[Sample]:
+        """Sensor frame *k* read: its latency, if its command was read before it (stamped after it)."""
+        self._answers.expire(k - 4)
+        return self._latency(k, wall, self._answers.trigger(k, wall))
+
+    def _latency(self, k: int, wall: float, latency: float | None) -> list[Sample]:
+        if latency is None or latency < 0.0:  # not answered yet, or commanded on a timer before it came
+            return []
+        if self.deadline is not None and latency > self.deadline:
+            self.deadline_misses += 1
+        t = k * self.dt
+        return [
+            Sample("/timing/latency_us", t, wall, latency * 1e6),
+            Sample("/timing/deadline_misses", t, wall, float(self.deadline_misses)),
+        ]
 
     def _bus_window(self, k: int, wall: float) -> list[Sample]:
         if self._win_start is None:

@@ -104,3 +104,56 @@ class RunStart:
             self.origin = k + (self._arg >> 8) - 1 if self.counted else nearest(self._arg & 0xFF, k)
             self._arg = None
         return self.origin
+
+
+class Answers:
+    """Each step's trigger frame and the first frame answering it, paired by receive stamp.
+
+    Either may be read first. On these 2-vCPU hosts a socket is now and then handed a frame
+    before one stamped a few microseconds earlier by another sender: each CPU delivers the
+    datagrams its own senders queued. In 3 lockstep runs of 12 s (about 9600 frames each)
+    the logger read 9, 4 and 1 frames before one stamped up to 6 us earlier, and in a clean
+    CI run the monitor paired 1198 of its 1200 commands with their sensor frame, the log's
+    replay all 1200. An answer stamped *before* its trigger really came first: a controller
+    on its own timer commanded before the platform's late frame (a negative response).
+    """
+
+    def __init__(self) -> None:
+        #: Step -> its trigger's stamp, for the triggers not answered yet.
+        self.waiting: dict[int, float] = {}
+        self._early: dict[int, float] = {}  # step -> its answer's stamp, for answers read before their trigger
+        self.last = -1  # the latest trigger's step
+
+    def trigger(self, k: int, t: float) -> float | None:
+        """Step *k*'s trigger, stamped *t*: the response if its answer was read first, else None.
+
+        A trigger repeated for a step already read is not a new one.
+        """
+        if k <= self.last:
+            return None
+        self.last = k
+        answered = self._early.pop(k, None)
+        if answered is not None:
+            return answered - t
+        self.waiting[k] = t
+        return None
+
+    def answer(self, k: int, t: float) -> float | None:
+        """An answer to step *k*, stamped *t*: the response if it is the first to a trigger read, else None.
+
+        An answer to a step beyond the latest trigger waits for it; any other is a repeat.
+        """
+        sent = self.waiting.pop(k, None)
+        if sent is not None:
+            return t - sent
+        if k > self.last:
+            self._early.setdefault(k, t)
+        return None
+
+    def expire(self, before: int) -> dict[int, float]:
+        """Forget the steps before *before*: returns the triggers among them never answered (step -> stamp)."""
+        self._early = {k: t for k, t in self._early.items() if k >= before}
+        gone = {k: t for k, t in self.waiting.items() if k < before}
+        for k in gone:
+            del self.waiting[k]
+        return gone
