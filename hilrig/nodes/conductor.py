@@ -101,6 +101,16 @@ DEFER_FRAMES = 10_000
 END_GRACE_S = 1.0
 
 
+class _PeerDied(BaseException):
+    """The supervisor's signal that a peer's process died, raised from the signal handler.
+
+    Not PeerLostError there: the signal lands wherever the conductor is, often inside a
+    python-can call, and the udp bus wraps any OSError in its select() (PeerLostError is a
+    TimeoutError) as a CanOperationError. A plant killed mid-run then read bus_lost, once in
+    402 tests here. A BaseException passes through, as KeyboardInterrupt does.
+    """
+
+
 class ConductorNode(ReportingNode[ConductorReport]):
     def __init__(
         self,
@@ -311,11 +321,13 @@ class ConductorNode(ReportingNode[ConductorReport]):
         name = next(n for n, sig in PEER_DIED_SIGNALS.items() if sig == signum)
         self.outcome = Outcome.PLANT_LOST if name == "plant" else Outcome.CONTROLLER_LOST
         self.events.append(f"{name} lost: its process died (said the supervisor) at step {self.report.steps}")
-        raise PeerLostError(f"{name} lost: its process died at run step {self.report.steps}")
+        raise _PeerDied(f"{name} lost: its process died at run step {self.report.steps}")
 
     def run(self) -> int:
         try:
             return self._run()
+        except _PeerDied as died:
+            raise PeerLostError(str(died)) from None
         except can.CanError as exc:
             self.outcome = Outcome.BUS_LOST
             self.events.append(f"the bus failed at run step {self.report.steps}")
