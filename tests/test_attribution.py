@@ -1,17 +1,19 @@
 """Each deadline miss is put to its cause, and only the controller's and the transport's count."""
 
-import json
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
 
 from hilrig.bus import BusConfig
 from hilrig.nodes.port import WRITE_CPU_S, Port
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
-from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, SlowStep
+from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, cpu_ticks
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
-from hilrig.run.attribution import Cause, Stall, attribute, cpu_busy, host_latch
+from hilrig.run.attribution import Cause, Stall, attribute, cpu_busy, host_latch, read_sentinels, stalls_seen
 from hilrig.run.checks import Verdict, deadline_check, run_verdict
 from hilrig.run.faults import fault_checks
 from hilrig.run.results import FaultRecord
@@ -259,15 +261,39 @@ def test_a_miss_that_the_hosts_part_alone_took_past_a_short_deadline_is_the_host
     assert attribute([miss(1, 10.0)], step, [], 0.001).causes == [Cause.TRANSPORT]
 
 
+def report(**fields) -> SentinelReport:
+    return SentinelReport(period_s=0.001, stall_threshold_s=0.001, **fields)
+
+
 def test_how_busy_the_cpus_were_is_taken_over_the_run_from_the_samples_that_bracket_it(tmp_path):
     # The machine's CPU time every half second: idle to 10.5 s, then both CPUs busy.
-    ticks = [[10.0, 100, 1000], [10.5, 150, 1100], [11.0, 350, 1300], [11.5, 550, 1500], [12.0, 560, 1600]]
-    (tmp_path / "sentinel-cpu0.json").write_text(json.dumps({"stalls": [], "cpu_ticks": ticks}))
-    assert cpu_busy(tmp_path, 10.6, 11.4) == pytest.approx((550 - 150) / (1500 - 1100))
-    assert cpu_busy(tmp_path, 10.0, 12.0) == pytest.approx(460 / 600)
-    assert cpu_busy(tmp_path, 12.0, 12.0) is None, "one sample spans no time"
-    (tmp_path / "sentinel-cpu0.json").write_text(json.dumps({"stalls": []}))  # a sentinel from before it sampled
-    assert cpu_busy(tmp_path, 10.6, 11.4) is None
+    ticks = [(10.0, 100, 1000), (10.5, 150, 1100), (11.0, 350, 1300), (11.5, 550, 1500), (12.0, 560, 1600)]
+    (tmp_path / "sentinel-cpu0.json").write_text(report(cpu_ticks=ticks).model_dump_json())
+    sentinels = read_sentinels(tmp_path)
+    assert cpu_busy(sentinels, 10.6, 11.4) == pytest.approx((550 - 150) / (1500 - 1100))
+    assert cpu_busy(sentinels, 10.0, 12.0) == pytest.approx(460 / 600)
+    assert cpu_busy(sentinels, 12.0, 12.0) is None, "one sample spans no time"
+    assert cpu_busy([report()], 10.6, 11.4) is None, "a sentinel with no samples"
+    assert cpu_busy([], 10.6, 11.4) is None and stalls_seen([]) is None, "no sentinel"
+
+
+def test_a_sentinel_samples_the_cpus_at_its_start_so_a_run_shorter_than_its_check_period_has_a_figure(tmp_path):
+    # A real sentinel process, stopped as the supervisor stops it, before its first half-second check.
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hilrig", "sentinel", "--out", str(tmp_path)], stdout=subprocess.PIPE
+    )
+    assert proc.stdout is not None and proc.stdout.readline(), "it says when it is ready"
+    started = time.perf_counter()
+    first = cpu_ticks()
+    assert first is not None
+    while (now := cpu_ticks()) is not None and now.total < first.total + 10:  # a run of 10 ticks (50 ms on 2 CPUs)
+        pass
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 0
+    sentinels = read_sentinels(tmp_path)
+    assert len(sentinels) == 1 and len(sentinels[0].cpu_ticks) == 2, sentinels
+    busy = cpu_busy(sentinels, started, started)
+    assert busy is not None and 0.0 <= busy <= 1.0
 
 
 def test_the_deadline_check_says_how_busy_the_cpus_were_and_what_lightens_a_saturated_rig():

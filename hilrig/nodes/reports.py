@@ -119,6 +119,23 @@ class NodeReport(BaseModel):
             return cls()
 
 
+class SentinelReport(BaseModel):
+    """What a stall sentinel saw (hilrig.nodes.sentinel): its late wake-ups, and the machine's CPU time."""
+
+    period_s: float
+    cpu: int | None = None
+    scheduling: str = ""
+    stall_threshold_s: float
+    seconds: float = 0.0
+    duty: float = 0.0  # its own CPU share over its last check period
+    #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
+    stalls: list[tuple[float, float]] = Field(default_factory=list)
+    steal_ticks: int | None = None
+    #: (when, busy ticks, total ticks): the machine's CPU time since boot, at its start,
+    #: every half second and at its end.
+    cpu_ticks: list[tuple[float, int, int]] = Field(default_factory=list)
+
+
 #: Events kept per report at most, so that memory stays bounded on a long, bad run.
 MAX_EVENTS = 10_000
 

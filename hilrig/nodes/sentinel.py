@@ -24,13 +24,13 @@ slow controller. Without the privilege for SCHED_FIFO it runs SCHED_OTHER and sa
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from hilrig.nodes.common import announce_ready
+from hilrig.nodes.reports import SentinelReport
 
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
@@ -115,17 +115,18 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
     stalls: list[tuple[float, float]] = []
     scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
     fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
-    ticks0 = cpu_ticks()
-    # The machine's CPU time, every parent check: how busy its CPUs were over a run's window
-    # (hilrig.run.attribution.cpu_busy), which no stall of one process shows.
-    busy: list[tuple[float, int, int]] = []
     start = t0 = time.perf_counter()
+    ticks0 = cpu_ticks()
+    # The machine's CPU time, at its start and every parent check: how busy its CPUs were
+    # over a run's window (hilrig.run.attribution.cpu_busy), which no stall of one process
+    # shows. The first sample brackets the START of a run shorter than a check period.
+    busy: list[tuple[float, int, int]] = [] if ticks0 is None else [(start, ticks0.busy, ticks0.total)]
     k = 0
     parent = os.getppid()
     checked = t0
     duty = DutyWatch(MAX_FIFO_DUTY, time.process_time(), t0)
-    announce_ready(node_name(cpu))
     try:
+        announce_ready(node_name(cpu))  # within the try: a stop that comes right after it still gets a report
         while True:
             k += 1
             tick = t0 + k * period
@@ -155,19 +156,19 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
         ticks1 = cpu_ticks()
         if ticks1 is not None:
             busy.append((time.perf_counter(), ticks1.busy, ticks1.total))
-        report = {
-            "period_s": period,
-            "cpu": cpu,
-            "scheduling": scheduling,
-            "stall_threshold_s": STALL_S,
-            "seconds": time.perf_counter() - start,
-            "duty": duty.duty,  # its own CPU share over its last check period
-            "stalls": stalls,
-            "steal_ticks": None if ticks0 is None or ticks1 is None else ticks1.steal - ticks0.steal,
-            "cpu_ticks": busy,  # [when, busy, total]: the machine's, every half second
-        }
+        report = SentinelReport(
+            period_s=period,
+            cpu=cpu,
+            scheduling=scheduling,
+            stall_threshold_s=STALL_S,
+            seconds=time.perf_counter() - start,
+            duty=duty.duty,
+            stalls=stalls,
+            steal_ticks=None if ticks0 is None or ticks1 is None else ticks1.steal - ticks0.steal,
+            cpu_ticks=busy,
+        )
         path = out / f"{node_name(cpu)}.json"
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(report))
+        tmp.write_text(report.model_dump_json())
         tmp.replace(path)
     return 0

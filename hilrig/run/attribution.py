@@ -34,12 +34,13 @@ was host stalls is *inconclusive*: it could not judge those cycles.
 from __future__ import annotations
 
 import enum
-import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
+from pydantic import ValidationError
+
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, SlowStep
 
 #: The emulator's loop waking this late for a step is a stall of the host.
 WAKE_LATE_S = 0.001
@@ -73,33 +74,35 @@ class Attribution:
         return {c.value: self.count(c) for c in Cause}
 
 
-def read_stalls(run_dir: Path) -> list[Stall] | None:
-    """The stalls every sentinel of a run saw (one, or one per pinned CPU), in time order.
+def read_sentinels(run_dir: Path) -> list[SentinelReport]:
+    """The reports of every sentinel of a run (one, or one per pinned CPU).
 
-    None when none wrote its report (not started, or killed).
+    Empty where none wrote one: not started, or killed.
     """
-    stalls, found = [], False
+    reports = []
     for path in sorted(run_dir.glob("sentinel*.json")):
         try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
+            reports.append(SentinelReport.model_validate_json(path.read_text()))
+        except (OSError, ValidationError):
             continue
-        found = True
-        stalls += [Stall(float(t), float(late)) for t, late in data.get("stalls", [])]
-    return sorted(stalls, key=lambda s: s.t) if found else None
+    return reports
 
 
-def cpu_busy(run_dir: Path, start: float, end: float) -> float | None:
+def stalls_seen(reports: list[SentinelReport]) -> list[Stall] | None:
+    """The stalls the sentinels saw, in time order; None when there was no sentinel to see any."""
+    if not reports:
+        return None
+    return sorted((Stall(t, late) for r in reports for t, late in r.stalls), key=lambda s: s.t)
+
+
+def cpu_busy(reports: list[SentinelReport], start: float, end: float) -> float | None:
     """How busy the machine's CPUs were from *start* to *end* (host monotonic clock), 0 to 1, from /proc/stat.
 
-    From the sentinel's samples (one every half second) that bracket the window most
-    tightly; None when no sentinel wrote any that span it.
+    From a sentinel's samples (at its start, one every half second, at its end) that
+    bracket the window most tightly; None when no sentinel has samples that span time.
     """
-    for path in sorted(run_dir.glob("sentinel*.json")):
-        try:
-            samples = [(float(t), int(b), int(n)) for t, b, n in json.loads(path.read_text()).get("cpu_ticks", [])]
-        except (OSError, ValueError, TypeError):
-            continue
+    for r in reports:
+        samples = r.cpu_ticks
         before = [s for s in samples if s[0] <= start] or samples[:1]
         after = [s for s in samples if s[0] >= end] or samples[-1:]
         if before and after and after[0][2] > before[-1][2]:

@@ -43,7 +43,7 @@ from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
-from hilrig.run.attribution import Stall, attribute, cpu_busy, host_latch, read_stalls
+from hilrig.run.attribution import Stall, attribute, cpu_busy, host_latch, read_sentinels, stalls_seen
 from hilrig.run.checks import Check, RunFacts, Verdict, host_latch_reason, run_checks, run_verdict
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
@@ -441,7 +441,8 @@ class Orchestrator:
         )
         attribution = host = None
         if o.mode == "realtime":
-            stalls = read_stalls(self.out)
+            sentinels = read_sentinels(self.out)
+            stalls = stalls_seen(sentinels)
             # The platform's own late steps are stalls too: a stopped emulator sends nothing,
             # and the sentinel, still running, sees no stall of its own; one held up in its
             # send has delivered its Sensor frame to the conductor and not yet to the controller.
@@ -452,7 +453,7 @@ class Orchestrator:
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
             if cond.started_at is not None:
-                metrics.timing.cpu_busy = cpu_busy(self.out, cond.started_at, cond.ended_at or cond.started_at)
+                metrics.timing.cpu_busy = cpu_busy(sentinels, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
             host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted)
             if host is not None:
