@@ -94,7 +94,7 @@ def run_all(keep: Path) -> tuple[list[str], list[str]]:
     for path in sorted(SCENARIOS.glob("*.yaml")):
         out = keep / path.stem
         r = subprocess.run(
-            [sys.executable, "-m", "hilrig", "run", str(path), "--mode", "lockstep", "--out", str(out)],
+            [sys.executable, "-m", "hilrig", "run", str(path), "--mode", "lockstep", "--no-monitor", "--out", str(out)],
             capture_output=True,
             text=True,
             timeout=300,

@@ -120,6 +120,8 @@ def fair_tuning() -> str:
     `hilrig tune configs/tuning/paper_fair.yaml` and `robust_fair.yaml`); it does not tune:
     tuning takes minutes and never runs in CI.
     """
+    from concurrent.futures import ProcessPoolExecutor
+
     from hilrig.campaign.runner import Job, execute
     from hilrig.campaign.spec import Case
     from hilrig.campaign.tune import draws, load_tuning, score
@@ -129,10 +131,13 @@ def fair_tuning() -> str:
     points = draws(robust)
     scenario = str(CONFIG_DIR / "scenarios" / "paper_fig4.yaml")
 
+    # One pool for the twelve batches, not one each: 72.9 s against 75.2 s here (the sims are the cost).
+    pool = ProcessPoolExecutor(max_workers=2)
+
     def figures(ctl: str) -> tuple[float, float]:
         """RMS after 10 s on the nominal plant, and its 95th percentile over the robust draws."""
         jobs = [Job(Case(i, ctl, p), str(i), scenario, str(CONFIG_DIR)) for i, p in enumerate([{}, *points])]
-        rows = sorted(execute(jobs, 2), key=lambda r: r["case"])
+        rows = sorted(execute(jobs, 2, pool), key=lambda r: r["case"])
         return score(rows[:1], robust.objective, robust.quantile), score(rows[1:], robust.objective, robust.quantile)
 
     q = f"p{robust.quantile * 100:g} over {len(points)} draws"
@@ -142,12 +147,13 @@ def fair_tuning() -> str:
         "|---|---|---|---|---|---|---|",
     ]
     ratios: dict[str, list[float]] = {}
-    for name in TUNED:
-        cells: list[float] = []
-        for spec in (name, f"tuned/paper_fair/{name}", f"tuned/robust_fair/{name}"):
-            cells += figures(spec)
-        ratios[name] = cells
-        rows.append(f"| {name} | " + " | ".join(fmt(x) for x in cells) + " |")
+    with pool:
+        for name in TUNED:
+            cells: list[float] = []
+            for spec in (name, f"tuned/paper_fair/{name}", f"tuned/robust_fair/{name}"):
+                cells += figures(spec)
+            ratios[name] = cells
+            rows.append(f"| {name} | " + " | ".join(fmt(x) for x in cells) + " |")
     enh, base = ratios["enhanced_mfac"], ratios["baseline_mfac"]
     rows.append("| baseline / enhanced | " + " | ".join(f"{b / e:.2f}x" for b, e in zip(base, enh, strict=True)) + " |")
     return "\n".join(rows)

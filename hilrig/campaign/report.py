@@ -222,12 +222,10 @@ def _trace_figure(job: Job, name: str, d: Path) -> str:
 
 
 def _plot(values: dict[str, np.ndarray], metric: str, path: Path) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure  # as hilrig.observe.figure: no pyplot state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     names = [c for c, v in values.items() if v.size]
     if names:
         ax.boxplot([values[c] for c in names], tick_labels=names, whis=(5, 95), showfliers=True)
@@ -236,4 +234,3 @@ def _plot(values: dict[str, np.ndarray], metric: str, path: Path) -> None:
     ax.set_title("error distribution per controller (whiskers: p5-p95)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
