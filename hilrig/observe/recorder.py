@@ -73,8 +73,27 @@ def stop_web_viewer(proc: subprocess.Popen[bytes]) -> None:
         proc.wait()
 
 
+#: Chunks a recording file takes before the next one begins. The file sink keeps about
+#: 480 bytes for each chunk written until the file closes (its index, it seems): a monitor
+#: at 500 Hz, one chunk per channel every 0.2 s, grew 3 MB a minute, 140 to 172 MB in a
+#: 10-minute run. Over 100 000 steps of synthetic frames its pipeline grew 10.6 MB with one
+#: file, 1.2 MB with batches ten times larger, and 0 with a new file every 25 000 steps.
+#: 100 000 chunks bound that to about 48 MB: a new file every 7 to 8 minutes at 1 kHz.
+SEGMENT_CHUNKS = 100_000
+
+
+def segment_path(first: Path, n: int) -> Path:
+    """The *n*-th file of a recording whose first is *first*: recording.rrd, recording.part2.rrd, ..."""
+    return first if n == 1 else first.with_name(f"{first.stem}.part{n}{first.suffix}")
+
+
 class Recorder:
-    """Buffers samples per channel and sends them as columns."""
+    """Buffers samples per channel and sends them as columns.
+
+    A long recording goes on in a new file every *segment_chunks* chunks (segment_path):
+    one recording id across them, so the viewer opened on them all shows one recording,
+    and each file carries the channels' styling, so it opens alone too.
+    """
 
     def __init__(
         self,
@@ -83,11 +102,15 @@ class Recorder:
         batch: int = 2000,
         max_delay_s: float = 0.25,
         recording_id: str | None = None,
+        segment_chunks: int = SEGMENT_CHUNKS,
     ) -> None:
         self.path = Path(rrd_path)
         self.viewer = viewer or ViewerSpec()
         self.batch = batch
         self.max_delay_s = max_delay_s
+        self.segment_chunks = segment_chunks
+        self.paths = [self.path]  # every file of the recording, in order
+        self._chunks = 0  # sent into the current file
         self._buf: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
         self._pending = 0
         self._last_flush = time.monotonic()
@@ -98,20 +121,29 @@ class Recorder:
 
     def _open(self) -> None:
         v = self.viewer
-        sinks: list[rr.FileSink | rr.GrpcSink] = [rr.FileSink(str(self.path))]
         if v.kind == "spawn":
             rr.spawn(port=v.grpc_port, connect=False, recording=self.rec)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
-        elif v.kind == "connect":
-            sinks.append(rr.GrpcSink(v.url or f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
         elif v.kind == "web":
             self._web = start_web_viewer(v.grpc_port, v.web_port)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
             print(f"hilrig: web viewer at {web_url(v)}", file=sys.stderr, flush=True)
-        rr.set_sinks(*sinks, recording=self.rec)
+        self._set_sinks()
         self.rec.send_blueprint(blueprint())
+
+    def _set_sinks(self) -> None:
+        """To the recording's current file, and to the viewer if there is one; with the static styling."""
+        v = self.viewer
+        sinks: list[rr.FileSink | rr.GrpcSink] = [rr.FileSink(str(self.paths[-1]))]
+        if v.kind != "none":  # spawn and web: the viewer this recorder started, on loopback
+            sinks.append(rr.GrpcSink((v.kind == "connect" and v.url) or f"rerun+http://127.0.0.1:{v.grpc_port}/proxy"))
+        rr.set_sinks(*sinks, recording=self.rec)
         for path, (label, colour) in CHANNELS.items():
             self.rec.log(path, rr.SeriesLines(names=label, colors=[colour]), static=True)
+
+    def _next_file(self) -> None:
+        self.rec.flush()  # all sent so far into the file it was sent for
+        self.paths.append(segment_path(self.path, len(self.paths) + 1))
+        self._chunks = 0
+        self._set_sinks()
 
     def add(self, samples: list[Sample]) -> None:
         for s in samples:
@@ -121,6 +153,8 @@ class Recorder:
             self.flush()
 
     def flush(self) -> None:
+        if self._chunks >= self.segment_chunks and self._pending:  # a new file only for something to write
+            self._next_file()
         for path, rows in self._buf.items():
             if not rows:
                 continue
@@ -132,6 +166,7 @@ class Recorder:
                 recording=self.rec,
             )
             self.samples_sent += len(rows)
+            self._chunks += 1
             rows.clear()
         self._pending = 0
         self._last_flush = time.monotonic()
