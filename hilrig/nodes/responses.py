@@ -117,8 +117,8 @@ class ResponseWatch:
     def command(self, k: int, t: float) -> None:
         """A ServoCommand answering platform step *k* arrived at *t*: only the first one counts."""
         response = self._answers.answer(k, t)
-        if response is not None:
-            self._answered(k, t - response, response)
+        if response is not None:  # read after its sensor frame: never negative, as before (stamps of two clocks)
+            self._answered(k, t - response, max(response, 0.0))
 
     def _answered(self, k: int, t_sensor: float, latency: float) -> None:
         self.stats.add(latency)
