@@ -276,8 +276,8 @@ def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path,
         "controller": nodes("controller", "--binding", str(path)),
         "plant": nodes("plant", "--mode", "realtime", "--binding", str(path)),
     }
-    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", str(path))
-    wait_for_frame(udp_bus, "ServoCommand")
+    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", str(path), "--controller-watched")
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     r = run_hilrig("estop", "--bus", str(udp_bus), "--binding", str(path), timeout=30)
     assert r.returncode == 0 and "emergency stop sent" in r.stdout and "(ID 0x005)" in r.stdout, r.stdout + r.stderr
     for name, p in rig.items():

@@ -70,7 +70,7 @@ def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> 
     out = tmp_path / "run"
     argv = ["run", str(sc), "--mode", "realtime", "--bus", str(udp_bus), "--out", str(out), "--duration", "4"]
     run = start([*argv, "--no-monitor", "--quiet", *extra])
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers={"hilrig run": run})
     with Staller(node_pid("controller", out)) as staller:
         _, stderr = run.communicate(timeout=120)
     assert "Traceback" not in stderr, stderr

@@ -168,7 +168,7 @@ def test_a_killed_hilrig_run_leaves_no_process_behind(tmp_path, udp_bus):
             "--no-monitor",
         ]
     )
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers={"hilrig run": run})
     sentinel = node_pid("sentinel", out)
     run.kill()
     run.communicate(timeout=60)
@@ -206,7 +206,7 @@ def test_a_stalled_controller_that_comes_back_is_held_and_the_run_goes_on(tmp_pa
     scenario.write_text(yaml.safe_dump(sc))
     args = ["--mode", "realtime", "--duration", "3", "--bus", str(udp_bus), "--out", str(out)]
     run = start(["run", str(scenario), *args, "--quiet", "--no-monitor"])
-    wait_for_frame(udp_bus, "ServoCommand", count=100)
+    wait_for_frame(udp_bus, "ServoCommand", count=100, peers={"hilrig run": run})
     pid = node_pid("controller", out)
     os.kill(pid, signal.SIGSTOP)
     time.sleep(0.08)

@@ -50,7 +50,8 @@ def test_a_stopped_platform_latches_the_failsafe_and_the_run_is_inconclusive_not
     # The controller commands only once armed: 100 of its ServoCmd frames is 1 s into the run.
     # (Counted in the platform's frames, which stream from its start-up, the stop once came
     # before the run began, on a host slow to start the other nodes, and nothing latched.)
-    wait_for_frame(udp_bus, "ServoCmd", count=100, codec=Codec(binding=load_binding(binding)))
+    codec = Codec(binding=load_binding(binding))
+    wait_for_frame(udp_bus, "ServoCmd", count=100, codec=codec, peers={"hilrig run": run})
     pid = node_pid("plant", out)
     os.kill(pid, signal.SIGSTOP)
     time.sleep(STOPPED_S)  # the stall itself, not a wait for something

@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import can
@@ -23,22 +24,41 @@ from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import ServoFeedbackStatus
 
 PERIOD_MS = 10.0
+PEER_POLL_S = 0.5  # how often wait_for_frame looks at its peers while the bus is quiet
 
 
 def wait_for_frame(
-    bus_yaml: Path, name: str, count: int = 30, timeout: float = 30.0, codec: Codec | None = None
+    bus_yaml: Path,
+    name: str,
+    count: int = 30,
+    timeout: float = 30.0,
+    codec: Codec | None = None,
+    peers: Mapping[str, subprocess.Popen[str]] | None = None,
 ) -> None:
     """Listen on the test's bus until *count* frames *name* (of *codec*'s DBC, hilrig's by default) have passed.
 
     30 ServoCommands are more than the controller answers between its ARM and the run's
     first step (the conductor lets it settle for 0.1 s), so the run itself has begun.
+    A process of *peers* that ends first fails the wait at once, with its exit code and
+    what it printed: a rig that ended before the test listened leaves a silent bus, and
+    "no frame" alone does not say why.
     """
     frame_id = (codec or Codec()).frame_id(name)
     seen = 0
+    silent_since = time.monotonic()
     with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
         while seen < count:
-            msg = bus.recv(timeout)
-            assert msg is not None, f"no {name} frame within {timeout} s"
+            msg = bus.recv(PEER_POLL_S if peers else timeout)
+            for role, p in (peers or {}).items():
+                if p.poll() is not None:
+                    out, err = p.communicate(timeout=10)
+                    raise AssertionError(
+                        f"the {role} exited ({p.returncode}) after {seen} {name} frames:\n{out[-2000:]}\n{err[-2000:]}"
+                    )
+            if msg is None:
+                assert time.monotonic() - silent_since < timeout, f"no {name} frame within {timeout} s"
+                continue
+            silent_since = time.monotonic()
             seen += msg.arbitration_id == frame_id
 
 
@@ -77,16 +97,22 @@ def nodes(tmp_path, udp_bus):
         p.wait()
 
 
-def start_rig(nodes) -> dict[str, subprocess.Popen[str]]:
-    """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them."""
+def start_rig(nodes, *, watched: bool = True) -> dict[str, subprocess.Popen[str]]:
+    """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them.
+
+    *watched*, as `hilrig run` does for a controller it started: a controller silent past
+    3 periods (30 ms, which a stall of these hosts can be) is held, not lost at once, so
+    the run does not end before the test acts. Unwatched, the conductor applies the
+    3-period rule of an outside controller.
+    """
     procs = {"controller": nodes("controller"), "plant": nodes("plant", "--mode", "realtime")}
-    procs["conductor"] = nodes("conductor", "--mode", "realtime")
+    procs["conductor"] = nodes("conductor", "--mode", "realtime", *(["--controller-watched"] if watched else []))
     return procs
 
 
 def test_killing_the_controller_is_detected_by_the_conductor_within_three_periods(tmp_path, udp_bus, nodes):
-    rig = start_rig(nodes)
-    wait_for_frame(udp_bus, "ServoCommand")
+    rig = start_rig(nodes, watched=False)  # no one signals its death: the 3-period rule
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     rig["controller"].send_signal(signal.SIGKILL)
     _, err = rig["conductor"].communicate(timeout=30)
     assert rig["conductor"].returncode == 3, err
@@ -124,7 +150,7 @@ def test_killing_the_plant_is_detected_by_the_controller_within_three_periods_an
     tmp_path, udp_bus, nodes
 ):
     rig = start_rig(nodes)
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     rig["plant"].send_signal(signal.SIGKILL)
     out, err = rig["controller"].communicate(timeout=30)
     # The controller does not end the run: it runs on in failsafe, and the conductor, which
@@ -146,7 +172,7 @@ def test_killing_the_plant_is_detected_by_the_controller_within_three_periods_an
 
 def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_every_node(tmp_path, udp_bus, nodes):
     rig = start_rig(nodes)
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     r = subprocess.run(hilrig_argv("estop", "--bus", str(udp_bus)), capture_output=True, text=True, timeout=30)
     assert r.returncode == 0 and "emergency stop sent" in r.stdout
     for name in ("plant", "controller", "conductor"):
@@ -162,7 +188,7 @@ def test_ctrl_c_of_an_armed_controller_is_an_emergency_stop_that_every_node_obey
     # The operator's Ctrl-C reaches the controller alone: it does not leave the servo to
     # the platform's watchdog, it sends the EmergencyStop frame before it exits.
     rig = start_rig(nodes)
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     rig["controller"].send_signal(signal.SIGINT)
     assert rig["controller"].wait(timeout=30) == 130
     for name in ("plant", "conductor"):
@@ -183,7 +209,7 @@ def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bu
         start_new_session=True,
     )
     try:
-        wait_for_frame(udp_bus, "ServoCommand")
+        wait_for_frame(udp_bus, "ServoCommand", peers={"hilrig run": run})
         if how == "ctrl-c":
             os.killpg(run.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole group
         else:
@@ -221,7 +247,8 @@ def test_a_plant_killed_mid_run_ends_the_run_and_its_trace_survives_aligned_to_t
     run = start(
         ["run", str(PAPER), "--mode", "realtime", "--bus", str(udp_bus), "--out", str(out), "--quiet", "--no-monitor"]
     )
-    wait_for_frame(udp_bus, "ServoCommand", count=300)  # 3 s into the run, past the first flushes
+    # 3 s into the run, past the first flushes
+    wait_for_frame(udp_bus, "ServoCommand", count=300, peers={"hilrig run": run})
     os.kill(node_pid("plant", out), signal.SIGKILL)
     run.communicate(timeout=60)
     assert run.returncode == 1
@@ -253,7 +280,7 @@ def test_a_sensor_loss_latches_the_controller_in_failsafe_until_an_operator_rear
     # the controller latches its failsafe and says so in its arming log. The conductor's
     # ARM of a run would not clear it; the operator's re-arm does, and its law runs again.
     rig = start_rig(nodes)
-    wait_for_frame(udp_bus, "ServoCommand")
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     os.kill(rig["plant"].pid, signal.SIGSTOP)
     time.sleep(0.08)  # the stall itself, not a wait for something
     os.kill(rig["plant"].pid, signal.SIGCONT)
