@@ -142,12 +142,12 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.out = out
         self.n = steps if steps is not None else scenario.steps
         # Prepared before the bus opens: frames queued meanwhile would be stale.
-        self.ref: Reference = sample_reference(scenario.reference, scenario.sample_time, self.n + 1)
-        self._angle, self._rate, self._command = (
-            self.ref.angle.tolist(),
-            self.ref.rate.tolist(),
-            self.ref.command.tolist(),
-        )
+        # Kept as float64 arrays, 8 bytes a step: as Python lists (32 bytes a step), the three
+        # took 29 MB in a 10-minute run at 500 Hz, and would take 0.35 GB in an hour at 1 kHz.
+        # A step reads up to five values from them: float() of an item costs 0.15 us more than
+        # a list's item (0.21 against 0.06 us), under 1 us a step.
+        ref: Reference = sample_reference(scenario.reference, scenario.sample_time, self.n + 1)
+        self._angle, self._rate, self._command = ref.angle, ref.rate, ref.command
         self.codec = Codec(binding=b)
         self.report = ConductorReport(
             mode=mode, steps_planned=self.n, outcome=Outcome.RUNNING, controller_timer=b.timer
@@ -220,7 +220,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self._read_deferred()
         heard = np.flatnonzero(np.isfinite(self.bus_angle))
         if heard.size:
-            err = self.bus_angle[heard] - np.asarray(self._angle)[heard]
+            err = self.bus_angle[heard] - self._angle[heard]
             fig = error_figures(heard * self.sc.sample_time, err)
             r.tracking = BusTracking(
                 samples=int(heard.size), **{k: v if math.isfinite(v) else None for k, v in fig.items()}
@@ -267,7 +267,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
         for q in range(self.sent_upto + 1 if keyed else max(self.sent_upto + 1, upto), upto + 1):
             run_step = q - self.s0
             j = min(max(run_step, 0), last)
-            self.port.send(self.reference, self.binding.reference_signals(self._angle[j], self._rate[j], run_step))
+            angle, rate = float(self._angle[j]), float(self._rate[j])
+            self.port.send(self.reference, self.binding.reference_signals(angle, rate, run_step))
             self.report.references_sent += 1
         self.sent_upto = max(self.sent_upto, upto)
 
@@ -351,7 +352,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
     def _record(self, j: int) -> None:
         """The reference in force at run step j, for the trace."""
         if 0 <= j < self.n:
-            self.trace.write(ReferenceRow(j, self._command[j], self._angle[j], self._rate[j]))
+            self.trace.write(ReferenceRow(j, float(self._command[j]), float(self._angle[j]), float(self._rate[j])))
 
     def _send_faults(self) -> None:
         """The scenario's faults, each with its span in run steps, before START: the owners inject them."""
