@@ -34,6 +34,11 @@ def hilrig_argv(*args: str) -> list[str]:
     return [sys.executable, "-m", "hilrig", *args]
 
 
+def arming_log(controller_report: dict) -> list[tuple[str, str]]:
+    """A controller report's arming changes, each as (state, source): `("estopped", "operator")`."""
+    return [(e["state"], e["source"]) for e in controller_report["arming"]]
+
+
 def run_hilrig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(hilrig_argv(*args), capture_output=True, text=True, timeout=timeout)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import can
 import cantools
 import yaml
+from helpers import arming_log
 from test_binding_rig import RIG_DBC
 from test_rig_processes import nodes, start, wait_for_frame  # noqa: F401 - nodes is a fixture
 
@@ -95,7 +96,7 @@ class Ended:
     """A controller stopped: what it printed, and its arming log (what, and by whom; no times)."""
 
     out: str
-    arming: list[str]
+    arming: list[tuple[str, str]]
 
 
 def _bound_rig(nodes, path):  # noqa: F811 - nodes is the fixture's starter
@@ -108,7 +109,7 @@ def _stop(controller, tmp_path) -> Ended:
     controller.send_signal(signal.SIGTERM)
     out, _ = controller.communicate(timeout=30)
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    return Ended(out, [a.split(" ", 1)[1] for a in ctl["arming"]])
+    return Ended(out, arming_log(ctl))
 
 
 def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):  # noqa: F811
@@ -130,7 +131,7 @@ def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus,
         panel.close()
     ended = _stop(controller, tmp_path)
     assert "not armed by the operator: the rig's arm switch is at SAFE" in ended.out, ended.out
-    assert ended.arming == ["armed by rig's arm switch", "disarmed by rig's arm switch"], ended.arming
+    assert ended.arming == [("armed", "rig's arm switch"), ("disarmed", "rig's arm switch")], ended.arming
 
 
 def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_path, udp_bus, nodes):  # noqa: F811
@@ -155,7 +156,7 @@ def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_pa
     ended = _stop(controller, tmp_path)
     assert "the rig's arm switch (RigPanel) was not heard for 250 ms" in ended.out, ended.out
     assert ended.arming == [
-        "armed by rig's arm switch",
-        "disarmed by rig's arm switch (silent)",
-        "armed by rig's arm switch",
+        ("armed", "rig's arm switch"),
+        ("disarmed", "rig's arm switch (silent)"),
+        ("armed", "rig's arm switch"),
     ], ended.arming

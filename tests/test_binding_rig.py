@@ -19,7 +19,7 @@ import cantools
 import numpy as np
 import pytest
 import yaml
-from helpers import hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scenario, udp_bus_config
+from helpers import arming_log, hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scenario, udp_bus_config
 from rrd import scalars
 from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
 
@@ -157,8 +157,8 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     # first step, to STOP, but for those a stall of a period or more passed (a CI run counted
     # 1196 ticks in 1200 periods). The first tick comes half a period after the first frame
     # after ARM, up to 1.5 periods in; the time is the controller's own record of its arming.
-    armed, disarmed = (float(e.split()[0]) for e in ctl["arming"][:2])
-    assert ctl["arming"][1].endswith("disarmed by conductor (end of run)"), ctl["arming"]
+    armed, disarmed = (e["t"] for e in ctl["arming"][:2])
+    assert arming_log(ctl)[1] == ("disarmed", "conductor (end of run)"), ctl["arming"]
     periods = ctl["ticks"] + ctl["tick_regrid_s"] / 0.01
     window = (disarmed - armed) / 0.01
     assert window - 2 <= periods <= window + 1, (ctl["ticks"], ctl["tick_regrid_s"], window)
@@ -283,7 +283,7 @@ def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path,
     for name, p in rig.items():
         assert p.wait(timeout=30) == 4, name
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]
+    assert arming_log(ctl)[-1] == ("estopped", "operator"), ctl["arming"]
 
 
 def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp_path, udp_bus, nodes):  # noqa: F811
@@ -321,5 +321,5 @@ def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp
     for name, p in rig.items():
         assert p.wait(timeout=30) == 4, name  # EXIT_ESTOP
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    assert ctl["outcome"] == "emergency_stop" and ctl["arming"][-1].endswith("estopped by unknown"), ctl["arming"]
-    assert sum("estopped" in e for e in ctl["arming"]) == 1, ctl["arming"]
+    assert ctl["outcome"] == "emergency_stop" and arming_log(ctl)[-1] == ("estopped", "unknown"), ctl["arming"]
+    assert [state for state, _ in arming_log(ctl)].count("estopped") == 1, ctl["arming"]

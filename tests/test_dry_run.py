@@ -11,7 +11,7 @@ times them as it times real ones. The vcan group checks the same on the wire wit
 import json
 from collections import Counter
 
-from helpers import run_rig, short_scenario
+from helpers import arming_log, run_rig, short_scenario
 
 from hilrig.observe.frame_log import read_frame_log
 from hilrig.protocol.vocabulary import MessageId
@@ -56,8 +56,8 @@ def test_the_controller_disarms_itself_at_the_maximum_run_time_and_the_platform_
     r = run_rig(sc, "realtime", udp_bus, out, "--duration", "4", timeout=120)
     m = json.loads((out / "metrics.json").read_text())
     assert r.returncode == 1 and m["conductor"]["outcome"] == "controller_lost", r.stdout + r.stderr
-    arming = m["controller_node"]["arming"]
-    assert any("disarmed by max run time (1 s armed)" in e for e in arming), arming
+    arming = arming_log(m["controller_node"])
+    assert ("disarmed", "max run time (1 s armed)") in arming, arming
     # The verdict says the controller stopped on its own, not just that it went silent.
     completed = {c["name"]: c for c in m["checks"]}["run_completed"]
     assert "it had disarmed itself" in completed["detail"], completed

@@ -13,7 +13,7 @@ from collections import Counter
 
 import cantools
 import pytest
-from helpers import judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
+from helpers import arming_log, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 from test_binding_rig import RIG_DBC
 
 from hilrig.observe.frame_log import read_frame_log
@@ -71,8 +71,8 @@ def test_a_rigs_gyro_in_its_own_message_is_faulted_by_its_name_and_the_rule_hold
     rig = cantools.database.load_file(str(RIG_DBC))
     angle, rate = (rig.get_message_by_name(n).frame_id for n in ("YawAngleMsg", "YawRateMsg"))
     assert seen[angle] - seen[rate] == 3 + 8, (seen[angle], seen[rate])
-    arming = m["controller_node"]["arming"]
-    assert any(" failsafe by its input guard (missing samples past the hold)" in a for a in arming), arming
+    arming = arming_log(m["controller_node"])
+    assert ("failsafe", "its input guard (missing samples past the hold)") in arming, arming
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,7 @@ import can
 import numpy as np
 import pytest
 import yaml
-from helpers import PAPER, hilrig_argv
+from helpers import PAPER, arming_log, hilrig_argv
 
 from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig, open_bus
@@ -181,7 +181,7 @@ def test_emergency_stop_puts_the_servo_in_failsafe_and_stops_every_node(tmp_path
     assert report["outcome"] == "emergency_stop"
     assert any(e.startswith("emergency stop at step") for e in report["events"])
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    assert ctl["arming"][-1].endswith("estopped by operator"), ctl["arming"]
+    assert arming_log(ctl)[-1] == ("estopped", "operator"), ctl["arming"]
 
 
 def test_ctrl_c_of_an_armed_controller_is_an_emergency_stop_that_every_node_obeys(tmp_path, udp_bus, nodes):
@@ -197,7 +197,7 @@ def test_ctrl_c_of_an_armed_controller_is_an_emergency_stop_that_every_node_obey
     assert plant["outcome"] == "emergency_stop"
     assert any(e.endswith("(source 3)") for e in plant["events"]), plant["events"]  # 3: CONTROLLER
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    assert ctl["arming"][-1].endswith("estopped by operator (Ctrl-C)"), ctl["arming"]
+    assert arming_log(ctl)[-1] == ("estopped", "operator (Ctrl-C)"), ctl["arming"]
     assert ctl["sent"]["EmergencyStop"] >= 1
 
 
@@ -294,11 +294,10 @@ def test_a_sensor_loss_latches_the_controller_in_failsafe_until_an_operator_rear
     out, _ = rig["controller"].communicate(timeout=30)
     assert "re-armed by the operator after its failsafe latched" in out, out
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
-    states = [line.split(" ", 2)[1:] for line in ctl["arming"]]
-    assert states[:3] == [
-        ["armed", "by conductor"],
-        ["failsafe", "by its input guard (missing samples past the hold)"],
-        ["armed", "by operator"],
+    assert arming_log(ctl)[:3] == [
+        ("armed", "conductor"),
+        ("failsafe", "its input guard (missing samples past the hold)"),
+        ("armed", "operator"),
     ], ctl["arming"]
     # The guard latched; a re-arm resets it with no change of its own (as at the ARM of a
     # run): the bus showed it OK again, above. A stall of the host after it may add a hold

@@ -15,7 +15,7 @@ those misses are its own.
 
 import json
 
-from helpers import run_rig, short_scenario
+from helpers import arming_log, run_rig, short_scenario
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100
@@ -84,5 +84,5 @@ def test_a_run_longer_than_its_scenario_keeps_its_controller_armed_to_the_end(tm
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["conductor"]["outcome"] == "completed", r.stdout + r.stderr
     assert m["timing"]["cycles"] == 700
-    arming = json.loads((tmp_path / "run" / "controller.json").read_text())["arming"]
-    assert not any("max run time" in e for e in arming), arming
+    arming = arming_log(json.loads((tmp_path / "run" / "controller.json").read_text()))
+    assert not any(source.startswith("max run time") for _, source in arming), arming

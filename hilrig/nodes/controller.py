@@ -225,7 +225,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         r = self.report
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
         r.missing_reference, r.stale_reference = self.refs.missing, self.refs.stale
-        r.arming = [f"{e.t:.6f} {e.state.value} by {e.source}" for e in self.arming.events]
+        r.arming = list(self.arming.events)
         r.bad_samples = self.guard.bad_samples
         r.faults = list(self.faults.injected.values())
         if self.out is not None:

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hilrig.faults.inject import Injected
 from hilrig.protocol.health import FrameHealth
+from hilrig.safety import ArmEvent
 
 
 class Outcome(enum.StrEnum):
@@ -231,7 +232,8 @@ class ControllerReport(NodeReport):
     #: A rig's reference with no step: steps that took one older than its max age (held).
     stale_reference: int = 0
     slow_steps: list[SlowStep] = Field(default_factory=list)
-    arming: list[str] = Field(default_factory=list)
+    #: Every change of its arming state: `{"t": ..., "state": "estopped", "source": "operator"}`.
+    arming: list[ArmEvent] = Field(default_factory=list)
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.
     bad_samples: int = 0
     guard: list[GuardChange] = Field(default_factory=list)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from candump import Candump, CaptureReport, check_capture, read_capture
-from helpers import hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
+from helpers import arming_log, hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import DBC_PATH
@@ -305,7 +305,7 @@ def test_an_interface_taken_down_mid_run_takes_every_node_to_its_safe_state(vcan
     m = json.loads((out / "metrics.json").read_text())
     ctl, plant = m["controller_node"], m["plant"]
     assert ctl["outcome"] == "bus_lost", ctl["outcome"]
-    assert ctl["arming"][-1].endswith("estopped by bus failure"), ctl["arming"]
+    assert arming_log(ctl)[-1] == ("estopped", "bus failure"), ctl["arming"]
     assert plant["outcome"] == "bus_lost" and any("servo to failsafe" in e for e in plant["events"]), plant
     assert m["frames"]["logged"] > 0, "the frame log up to the failure was kept"
     findings.append(
