@@ -149,17 +149,34 @@ def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts()
     latch = _latch(52.2)
     stalls = [Stall(t=100.0 - 0.050, late=0.0235), Stall(t=100.0 - 0.0265, late=0.0272)]
     never = lambda j: False  # noqa: E731 - no fault of the rig's own
-    assert host_latch([latch], stalls, 0.03, never) is latch
+    assert host_latch([latch], stalls, 0.03, never, 0.01) is latch
     # Without the stalls the platform really went silent: the latch stands, and is judged.
-    assert host_latch([latch], [], 0.03, never) is None
+    assert host_latch([latch], [], 0.03, never, 0.01) is None
     # Stalls that explain only part of it: less them, the silence is still past the hold.
-    assert host_latch([_latch(90.0)], stalls, 0.03, never) is None
-    # A latch the rig's own injected loss caused is the fault's.
-    assert host_latch([latch], stalls, 0.03, lambda j: j == 12078) is None
+    assert host_latch([_latch(90.0)], stalls, 0.03, never, 0.01) is None
+    # A latch the rig's own injected loss caused is the fault's: three frames dropped up to
+    # it, with the period a sample is waited for, pass the 30 ms hold by themselves.
+    assert host_latch([latch], stalls, 0.03, lambda j: 12076 <= j <= 12078, 0.01) is None
+    # Two dropped frames reach the hold and do not pass it: held by the rule, so a latch
+    # with them is the stalls' doing.
+    assert host_latch([latch], stalls, 0.03, lambda j: 12077 <= j <= 12078, 0.01) is latch
     # No stall overlaps it: nothing of the host's explains it, however short the silence
     # it names (a CI run's said 2 ms: the trigger's, while the gyro's message had stopped).
-    assert host_latch([_latch(2.0)], [], 0.03, never) is None
-    assert host_latch([_latch(2.0)], [Stall(t=100.5, late=0.05)], 0.03, never) is None
+    assert host_latch([_latch(2.0)], [], 0.03, never, 0.01) is None
+    assert host_latch([_latch(2.0)], [Stall(t=100.5, late=0.05)], 0.03, never, 0.01) is None
+
+
+def test_a_fault_that_only_touches_a_silence_the_host_made_did_not_latch_it():
+    # The VM's red CI run, at 20 Hz with a 1 s hold: two corrupt Sensor frames at run steps
+    # 50-51, then no sample until the latch at step 70, 1.05 s after the last good one; a
+    # counter skip began at step 70. The guest stalled 0.9 s in between.
+    latch = _latch(1050.0, t=200.0, step=70)
+    faults = lambda j: j in (50, 51, 70)  # noqa: E731
+    stall = [Stall(t=199.05, late=0.9)]
+    assert host_latch([latch], stall, 1.0, faults, 0.05) is latch
+    # The run's long loss, 1.25 s of dropped frames up to the latch, is the fault's, stall or not.
+    long_drop = lambda j: 50 <= j <= 75  # noqa: E731
+    assert host_latch([latch], stall, 1.0, long_drop, 0.05) is None
 
 
 def test_a_fault_after_a_host_latch_or_with_one_in_its_window_is_not_judged_and_one_before_it_is():

@@ -167,18 +167,32 @@ def _host_part(s: SlowStep) -> float:
 
 
 def host_latch(
-    guard: list[GuardChange], stalls: list[Stall] | None, hold_s: float, rig_broke: Callable[[int], bool]
+    guard: list[GuardChange],
+    stalls: list[Stall] | None,
+    hold_s: float,
+    rig_broke: Callable[[int], bool],
+    dt: float,
 ) -> GuardChange | None:
     """The first latch of the controller's failsafe that a stall of the host explains, if any.
 
     A sensor silence past the hold time (the watchdog's) latches the failsafe until the rig
     is re-armed, as it must on a real rig. Here it is the host's doing when, less the time
     the host stalled within it, the silence would have been short enough to be held: then
-    what the run shows from there on is the failsafe's, and cannot be judged. One that
-    the rig's own fault caused (*rig_broke* says so of its run step) is the fault's.
+    what the run shows from there on is the failsafe's, and cannot be judged.
+
+    One that the rig's own fault caused is the fault's: the run steps in the silence that
+    *rig_broke* says the rig broke, with the one period a sample is waited for, pass the
+    hold by themselves (a two-frame drop, held by the rule at 100 Hz, reaches the 30 ms
+    hold and does not pass it). Not a fault that merely touches it: in the VM's guest a silence of
+    1.05 s at 20 Hz (hold 1 s) began at a two-frame corruption and latched on the first
+    step of a counter skip a second later; the fault at the latch's step did not make it.
     """
     for g in guard:
-        if g.state != "latched" or g.cause != "missing" or g.t is None or rig_broke(g.step):
+        if g.state != "latched" or g.cause != "missing" or g.t is None:
+            continue
+        silent_steps = max(1, round(g.silence_ms / 1000 / dt))
+        broken = sum(rig_broke(j) for j in range(g.step - silent_steps + 1, g.step + 1))
+        if (broken + 1) * dt > hold_s + 1e-9:
             continue
         start = g.t - g.silence_ms / 1000
         stalled = sum(max(min(s.t + s.late, g.t) - max(s.t, start), 0.0) for s in stalls or ())

@@ -455,7 +455,7 @@ class Orchestrator:
             if cond.started_at is not None:
                 metrics.timing.cpu_busy = cpu_busy(sentinels, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
-            host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted)
+            host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted, sc.sample_time)
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
         checks = run_checks(
