@@ -118,7 +118,10 @@ class InputGuard:
         self.dt = controller.sample_time
         self.trim = controller.config.trim if trim is None else trim
         self.latch = LossLatch(config.hold_s)
-        self.events: list[GuardEvent] = []
+        #: Its state changes so far, and the last of them: a register the caller reads after
+        #: a step, not a list that grows with a long, bad run (the node keeps its own, capped).
+        self.changes = 0
+        self.last_event: GuardEvent | None = None
         self.state = LossState.LATCHED
         self.bad_samples = 0
         self._k = 0
@@ -163,7 +166,8 @@ class InputGuard:
         if cause is not None:
             self.bad_samples += 1
         if state is not self.state:
-            self.events.append(GuardEvent(self._k, state, cause, u, held))
+            self.last_event = GuardEvent(self._k, state, cause, u, held)
+            self.changes += 1
             self.state = state
         self.u = u
         return u

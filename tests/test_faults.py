@@ -11,7 +11,7 @@ import math
 import pytest
 from pydantic import TypeAdapter
 
-from firmware_model.failsafe import FailsafeConfig, InputGuard, LossLatch, LossState
+from firmware_model.failsafe import Cause, FailsafeConfig, InputGuard, LossLatch, LossState
 from hilrig.errors import ConfigError
 from hilrig.faults.inject import FaultBook, FrameFaults
 from hilrig.faults.spec import FaultSpec, Owner, check_targets
@@ -81,10 +81,13 @@ def test_an_implausible_sample_is_not_fed_to_the_law():
     g = _guard()
     for _ in range(10):
         u = g.step((5.0, 0.0), (10.0, 0.0))
+    changes = g.changes
     assert g.step((5.0, 400.0), (10.0, 0.0)) == u
+    assert g.changes == changes + 1 and g.last_event is not None
+    assert (g.last_event.state, g.last_event.cause) == (LossState.HOLD, Cause.IMPLAUSIBLE)
     assert g.step((math.nan, 0.0), (10.0, 0.0)) == u
+    assert g.changes == changes + 1, "a second bad sample is no new change: the guard is already holding"
     assert g.bad_samples == 2
-    assert [e.cause.value for e in g.events if e.cause] == ["implausible"]
 
 
 @pytest.mark.parametrize(

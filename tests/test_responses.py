@@ -153,3 +153,16 @@ def test_a_step_answered_late_after_the_controller_disarmed_is_still_a_miss():
     w.command(100, 1.004)  # its answer came, late: the disarm does not excuse it
     r = w.finish(1.02)
     assert (r.judged, r.deadline_misses, r.after_disarm) == (1, 1, 0)
+
+
+def test_a_long_bad_run_keeps_the_first_misses_and_counts_them_all(monkeypatch):
+    # The cap that bounds every report's list of events (hilrig.nodes.reports.keep), made
+    # small here so that the run need not be 10 000 misses long.
+    monkeypatch.setattr("hilrig.nodes.reports.MAX_EVENTS", 5)
+    w = watch()
+    for k in range(100, 120):
+        w.sensor(k, (k - 100) * DT)
+        w.command(k, (k - 100) * DT + 0.005)  # every answer 5 ms late
+    r = w.finish(0.3)
+    assert r.deadline_misses == 20
+    assert [m.step for m in r.misses] == [100, 101, 102, 103, 104]

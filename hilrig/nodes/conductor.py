@@ -57,7 +57,7 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome
+from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome, keep
 from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
@@ -522,9 +522,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
             return False
         if self.controller.unanswered == math.ceil(self.controller.periods):
             self.report.controller_silences += 1
-            self.events.append(
+            keep(
+                self.events,
                 f"controller silent at run step {j}, alive (heartbeat OPERATIONAL): held up to"
-                f" {self.sc.timing.peer_stall_s * 1000:.0f} ms (timing.peer_stall_s)"
+                f" {self.sc.timing.peer_stall_s * 1000:.0f} ms (timing.peer_stall_s)",
             )
         return True
 

@@ -47,13 +47,13 @@ from hilrig.nodes.common import (
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port, write_host
 from hilrig.nodes.reports import (
-    MAX_EVENTS,
     ControllerReport,
     DeadlineMiss,
     GuardChange,
     Outcome,
     SlowStep,
     Stats,
+    keep,
 )
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
@@ -612,10 +612,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         took = late + ((sent_at or began) - began)
         if took > deadline:
             self.report.tick_miss_count += 1
-            if len(self.report.tick_misses) < MAX_EVENTS:
-                self.report.tick_misses.append(
-                    DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
-                )
+            keep(self.report.tick_misses, DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late))
 
     def _silence(self, t: float) -> float:
         """How long the step's inputs have been silent at *t*: the trigger's stream, or the stalest value it needs."""
@@ -753,7 +750,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         cpu = min(cpu_end - cpu0, compute)
         write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
         self.compute.add(compute)
-        if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s and len(self.report.slow_steps) < MAX_EVENTS:
+        if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s:
             slow = SlowStep(
                 step=step,
                 t_rx=t_rx,
@@ -765,7 +762,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 backlog_host_s=backlog_host,
                 write_host_s=write_host(write_cpu),
             )
-            self.report.slow_steps.append(slow)
+            keep(self.report.slow_steps, slow)
         telemetry0 = self.port.write_host_s
         self._telemetry(step, j, compute, send)
         end = now()
@@ -779,14 +776,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
     ) -> float:
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""
         guard = self.guard
-        changes = len(guard.events)
+        changes = guard.changes
         u = guard.step(sample, ref)
-        cause = guard.events[-1].cause if len(guard.events) > changes else None
-        if cause is not None and guard.state is LossState.LATCHED:
-            self.arming.latch_failsafe(t_rx, f"its input guard ({cause.value} samples past the hold)")
-        if len(guard.events) > changes and len(self.report.guard) < MAX_EVENTS:
-            e = guard.events[-1]
-            self.report.guard.append(
+        e = guard.last_event if guard.changes > changes else None
+        if e is not None and e.cause is not None and guard.state is LossState.LATCHED:
+            self.arming.latch_failsafe(t_rx, f"its input guard ({e.cause.value} samples past the hold)")
+        if e is not None:
+            keep(
+                self.report.guard,
                 GuardChange(
                     step=j,
                     state=e.state.name.lower(),
@@ -796,7 +793,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     silence_ms=self._silence(t_rx) * 1000,
                     late_ms=late * 1000,
                     t=t_rx,
-                )
+                ),
             )
         return u
 

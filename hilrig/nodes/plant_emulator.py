@@ -39,7 +39,7 @@ from hilrig.nodes.common import (
     run_node,
 )
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, LateWake, Outcome, PlantReport, Stats
+from hilrig.nodes.reports import DeadlineMiss, LateWake, Outcome, PlantReport, Stats, keep
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.nodes.sentinel import STALL_S
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
@@ -184,9 +184,11 @@ class CanLink:
             return Reply(command, landed or 0.0)
         missed_before = self.deadline.misses
         action = self.deadline.judge(latency)
-        if self.deadline.misses > missed_before and len(node.report.misses) < MAX_EVENTS:
-            miss = DeadlineMiss(step=step, t_sent=t_sent, latency_s=latency, wake_late_s=self.wake_late)
-            node.report.misses.append(miss)
+        if self.deadline.misses > missed_before:
+            keep(
+                node.report.misses,
+                DeadlineMiss(step=step, t_sent=t_sent, latency_s=latency, wake_late_s=self.wake_late),
+            )
         if action is DeadlineAction.ABORT:
             node.events.append(f"deadline missed at step {step}: abort (policy)")
             node.report.outcome = Outcome.ABORTED
@@ -485,8 +487,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             self.link.wake_late = t - tick
             self._tick(k)
             step, sent = self.link.last_sent  # its Sensor frame went out (then it waited for the command)
-            if step == k and sent - tick > STALL_S and len(self.report.late_wakes) < MAX_EVENTS:
-                self.report.late_wakes.append(LateWake(t=tick, late_s=sent - tick))
+            if step == k and sent - tick > STALL_S:
+                keep(self.report.late_wakes, LateWake(t=tick, late_s=sent - tick))
             self.hb.poll(self.now())
             k += 1
             if k % progress == 0:

@@ -11,7 +11,7 @@ import enum
 import math
 import time
 from pathlib import Path
-from typing import Self
+from typing import Self, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -139,6 +139,22 @@ class SentinelReport(BaseModel):
 
 #: Events kept per report at most, so that memory stays bounded on a long, bad run.
 MAX_EVENTS = 10_000
+
+_E = TypeVar("_E")
+
+
+def keep(events: list[_E], event: _E) -> bool:
+    """Add *event* to one of a report's lists of events unless it holds MAX_EVENTS already.
+
+    The one rule for every such list (misses, slow steps, late wakes, guard changes, the
+    conductor's held silences): the first events are kept, the rest are counted where the
+    report counts them, so a list and the misses it explains end at the same place.
+    Returns whether it was kept.
+    """
+    if len(events) >= MAX_EVENTS:
+        return False
+    events.append(event)
+    return True
 
 
 class DeadlineMiss(BaseModel):

@@ -28,7 +28,7 @@ import math
 import time
 from collections.abc import Callable
 
-from hilrig.nodes.reports import MAX_EVENTS, BusResponses, DeadlineMiss, Stats
+from hilrig.nodes.reports import BusResponses, DeadlineMiss, Stats, keep
 from hilrig.protocol import Frame
 from hilrig.protocol.steps import Answers
 from hilrig.safety import DeadlinePolicy
@@ -143,7 +143,6 @@ class ResponseWatch:
         self.policy.judge(latency)
         if self.policy.misses > before:
             r.deadline_misses += 1
-            if len(r.misses) < MAX_EVENTS:
-                # wake_late_s 0: whether the platform's loop woke late does not enter a time
-                # measured from its frame's arrival.
-                r.misses.append(DeadlineMiss(step=k, t_sent=t_sensor, latency_s=latency, wake_late_s=0.0))
+            # wake_late_s 0: whether the platform's loop woke late does not enter a time
+            # measured from its frame's arrival.
+            keep(r.misses, DeadlineMiss(step=k, t_sent=t_sensor, latency_s=latency, wake_late_s=0.0))
