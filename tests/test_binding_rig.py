@@ -21,7 +21,7 @@ import pytest
 import yaml
 from helpers import arming_log, hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scenario, udp_bus_config
 from rrd import scalars
-from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
+from test_rig_processes import nodes, start_rig, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
@@ -272,11 +272,7 @@ def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path,
     binding["estop"] = {"id": 0x005}
     path = tmp_path / "moved_estop.yaml"
     path.write_text(yaml.safe_dump(binding))
-    rig = {
-        "controller": nodes("controller", "--binding", str(path)),
-        "plant": nodes("plant", "--mode", "realtime", "--binding", str(path)),
-    }
-    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", str(path), "--controller-watched")
+    rig = start_rig(nodes, "--binding", str(path))
     wait_for_frame(udp_bus, "ServoCommand", peers=rig)
     r = run_hilrig("estop", "--bus", str(udp_bus), "--binding", str(path), timeout=30)
     assert r.returncode == 0 and "emergency stop sent" in r.stdout and "(ID 0x005)" in r.stdout, r.stdout + r.stderr
@@ -291,11 +287,7 @@ def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp
     # each the panel's first as far as any node knows. At RUN (the panel's cyclic state)
     # nothing stops; at STOP every node latches, as for hilrig's own EmergencyStop.
     b = load_binding("rig_example")
-    rig = {
-        "controller": nodes("controller", "--binding", "rig_example"),
-        "plant": nodes("plant", "--mode", "realtime", "--binding", "rig_example"),
-    }
-    rig["conductor"] = nodes("conductor", "--mode", "realtime", "--binding", "rig_example")
+    rig = start_rig(nodes, "--binding", "rig_example")
     panel = cantools.database.load_file(str(RIG_DBC)).get_message_by_name("RigStop")
     cmd = (b.servo_command.message.frame_id, True)
 

@@ -97,16 +97,17 @@ def nodes(tmp_path, udp_bus):
         p.wait()
 
 
-def start_rig(nodes, *, watched: bool = True) -> dict[str, subprocess.Popen[str]]:
+def start_rig(nodes, *args: str, watched: bool = True) -> dict[str, subprocess.Popen[str]]:
     """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them.
 
-    *watched*, as `hilrig run` does for a controller it started: a controller silent past
-    3 periods (30 ms, which a stall of these hosts can be) is held, not lost at once, so
-    the run does not end before the test acts. Unwatched, the conductor applies the
-    3-period rule of an outside controller.
+    *args* go to each of them (a `--binding`). *watched*, as `hilrig run` does for a
+    controller it started: a controller silent past 3 periods (30 ms, which a stall of
+    these hosts can be) is held, not lost at once, so the run does not end before the test
+    acts. Unwatched, the conductor applies the 3-period rule of an outside controller.
     """
-    procs = {"controller": nodes("controller"), "plant": nodes("plant", "--mode", "realtime")}
-    procs["conductor"] = nodes("conductor", "--mode", "realtime", *(["--controller-watched"] if watched else []))
+    procs = {"controller": nodes("controller", *args), "plant": nodes("plant", "--mode", "realtime", *args)}
+    watch = ["--controller-watched"] if watched else []
+    procs["conductor"] = nodes("conductor", "--mode", "realtime", *args, *watch)
     return procs
 
 

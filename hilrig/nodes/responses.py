@@ -107,7 +107,7 @@ class ResponseWatch:
             self._judge(old, t_sensor, None)
         response = self._answers.trigger(k, t)
         if self.broken(k - self.origin):
-            self._answers.waiting.pop(k, None)
+            self._answers.forget(k)
             self.report.unjudged += 1
         elif response is not None and response < 0.0:
             self.report.sensor_late += 1

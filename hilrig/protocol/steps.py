@@ -120,7 +120,7 @@ class Answers:
 
     def __init__(self) -> None:
         #: Step -> its trigger's stamp, for the triggers not answered yet.
-        self.waiting: dict[int, float] = {}
+        self._waiting: dict[int, float] = {}
         self._early: dict[int, float] = {}  # step -> its answer's stamp, for answers read before their trigger
         self.last = -1  # the latest trigger's step
 
@@ -135,7 +135,7 @@ class Answers:
         answered = self._early.pop(k, None)
         if answered is not None:
             return answered - t
-        self.waiting[k] = t
+        self._waiting[k] = t
         return None
 
     def answer(self, k: int, t: float) -> float | None:
@@ -143,17 +143,21 @@ class Answers:
 
         An answer to a step beyond the latest trigger waits for it; any other is a repeat.
         """
-        sent = self.waiting.pop(k, None)
+        sent = self._waiting.pop(k, None)
         if sent is not None:
             return t - sent
         if k > self.last:
             self._early.setdefault(k, t)
         return None
 
+    def forget(self, k: int) -> None:
+        """Step *k*'s trigger is not to be paired: an answer to it that comes later is a repeat."""
+        self._waiting.pop(k, None)
+
     def expire(self, before: int) -> dict[int, float]:
         """Forget the steps before *before*: returns the triggers among them never answered (step -> stamp)."""
         self._early = {k: t for k, t in self._early.items() if k >= before}
-        gone = {k: t for k, t in self.waiting.items() if k < before}
+        gone = {k: t for k, t in self._waiting.items() if k < before}
         for k in gone:
-            del self.waiting[k]
+            del self._waiting[k]
         return gone
