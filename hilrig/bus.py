@@ -156,19 +156,25 @@ def open_failure_hint(cfg: BusConfig, exc: BaseException) -> str:
     )
 
 
+#: The interfaces whose can_filters act in the kernel, before a frame wakes the node
+#: (udp_loopback's socket filter is Linux's).
+KERNEL_FILTERS = ("socketcan", "udp_loopback") if sys.platform == "linux" else ("socketcan",)
+
+
 def open_bus(
     cfg: BusConfig, receive_own_messages: bool = False, filters: Iterable[FrameKey] | None = None
 ) -> can.BusABC:
     """A python-can bus for *cfg*, or a BusError that says how to fix the problem.
 
-    *filters*: the only frames (ID, extended) this node reads. On SocketCAN they become python-can's
-    `can_filters`, which act in the kernel, so the frames a node does not need cost it
-    nothing there. Elsewhere python-can filters in user space, and there a `recv(0)` that
+    *filters*: the only frames (ID, extended) this node reads. On SocketCAN and on
+    udp_loopback they become python-can's `can_filters`, which act in the kernel there (on
+    udp_loopback a socket filter, hilrig.udp_filter), so the frames a node does not need
+    cost it nothing. Elsewhere python-can filters in user space, and there a `recv(0)` that
     meets a filtered-out frame returns None although more frames are queued; so on those
-    buses the node filters by itself (receive_valid's *accept*), and the bus gets none.
+    buses the node filters by itself (Port's *accept*), and the bus gets none.
     """
     kwargs = dict(cfg.options)
-    if filters is not None and cfg.interface == "socketcan":
+    if filters is not None and cfg.interface in KERNEL_FILTERS:
         kwargs["can_filters"] = [
             {"can_id": i, "can_mask": 0x1FFFFFFF if ext else 0x7FF, "extended": ext} for i, ext in filters
         ]

@@ -16,7 +16,8 @@ It is a python-can interface plugin, registered through the `can.interface` entr
 plugin, not a socket adjusted after python-can opened it: python-can binds to every
 address before returning, and a socket cannot be re-bound; only one built this way from
 the start is deaf to unicast. The plugin reuses python-can's frame encoding and receive
-path and replaces only the socket.
+path and replaces only the socket, and the filters: a node's can_filters act in the
+kernel, as on SocketCAN (hilrig.udp_filter), so a frame it does not read does not wake it.
 
 IPv4 only: IPv6 has no loopback multicast without a route of its own.
 """
@@ -25,11 +26,15 @@ from __future__ import annotations
 
 import errno
 import socket
+import sys
 from typing import Any
 
 import can
 from can import CanProtocol
 from can.interfaces.udp_multicast.bus import GeneralPurposeUdpMulticastBus, UdpMulticastBus
+from can.typechecking import CanFilters
+
+from hilrig.udp_filter import attach
 
 DEFAULT_GROUP = "239.74.163.2"
 LOOPBACK = "127.0.0.1"
@@ -76,9 +81,26 @@ class UdpLoopbackBus(UdpMulticastBus):
     ) -> None:
         if receive_own_messages:
             raise can.CanInterfaceNotImplementedError("receiving own messages is not implemented on udp_loopback")
-        can.BusABC.__init__(self, channel, **kwargs)
+        # The socket first: BusABC applies can_filters to it (_apply_filters).
         self._multicast = _LoopbackGroup(channel, port, hop_limit=0)
         self._can_protocol = CanProtocol.CAN_FD if fd else CanProtocol.CAN_20
+        can.BusABC.__init__(self, channel, **kwargs)
+
+    def _apply_filters(self, filters: CanFilters | None) -> None:
+        """In the kernel, as on SocketCAN: a frame no filter passes does not wake this process (hilrig.udp_filter).
+
+        Off Linux there is no socket filter: python-can filters in user space.
+        """
+        if sys.platform != "linux":
+            raise NotImplementedError("socket filters are Linux's")
+        attach(self._multicast._socket, filters)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        msg, _ = super()._recv_internal(timeout)
+        # An error frame is not judged by the ID filters, as on SocketCAN (whose error mask
+        # is apart from them): a node that filters its frames still counts the bus's errors.
+        # Any other frame python-can's own filter judges again, exactly.
+        return msg, msg is not None and msg.is_error_frame
 
     @staticmethod
     def _detect_available_configs() -> list[Any]:

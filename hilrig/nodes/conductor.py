@@ -77,7 +77,7 @@ LOCKSTEP_BATCH_S = 0.002
 REALTIME_LEAD = 3
 #: What the conductor reads, by mode, besides the E-stop and the binding's frames: the fewer
 #: frames it decodes, the less CPU it takes from the loop (on udp_multicast every process
-#: receives every frame).
+#: receives every frame; on SocketCAN and udp_loopback the kernel drops the rest).
 LISTENS = {
     "lockstep": (
         MessageId.ServoFeedback,

@@ -182,9 +182,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: its writes held the CPU past what a write costs.
         self._busy_host = 0.0
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
-        # A large receive buffer: on udp_loopback every frame reaches every socket, and a
+        # A large receive buffer: on udp_multicast every frame reaches every socket, and a
         # babbling node (2000 frames/s) overflowed the default one while this process was
-        # descheduled; a sensor frame was lost and a lockstep run stalled (2 runs in 4).
+        # descheduled; a sensor frame was lost and a lockstep run stalled (2 runs in 4). (On
+        # SocketCAN and udp_loopback the kernel's filter queues only what it listens to.)
         listens: list[int | FrameKey] = [
             *LISTENS,
             b.estop_key,

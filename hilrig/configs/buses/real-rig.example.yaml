@@ -23,7 +23,7 @@ options:
   receive_own_messages: false
   #
   # Hardware filters: hilrig's nodes set python-can `can_filters` to the IDs they listen to
-  # on SocketCAN (the kernel drops the rest). On other interfaces they filter in user space,
+  # on SocketCAN and udp_loopback (the kernel drops the rest). On other interfaces they filter in user space,
   # because python-can's recv(0) then returns None for a filtered frame and the node could not
   # tell "nothing queued" from "something filtered"; a vendor adapter that filters in hardware
   # can be given its own filters here.
