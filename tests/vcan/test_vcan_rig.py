@@ -250,7 +250,9 @@ def test_input_faults_in_real_time_on_socketcan_are_held_or_latch_as_the_rule_sa
         assert m["bus"]["interface"] == "socketcan"
         assert r.returncode in (0, 1, 5), r.stdout + r.stderr
         checks = [c for c in m["checks"] if c["name"].startswith("fault_")]
-        assert not [c for c in checks if c["verdict"] == "fail"], [c["detail"] for c in checks]
+        # On a failure, the run's events too: a latch the host's stalls explained is named there.
+        said = [c["detail"] for c in checks] + m["events"][-10:] + [f"host stalls: {m['timing'].get('host_stalls')}"]
+        assert not [c for c in checks if c["verdict"] == "fail"], said
         unjudged = [c["detail"] for c in checks if c["verdict"] == "inconclusive"]
         if not unjudged:
             break
