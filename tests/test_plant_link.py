@@ -26,9 +26,11 @@ CHANNEL = "plant-link-test"
 def rig(tmp_path):
     """The emulator on the rig's DBC, judging from step 0, and the controller's end of the bus."""
     binding = load_binding("rig_example")
-    node = PlantEmulatorNode(
-        load_scenario("paper_fig4"), BusConfig(interface="virtual", channel=CHANNEL), "realtime", tmp_path, binding
-    )
+    # A period and a deadline long enough that the answering thread meets it on a host that
+    # stalls: at the paper's 10 ms (a 5 ms window while no command has come yet) a run of
+    # the suite here missed it once. What is tested is which command answers, not how fast.
+    sc = load_scenario("paper_fig4", {"sample_time": 0.1, "timing": {"deadline_s": 0.05}})
+    node = PlantEmulatorNode(sc, BusConfig(interface="virtual", channel=CHANNEL), "realtime", tmp_path, binding)
     node.link.judge_from = 0
     controller = can.Bus(interface="virtual", channel=CHANNEL)
     yield node, controller, Codec(binding=binding)
