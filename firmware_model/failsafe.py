@@ -62,6 +62,11 @@ class LossLatch:
         self.latched = False
         self._last = t
 
+    @property
+    def last(self) -> float | None:
+        """When the last good input came (or the re-arm); None before any."""
+        return self._last
+
     def feed(self, t: float) -> LossState:
         """A good input at *t*: it resets the hold, unless the failsafe has latched.
 

@@ -26,7 +26,7 @@ from firmware_model.failsafe import FailsafeConfig, InputGuard
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.model.reference import Reference
 from hilrig.observe.trace import ControllerRow, PlantRow, ReferenceRow
-from hilrig.safety import CommandWatchdog
+from hilrig.safety import CommandWatchdog, WatchdogLatch
 
 if TYPE_CHECKING:
     from hilrig.faults.inject import FrameFaultPair, PlatformFaults
@@ -102,6 +102,8 @@ class PlantLoop:
         self.run_origin: int | None = 0
         self.held = emulator.servo.position  # the command the servo holds
         self.failsafe_steps = 0
+        #: The first time in the run a loss of commands latched the failsafe.
+        self.first_latch: WatchdogLatch | None = None
 
     def arm(self, now: float) -> None:
         """The run starts: the platform's watchdog is re-armed, and the servo follows commands."""
@@ -117,7 +119,11 @@ class PlantLoop:
         if reply.command is not None:
             self.watchdog.feed(now + reply.delay)
             self.held = reply.command
+        latches = self.watchdog.latches
         failsafe = reply.failsafe or self.watchdog.expired(now + reply.delay)
+        if self.watchdog.latches > latches and self.first_latch is None and origin is not None:
+            t = now + reply.delay
+            self.first_latch = WatchdogLatch(k - origin, t, self.watchdog.silence(t))
         applied = self.failsafe_position if failsafe else self.held
         self.failsafe_steps += failsafe
         self.emu.apply(applied, delay=reply.delay)  # write

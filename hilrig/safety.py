@@ -147,6 +147,15 @@ class ArmSwitch:
         return SwitchAction.DISARM if before else None
 
 
+@dataclass(frozen=True)
+class WatchdogLatch:
+    """The platform's failsafe latched on a loss of commands: at run step *step*, at *t*, *silence_s* after the last."""
+
+    step: int
+    t: float  # the loop's clock: host monotonic in real time (the sentinels')
+    silence_s: float
+
+
 class CommandWatchdog:
     """The platform's rule for lost commands, firmware_model.failsafe.LossLatch: the controller's rule too.
 
@@ -177,6 +186,11 @@ class CommandWatchdog:
         latched = self._rule.state(t) is LossState.LATCHED
         self.latches += latched and not was
         return latched
+
+    def silence(self, t: float) -> float:
+        """How long before *t* the last valid command (or the re-arm) came."""
+        last = self._rule.last
+        return math.inf if last is None else t - last
 
 
 class CycleWatch:

@@ -13,10 +13,20 @@ from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, Slow
 from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, cpu_ticks
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
-from hilrig.run.attribution import Cause, Stall, attribute, cpu_busy, host_latch, read_sentinels, stalls_seen
+from hilrig.run.attribution import (
+    Cause,
+    Stall,
+    attribute,
+    cpu_busy,
+    host_latch,
+    host_watchdog_latch,
+    read_sentinels,
+    stalls_seen,
+)
 from hilrig.run.checks import Verdict, deadline_check, run_verdict
 from hilrig.run.faults import fault_checks
 from hilrig.run.results import FaultRecord
+from hilrig.safety import WatchdogLatch
 from hilrig.scenario import load_scenario
 
 DEADLINE = 0.002
@@ -341,3 +351,19 @@ def test_a_fault_that_came_while_the_guard_was_already_holding_for_another_cause
     assert masked.verdict is Verdict.INCONCLUSIVE and "already in hold (missing) since run step 549" in masked.detail
     (missed,) = fault_checks(sc, [unseen(None)])
     assert missed.verdict is Verdict.FAIL, "a guard at ok that did not see it: the controller's"
+
+
+def test_a_platform_failsafe_latched_on_a_command_silence_the_hosts_stalls_explain_is_the_hosts():
+    # The CI run: both sentinels saw the host stop 23.5 and 29.3 ms at once; the emulator's
+    # steps had no command for 41 ms, past its 30 ms watchdog.
+    latch = WatchdogLatch(step=1169, t=3753.02, silence_s=0.041)
+    stalls = [Stall(t=3752.9704, late=0.0235), Stall(t=3752.9681, late=0.0293)]
+    never = lambda j: False  # noqa: E731 - no fault of the rig's own
+    assert host_watchdog_latch(latch, stalls, 0.03, never, 0.01) is latch
+    assert host_watchdog_latch(latch, [], 0.03, never, 0.01) is None  # the controller really went quiet
+    assert host_watchdog_latch(None, stalls, 0.03, never, 0.01) is None
+    # The two sentinels saw one stop of the host: counted once. Of a 60 ms silence it took
+    # 29.3 ms, not 52.8: the other 30.7 ms pass the hold, and the latch is judged.
+    assert host_watchdog_latch(WatchdogLatch(1169, 3753.02, 0.060), stalls, 0.03, never, 0.01) is None
+    # A silence the rig made, its commands dropped four steps up to the latch: the fault's.
+    assert host_watchdog_latch(latch, stalls, 0.03, lambda j: 1166 <= j <= 1169, 0.01) is None

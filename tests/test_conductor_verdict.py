@@ -26,6 +26,7 @@ from hilrig.protocol.vocabulary import MessageId
 from hilrig.run.checks import BUS_SENSOR, Check, RunFacts, Verdict, conductor_checks, run_checks
 from hilrig.run.metrics import error_figures
 from hilrig.run.results import FrameTotals, TimingSummary
+from hilrig.safety import WatchdogLatch
 from hilrig.scenario import load_scenario
 
 DURATION = 11.0  # the tracking check judges the error after 10 s
@@ -171,6 +172,23 @@ def test_a_failsafe_latched_during_a_held_stall_makes_tracking_inconclusive_not_
     tracking = {c.name: c for c in run_checks(sc, stalled)}["tracking"]
     assert tracking.verdict is Verdict.INCONCLUSIVE and "held as host stalls" in tracking.detail
     # The same error with no held silence is the controller's: it fails.
+    plain = replace(_facts(finished, truth), plant=latched)
+    assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL
+
+
+def test_a_platform_failsafe_the_hosts_stalls_latched_makes_tracking_inconclusive_not_failed(finished):
+    # A CI run: the host stopped 29 ms, the emulator's 30 ms watchdog latched the servo at
+    # trim at run step 1169 with no controller silence the conductor held, and the error
+    # after 10 s read 1.95 deg.
+    sc = load_scenario("paper_fig4")
+    truth = {"error_source": "truth", "rmse_after_10s_deg": 1.95}
+    latched = PlantReport(outcome=Outcome.COMPLETED, watchdog_latches=1)
+    latch = WatchdogLatch(step=1169, t=3753.02, silence_s=0.041)
+    stalled = replace(_facts(finished, truth), plant=latched, platform_latch=latch)
+    tracking = {c.name: c for c in run_checks(sc, stalled)}["tracking"]
+    assert tracking.verdict is Verdict.INCONCLUSIVE, tracking
+    assert "the platform's failsafe latched at 11.69 s on a command silence of 41 ms" in tracking.detail
+    # A latch the host's stalls do not explain is the controller's: it fails.
     plain = replace(_facts(finished, truth), plant=latched)
     assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL
 

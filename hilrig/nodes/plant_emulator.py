@@ -407,6 +407,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         r.deadline_misses = self.link.deadline.misses
         r.failsafe_steps = self.loop.failsafe_steps
         r.watchdog_latches = self.loop.watchdog.latches
+        r.first_watchdog_latch = self.loop.first_latch
         lockstep = [i for i in self.lockstep_book.injected.values() if i.count]
         r.faults = list(self.faults.injected.values()) + lockstep
         r.write(self.out / "plant.json")

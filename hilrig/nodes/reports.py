@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hilrig.faults.inject import Injected
 from hilrig.protocol.health import FrameHealth
-from hilrig.safety import ArmEvent
+from hilrig.safety import ArmEvent, WatchdogLatch
 
 
 class Outcome(enum.StrEnum):
@@ -233,6 +233,8 @@ class PlantReport(NodeReport):
     fault_cycles: int = 0
     #: Times a loss of commands latched the platform's failsafe after the run began.
     watchdog_latches: int = 0
+    #: The first of them in the run: where, when and after how long a silence.
+    first_watchdog_latch: WatchdogLatch | None = None
     faults: list[Injected] = Field(default_factory=list)
     #: Real time: its steps that woke later than the sentinel's stall threshold. The sentinel
     #: alone does not see a stall of this process: with the platform stopped, its frames stop.

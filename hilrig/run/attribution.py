@@ -41,6 +41,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, SlowStep
+from hilrig.safety import WatchdogLatch
 
 #: The emulator's loop waking this late for a step is a stall of the host.
 WAKE_LATE_S = 0.001
@@ -166,6 +167,36 @@ def _host_part(s: SlowStep) -> float:
     )
 
 
+def _stalls_explain(t: float, silence_s: float, hold_s: float, stalls: list[Stall] | None) -> bool:
+    """Whether, less the time the host stalled within it, a silence ending at *t* would have been held.
+
+    The stalls' union, not their sum: both sentinels see a stop of the whole host at once.
+    """
+    start = t - silence_s
+    spans = sorted((max(s.t, start), min(s.t + s.late, t)) for s in stalls or ())
+    stalled, reach = 0.0, start
+    for lo, hi in spans:
+        lo = max(lo, reach)
+        if hi > lo:
+            stalled += hi - lo
+            reach = hi
+    return stalled > 0.0 and silence_s - stalled <= hold_s
+
+
+def _rig_made(step: int, silence_s: float, hold_s: float, rig_broke: Callable[[int], bool], dt: float) -> bool:
+    """Whether the run steps in a silence ending at run step *step* that the rig broke pass the hold by themselves.
+
+    With the one period a sample (or a command) is waited for. A fault that merely touches
+    a silence does not make it: in the VM's guest a silence of 1.05 s at 20 Hz (hold 1 s)
+    began at a two-frame corruption and latched on the first step of a counter skip a
+    second later. A two-frame drop, held by the rule at 100 Hz, reaches the 30 ms hold
+    and does not pass it.
+    """
+    silent_steps = max(1, round(silence_s / dt))
+    broken = sum(rig_broke(j) for j in range(step - silent_steps + 1, step + 1))
+    return (broken + 1) * dt > hold_s + 1e-9
+
+
 def host_latch(
     guard: list[GuardChange],
     stalls: list[Stall] | None,
@@ -178,24 +209,32 @@ def host_latch(
     A sensor silence past the hold time (the watchdog's) latches the failsafe until the rig
     is re-armed, as it must on a real rig. Here it is the host's doing when, less the time
     the host stalled within it, the silence would have been short enough to be held: then
-    what the run shows from there on is the failsafe's, and cannot be judged.
-
-    One that the rig's own fault caused is the fault's: the run steps in the silence that
-    *rig_broke* says the rig broke, with the one period a sample is waited for, pass the
-    hold by themselves (a two-frame drop, held by the rule at 100 Hz, reaches the 30 ms
-    hold and does not pass it). Not a fault that merely touches it: in the VM's guest a silence of
-    1.05 s at 20 Hz (hold 1 s) began at a two-frame corruption and latched on the first
-    step of a counter skip a second later; the fault at the latch's step did not make it.
+    what the run shows from there on is the failsafe's, and cannot be judged. One that the
+    rig's own fault made (*rig_broke*, the Sensor side) is the fault's.
     """
     for g in guard:
         if g.state != "latched" or g.cause != "missing" or g.t is None:
             continue
-        silent_steps = max(1, round(g.silence_ms / 1000 / dt))
-        broken = sum(rig_broke(j) for j in range(g.step - silent_steps + 1, g.step + 1))
-        if (broken + 1) * dt > hold_s + 1e-9:
-            continue
-        start = g.t - g.silence_ms / 1000
-        stalled = sum(max(min(s.t + s.late, g.t) - max(s.t, start), 0.0) for s in stalls or ())
-        if stalled > 0.0 and g.silence_ms / 1000 - stalled <= hold_s:
+        silence = g.silence_ms / 1000
+        if not _rig_made(g.step, silence, hold_s, rig_broke, dt) and _stalls_explain(g.t, silence, hold_s, stalls):
             return g
     return None
+
+
+def host_watchdog_latch(
+    latch: WatchdogLatch | None,
+    stalls: list[Stall] | None,
+    timeout_s: float,
+    rig_broke: Callable[[int], bool],
+    dt: float,
+) -> WatchdogLatch | None:
+    """The platform's first latch of its failsafe, when a stall of the host explains it (host_latch's rule).
+
+    A CI run here: both sentinels saw the host stop 23 and 29 ms at once, the emulator's
+    next three steps had no command, and its 30 ms watchdog latched the servo at trim for
+    the last 1.8 s, failing tracking at 1.95 deg. One the rig's own fault made on the
+    command side (*rig_broke*) is the fault's.
+    """
+    if latch is None or _rig_made(latch.step, latch.silence_s, timeout_s, rig_broke, dt):
+        return None
+    return latch if _stalls_explain(latch.t, latch.silence_s, timeout_s, stalls) else None

@@ -21,6 +21,7 @@ from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
 from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals, TimingSummary
+from hilrig.safety import WatchdogLatch
 from hilrig.scenario import Scenario
 
 
@@ -71,6 +72,16 @@ class RunFacts:
     dry_run: bool = False  # no command reached the platform
     #: Real time: the controller's failsafe latched on a sensor silence the host's stalls explain.
     host_latch: GuardChange | None = None
+    #: Real time: the platform's failsafe latched on a command silence the host's stalls explain.
+    platform_latch: WatchdogLatch | None = None
+
+
+def platform_latch_reason(w: WatchdogLatch, dt: float) -> str:
+    """Why what a run shows after the platform's latch *w* is not judged (attribution.host_watchdog_latch)."""
+    return (
+        f"the platform's failsafe latched at {w.step * dt:.2f} s on a command silence of {w.silence_s * 1000:.0f} ms"
+        " that the host's stalls explain: from there on the run shows the failsafe, not the controller"
+    )
 
 
 def host_latch_reason(g: GuardChange, dt: float) -> str:
@@ -262,6 +273,12 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
             "tracking",
             Verdict.INCONCLUSIVE,
             f"{tracking.detail}; {host_latch_reason(facts.host_latch, sc.sample_time)}",
+        )
+    if tracking is not None and tracking.verdict is Verdict.FAIL and facts.platform_latch is not None:
+        tracking = Check(
+            "tracking",
+            Verdict.INCONCLUSIVE,
+            f"{tracking.detail}; {platform_latch_reason(facts.platform_latch, sc.sample_time)}",
         )
     if tracking is not None:
         checks.append(tracking)

@@ -43,8 +43,24 @@ from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
-from hilrig.run.attribution import Stall, attribute, cpu_busy, host_latch, read_sentinels, stalls_seen
-from hilrig.run.checks import Check, RunFacts, Verdict, host_latch_reason, run_checks, run_verdict
+from hilrig.run.attribution import (
+    Stall,
+    attribute,
+    cpu_busy,
+    host_latch,
+    host_watchdog_latch,
+    read_sentinels,
+    stalls_seen,
+)
+from hilrig.run.checks import (
+    Check,
+    RunFacts,
+    Verdict,
+    host_latch_reason,
+    platform_latch_reason,
+    run_checks,
+    run_verdict,
+)
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
@@ -439,7 +455,7 @@ class Orchestrator:
             events=self.events,
             crash_to_end_s=None if self.crashed_at is None else self.ended_at - self.crashed_at,
         )
-        attribution = host = None
+        attribution = host = platform = None
         if o.mode == "realtime":
             sentinels = read_sentinels(self.out)
             stalls = stalls_seen(sentinels)
@@ -458,8 +474,21 @@ class Orchestrator:
             host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted, sc.sample_time)
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
+            command_faulted = faulted_steps(sc.faults, sc.sample_time, "ServoCommand")
+            platform = host_watchdog_latch(
+                plant.first_watchdog_latch,
+                held_up,
+                sc.timing.watchdog_s,
+                lambda j: sensor_faulted(j) or command_faulted(j),  # no sensor frame, no command
+                sc.sample_time,
+            )
+            if platform is not None:
+                metrics.events.append(platform_latch_reason(platform, sc.sample_time))
         checks = run_checks(
-            sc, RunFacts(cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run, host)
+            sc,
+            RunFacts(
+                cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run, host, platform
+            ),
         )
         if sc.faults:
             metrics.faults = fault_records(sc, cond, plant, ctl, trace)
