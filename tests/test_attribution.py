@@ -72,6 +72,17 @@ def test_only_the_controllers_and_the_transports_misses_count_and_stalls_make_it
     assert deadline_check(stalls, misses=2, limit=5).verdict is Verdict.PASS
 
 
+def test_misses_past_those_a_report_keeps_are_named_and_cannot_pass_a_run():
+    # A long run kept its first misses only (hilrig.nodes.reports.keep): here 2 of 5.
+    stalls = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0, wake_late=0.01)], [], [], DEADLINE)
+    check = deadline_check(stalls, misses=5, limit=0)
+    assert check.verdict is Verdict.INCONCLUSIVE, check
+    assert "all 5: 0 controller, 0 transport, 2 host stall, and 3 past the first 2 not attributed" in check.detail
+    # Those it kept already fail it: the rest change nothing.
+    own = attribute([miss(1, 1.0)], [], [], DEADLINE)
+    assert deadline_check(own, misses=4, limit=0).verdict is Verdict.FAIL
+
+
 def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():
     slow = [SlowStep(step=1, t_rx=10.0001, compute_s=0.006)]
     # The host stalled 2 ms in the window, but the controller computed for 6 ms: 4 ms more
