@@ -359,16 +359,16 @@ class _MemorySampler(threading.Thread):
         return {"early": early, "late": late, "apart_s": t1 - t0}
 
 
-def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
-    """A real-time run (SCALE_CASE) of *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
-    case = SCALE_CASE
-    name = f"scale-{seconds:g}"
+def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE) -> dict[str, Any]:
+    """A real-time run of *case* for *seconds*: its step time, its nodes' memory early and late, its disk a minute."""
+    name = f"scale-{case.rate_hz:g}-{case.telemetry_every}-{seconds:g}"
     sc = paper_scenario(
         tmp / f"{name}.yaml",
         1.0 / case.rate_hz,
         case.controller,
         deadline_s=case.deadline_s,
         watchdog_s=3.0 / case.rate_hz,
+        telemetry_every=case.telemetry_every,
     )
     out = tmp / name
     memory = _MemorySampler(out)
@@ -381,13 +381,20 @@ def scale(tmp: Path, bus: Path, seconds: float) -> dict[str, Any]:
     minutes = seconds / 60.0
     disk = {p.name: p.stat().st_size for p in out.iterdir() if p.is_file()}
     ctl = m["controller_node"]["compute_us"]
+    t = m["timing"]
     return {
         "seconds": seconds,
-        "cycles": m["timing"]["cycles"],
-        "cycles_planned": m["timing"]["cycles_planned"],
+        "rate_hz": case.rate_hz,
+        "telemetry_every": case.telemetry_every,
+        "cycles": t["cycles"],
+        "cycles_planned": t["cycles_planned"],
         "outcome": m["conductor"]["outcome"],
+        "verdict": m.get("verdict"),
+        # A long run's misses, put to their causes as the real-time figure's are.
+        "deadline_misses": t["deadline_misses"],
+        "misses_by_cause": t.get("misses_by_cause") or {},
         "controller_step_us": {k: ctl.get(k) or math.nan for k in ("p50", "p99", "max")},
-        "latency_us": {k: m["timing"]["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
+        "latency_us": {k: t["latency_us"].get(k) or math.nan for k in ("p50", "p99", "max")},
         "rss_kib": memory.early_and_late(),
         "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
         "frames_log_bytes_per_hour": disk.get(FRAME_LOG, 0) / minutes * 60.0,
@@ -806,17 +813,19 @@ def scale_table(runs: list[dict[str, Any]]) -> list[str]:
         return []
     n = _figure
     lines = [
-        f"## Scale: real time at {SCALE_CASE.rate_hz:g} Hz, a long run against a short one",
+        "## Scale: real time, a long run against a short one",
         "",
-        "| run | cycles | controller step p50 / p99 (us) | latency p50 / p99 (us) |"
+        "| run | rate | telemetry every | cycles | misses: controller / transport / host stall | verdict |"
+        " controller step p50 / p99 (us) | latency p50 / p99 (us) |"
         " RSS early-late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for sc in runs:
         step, lat, rss = sc["controller_step_us"], sc["latency_us"], sc["rss_kib"]
         mem = " / ".join(f"{rss.get('early', {}).get(r, '-')}-{rss.get('late', {}).get(r, '-')}" for r in ROLES)
         lines.append(
-            f"| {sc['seconds'] / 60:g} min | {sc['cycles']} of {sc['cycles_planned']} |"
+            f"| {sc['seconds'] / 60:g} min | {sc['rate_hz']:g} Hz | {sc['telemetry_every']} |"
+            f" {sc['cycles']} of {sc['cycles_planned']} | {_causes(sc)} | {sc['verdict']} |"
             f" {n(step['p50'])} / {n(step['p99'])} | {n(lat['p50'])} / {n(lat['p99'])} | {mem} |"
             f" {n(sc['frames_log_bytes_per_hour'] / 1e6)} |"
         )

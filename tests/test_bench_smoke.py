@@ -90,6 +90,10 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
     assert lean["500000"]["at_70_percent"] > limit["500000"]["at_70_percent"]
     [scale] = b["scale"]  # the full plan's 1- and 10-minute runs at 500 Hz, here one of 3 s
     assert scale["seconds"] == 3.0 and scale["cycles_planned"] == 1500
+    assert (scale["rate_hz"], scale["telemetry_every"]) == (500, 1)
+    # A long run's misses are put to their causes and judged, as a short one's are.
+    assert scale["verdict"] in ("pass", "fail", "inconclusive"), scale
+    assert sum(scale["misses_by_cause"].values()) == scale["deadline_misses"], scale
     assert all(finite(scale["controller_step_us"][k]) for k in ("p50", "p99", "max")), scale
     memory = scale["rss_kib"]
     for when in ("early", "late"):

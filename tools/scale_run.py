@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""The scale figure: a 10-minute real-time run at 500 Hz against a 1-minute one.
+"""The scale figure: a long real-time run against a short one, at one of the bench's rates.
 
-    .venv/bin/python tools/scale_run.py [--minutes 1 10] [--out docs/generated/bench_scale.json]
+    .venv/bin/python tools/scale_run.py [--minutes 1 10] [--rate-hz 500] [--telemetry-every 1]
+                                        [--out docs/generated/bench_scale.json]
 
 Step time (the controller's, from its sensor frame to its command sent), platform latency,
-each node's resident memory a fifth into the run and at its end, and the disk each file of
-the run takes per minute. At 500 Hz, not the 1 kHz the issue asks for: there a run does not
-last (hilrig.perf.SCALE_CASE says why). The same figure as `hilrig bench`'s full plan
-(hilrig.perf.scale), on a bus of its own; JSON and a markdown table. Not a CI step. Run it
-on an otherwise idle machine.
+misses put to their causes, each node's resident memory a fifth into the run and at its
+end, and the disk each file of the run takes per minute. The rate and telemetry pick one of
+the real-time figure's cases (hilrig.perf.RATES, with its controller and deadline); 500 Hz
+by default, as `hilrig bench`'s full plan runs it (hilrig.perf.SCALE_CASE says why). On a
+bus of its own; JSON and a markdown table. Not a CI step. Run it on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -21,21 +22,27 @@ from pathlib import Path
 
 from hilrig.bus import free_udp_port, loopback_bus
 from hilrig.paths import PROJECT_DIR
-from hilrig.perf import machine, scale, scale_table, to_plain
+from hilrig.perf import RATES, SCALE_CASE, machine, scale, scale_table, to_plain
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, nargs="+", default=[1.0, 10.0])
     ap.add_argument("--out", type=Path, default=PROJECT_DIR / "docs" / "generated" / "bench_scale.json")
+    ap.add_argument("--rate-hz", type=float, default=SCALE_CASE.rate_hz)
+    ap.add_argument("--telemetry-every", type=int, default=SCALE_CASE.telemetry_every)
     args = ap.parse_args()
+    case = next((c for c in RATES if (c.rate_hz, c.telemetry_every) == (args.rate_hz, args.telemetry_every)), None)
+    if case is None:
+        known = ", ".join(f"--rate-hz {c.rate_hz:g} --telemetry-every {c.telemetry_every}" for c in RATES)
+        ap.error(f"no real-time case at {args.rate_hz:g} Hz, telemetry every {args.telemetry_every}; one of: {known}")
     runs = []
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
         bus = tmp / "bus.yaml"
         bus.write_text(loopback_bus(free_udp_port()).model_dump_json())
         for minutes in args.minutes:
-            r = scale(tmp, bus, minutes * 60.0)
+            r = scale(tmp, bus, minutes * 60.0, case)
             runs.append(r)
             print(json.dumps(to_plain(r)), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
