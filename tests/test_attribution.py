@@ -1,5 +1,6 @@
 """Each deadline miss is put to its cause, and only the controller's and the transport's count."""
 
+import math
 import signal
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pytest
 
 from hilrig.bus import BusConfig
 from hilrig.nodes.port import WRITE_CPU_S, Port
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, SlowStep
+from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, GuardChange, SentinelReport, SlowStep
 from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, cpu_ticks
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
@@ -18,6 +19,7 @@ from hilrig.run.attribution import (
     Stall,
     attribute,
     cpu_busy,
+    evidence_until,
     host_latch,
     host_watchdog_latch,
     read_sentinels,
@@ -81,6 +83,19 @@ def test_misses_past_those_a_report_keeps_are_named_and_cannot_pass_a_run():
     # Those it kept already fail it: the rest change nothing.
     own = attribute([miss(1, 1.0)], [], [], DEADLINE)
     assert deadline_check(own, misses=4, limit=0).verdict is Verdict.FAIL
+
+
+def test_misses_past_where_a_list_of_evidence_stopped_keeping_are_not_attributed():
+    # A full list of slow steps ends at its last: a miss after it would lose its compute.
+    slow = [SlowStep(step=k & 0xFF, t_rx=1.0 + k * 1e-3, compute_s=0.006) for k in range(MAX_EVENTS)]
+    until = evidence_until(slow, [], [])
+    assert until == slow[-1].t_rx
+    late = miss(MAX_EVENTS + 5, until + 0.005)
+    att = attribute([miss(1, 1.001), late], slow, [], DEADLINE, until)
+    assert att.causes == [Cause.CONTROLLER]  # the late one is not read as the transport's
+    assert "and 1 past the first 1 not attributed" in deadline_check(att, misses=2, limit=0).detail
+    # Lists that are not full bound nothing; a sentinel's stalls are kept to their own bound.
+    assert evidence_until(slow[:-1], [], [SentinelReport(period_s=1e-3, stall_threshold_s=2e-3)]) == math.inf
 
 
 def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hilrig.nodes.common import announce_ready
-from hilrig.nodes.reports import SentinelReport
+from hilrig.nodes.reports import SentinelReport, keep
 
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
@@ -132,8 +132,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             tick = t0 + k * period
             if tick - checked > PARENT_CHECK_S:
                 checked = tick
-                if (c := cpu_ticks()) is not None and len(busy) < MAX_CPU_SAMPLES:
-                    busy.append((time.perf_counter(), c.busy, c.total))
+                if (c := cpu_ticks()) is not None:
+                    keep(busy, (time.perf_counter(), c.busy, c.total), MAX_CPU_SAMPLES)
                 if os.getppid() != parent:
                     break  # `hilrig run` was killed: the sentinel, on no bus, would never hear a STOP
                 if duty.over(time.process_time(), time.perf_counter()) and fifo:
@@ -146,8 +146,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
                 time.sleep(left)
             now = time.perf_counter()
             late = now - tick
-            if late > STALL_S and len(stalls) < MAX_STALLS:
-                stalls.append((tick, late))
+            if late > STALL_S:
+                keep(stalls, (tick, late), MAX_STALLS)
             if late > period:  # after a stall, restart the grid rather than burst through the ticks it missed
                 t0, k = now, 0
     except KeyboardInterrupt:

@@ -34,13 +34,15 @@ was host stalls is *inconclusive*: it could not judge those cycles.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import ValidationError
 
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, SentinelReport, SlowStep
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, LateWake, SentinelReport, SlowStep, whole_until
+from hilrig.nodes.sentinel import MAX_STALLS
 from hilrig.safety import WatchdogLatch
 
 #: The emulator's loop waking this late for a step is a stall of the host.
@@ -112,15 +114,35 @@ def cpu_busy(reports: list[SentinelReport], start: float, end: float) -> float |
     return None
 
 
+def evidence_until(slow: list[SlowStep], late_wakes: list[LateWake], sentinels: list[SentinelReport]) -> float:
+    """Until when every list a miss is judged on holds all its events (hilrig.nodes.reports.whole_until).
+
+    A long run at 1 kHz fills its controller's slow steps long before its misses: a miss
+    past the last one kept would lose its compute, and read as the transport's.
+    """
+    return min(
+        whole_until([s.t_rx for s in slow]),
+        whole_until([w.t for w in late_wakes]),
+        *(whole_until([t for t, _ in r.stalls], MAX_STALLS) for r in sentinels),
+    )
+
+
 def attribute(
-    misses: list[DeadlineMiss], slow: list[SlowStep], stalls: list[Stall] | None, deadline_s: float
+    misses: list[DeadlineMiss],
+    slow: list[SlowStep],
+    stalls: list[Stall] | None,
+    deadline_s: float,
+    until: float = math.inf,
 ) -> Attribution:
+    """Each miss's cause, for the misses sent up to *until* (evidence_until); the rest are not attributed."""
     by_step: dict[int, list[SlowStep]] = {}
     for s in slow:
         by_step.setdefault(s.step & 0xFF, []).append(s)
     stalls = sorted(stalls or [], key=lambda s: s.t)
     out = Attribution()
     for m in misses:
+        if m.t_sent > until:
+            continue  # judged in about, not exactly, the order they were sent
         start, end = m.t_sent - WAKE_LATE_S, m.t_sent + deadline_s
         # The controller's slow step with this 8-bit step number, whose frame arrived close to
         # this one's send (its read, less the time it sat queued: a long stall reads late).

@@ -47,6 +47,7 @@ from hilrig.run.attribution import (
     Stall,
     attribute,
     cpu_busy,
+    evidence_until,
     host_latch,
     host_watchdog_latch,
     read_sentinels,
@@ -465,7 +466,8 @@ class Orchestrator:
             # (An outside platform has none: the sentinel's and the controller's own remain.)
             held_up = (stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes]
             # The conductor's misses, as the bus showed them.
-            attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s)
+            until = evidence_until(ctl.slow_steps, plant.late_wakes, sentinels)
+            attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s, until)
             metrics.timing.misses_by_cause = attribution.as_dict()
             metrics.timing.host_stalls = None if stalls is None else len(stalls)
             if cond.started_at is not None:
