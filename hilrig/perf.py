@@ -329,10 +329,12 @@ def rss_kib(out: Path) -> dict[str, int]:
 
 #: The processes of a run whose memory the scale figure follows.
 ROLES = ("plant", "controller", "conductor", "log", "monitor")
-#: Scale: the loop it runs. The issue asks for 1 kHz, but here a run at 1 kHz does not last:
-#: its processes need about 2 ms of CPU a cycle on 2 CPUs, the controller falls tens of
-#: frames behind (platform latency p50 58 ms) and answers each in order, and the conductor
-#: declares it lost (two 60 s runs ended after 33398 and 252 cycles). At 500 Hz it keeps up.
+#: Scale: the loop the full bench runs. 500 Hz, where a run on this 2-vCPU host keeps up.
+#: At 1 kHz one now lasts too (tools/scale_run.py --rate-hz 1000, 2026-12-20: an hour,
+#: 3 600 000 of 3 600 000 cycles, the plant's and controller's RSS flat to 0.2 MB over its
+#: last 48 minutes, docs/generated/bench_scale_1khz.md), but 13.5 % of its steps miss the
+#: 0.5 ms deadline, 96 % of those attributed to the host's stalls: as the bench's figure it
+#: would say more about the host than about the rig.
 SCALE_CASE = RealtimeCase(500.0, 0.001, "pid")
 
 
