@@ -117,8 +117,9 @@ def cpu_busy(reports: list[SentinelReport], start: float, end: float) -> float |
 def evidence_until(slow: list[SlowStep], late_wakes: list[LateWake], sentinels: list[SentinelReport]) -> float:
     """Until when every list a miss is judged on holds all its events (hilrig.nodes.reports.whole_until).
 
-    A long run at 1 kHz fills its controller's slow steps long before its misses: a miss
-    past the last one kept would lose its compute, and read as the transport's.
+    A long run at 1 kHz can fill its slow steps or late wakes long before its misses (the
+    hour at 1 kHz attributed 4 804 of its misses so): a miss past the last one kept would
+    lose its evidence, and read as the transport's.
     """
     return min(
         whole_until([s.t_rx for s in slow]),
