@@ -107,6 +107,23 @@ def test_out_of_range_values_saturate_instead_of_wrapping():
     assert f["Command"] == pytest.approx(52.4287)
 
 
+def test_out_of_range_values_saturate_at_both_ends():
+    # The codec saturates by itself, then has cantools encode unchecked: whatever it is
+    # given, what goes out is a value the DBC allows.
+    rx = Codec()
+    for given, sent in ((-1e6, -52.4288), (float("-inf"), -52.4288), (float("inf"), 52.4287)):
+        f = rx.decode(Codec().encode("ServoCommand", {"Mode": 1, "Step": 0, "Command": given}), check_sequence=False)
+        assert f["Command"] == pytest.approx(sent), given
+
+
+def test_encoding_with_a_signal_missing_or_unknown_names_it():
+    codec = Codec()
+    with pytest.raises(ProtocolError, match=r"ServoCommand: missing Command \(its signals: "):
+        codec.encode("ServoCommand", {"Mode": 1, "Step": 0})
+    with pytest.raises(ProtocolError, match=r"ServoCommand: no signal Comand in it"):
+        codec.encode("ServoCommand", {"Mode": 1, "Step": 0, "Command": 1.0, "Comand": 1.0})
+
+
 RIG_DBC = """VERSION ""
 
 NS_ :

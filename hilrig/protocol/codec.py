@@ -8,6 +8,7 @@ little more than call cantools.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,10 +27,14 @@ DBC_PATH = HILRIG_DBC
 
 
 def _ranges(m: Message) -> dict[str, tuple[float, float]]:
+    """Each bounded signal's range; a side the DBC leaves open is unbounded."""
     return {
-        s.name: (float(s.minimum), float(s.maximum))
+        s.name: (
+            -math.inf if s.minimum is None else float(s.minimum),
+            math.inf if s.maximum is None else float(s.maximum),
+        )
         for s in m.signals
-        if s.minimum is not None and s.maximum is not None
+        if s.minimum is not None or s.maximum is not None
     }
 
 
@@ -59,9 +64,23 @@ class _Spec:
     data_id: int = -1  # Profile 1's data ID: hilrig's own messages use their frame ID
     stop: BoundEstop | None = None  # the rig's own E-stop message: a frame of it at stop is an EmergencyStop
 
+    #: Every signal the message carries: what an encode must give, counter and CRC filled in.
+    names: frozenset[str] = field(init=False)
+
     def __post_init__(self) -> None:
         if self.data_id < 0:
             self.data_id = self.message.frame_id
+        self.names = frozenset(s.name for s in self.message.signals)
+
+
+def _not_its_signals(spec: _Spec, values: Mapping[str, Any]) -> str:
+    """What is wrong with the signals given to encode *spec*'s message."""
+    name = spec.message.name
+    missing, unknown = sorted(spec.names - values.keys()), sorted(values.keys() - spec.names)
+    parts = ([f"missing {', '.join(missing)}"] if missing else []) + (
+        [f"no signal {', '.join(unknown)} in it"] if unknown else []
+    )
+    return f"{name}: {'; '.join(parts)} (its signals: {', '.join(sorted(spec.names))})"
 
 
 def _counter_modulo(m: Message, name: str) -> int | None:
@@ -182,7 +201,12 @@ class Codec:
             values[spec.counter] = c
         if spec.protected:
             values[spec.crc] = 0
-        data = bytearray(spec.message.encode(values, strict=strict))
+        if values.keys() != spec.names:
+            raise ProtocolError(_not_its_signals(spec, values))
+        # The checks cantools' strict encoding makes are made here already (the signals are
+        # the message's own, their values saturated into range), and cheaper: it checked them
+        # again at 11 of an encode's 17 us here.
+        data = bytearray(spec.message.encode(values, strict=False))
         if spec.protected:
             protect(data, spec.data_id)
         return self._message(spec, data)
