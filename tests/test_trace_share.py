@@ -24,3 +24,21 @@ def test_a_share_reads_back_every_value_exactly_numpy_scalars_and_nan_included(t
         for name in PlantRow.__slots__:
             want, read = float(getattr(r, name)), got[name][i]
             assert (math.isnan(want) and math.isnan(read)) or read == want, (name, want, read)
+
+
+def test_a_share_cut_mid_row_by_a_kill_reads_its_complete_rows(tmp_path):
+    path = tmp_path / SHARE_FILES[PlantRow]
+    w = ShareWriter(path, PlantRow)
+    for k in range(3):
+        w(PlantRow(k, k * 0.01, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 0.0))
+    w.close()
+    whole = path.read_bytes()
+    path.write_bytes(whole[: whole.rindex(b"\n", 0, len(whole) - 1) + 9])  # the third row's first 8 bytes
+    got = read_share(path)
+    assert list(got["step"]) == [0.0, 1.0] and list(got["t"]) == [0.0, 0.01]
+    # Its header alone: no rows, every column; not even that: nothing.
+    path.write_bytes(whole[: whole.index(b"\n") + 1])
+    got = read_share(path)
+    assert list(got) == list(PlantRow.__slots__) and all(len(v) == 0 for v in got.values())
+    path.write_bytes(whole[:5])
+    assert read_share(path) == {}
