@@ -1,10 +1,11 @@
-"""A node's share of the trace: streamed to CSV as it goes, read back exactly."""
+"""A run's trace: each node's share streamed to CSV as it goes and read back exactly, the whole written and drawn."""
 
 import math
 
 import numpy as np
 
-from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter, read_share
+from hilrig.observe.figure import envelope
+from hilrig.observe.trace import COLUMNS, SHARE_FILES, PlantRow, ShareWriter, Trace, read_share
 
 
 def test_a_share_reads_back_every_value_exactly_numpy_scalars_and_nan_included(tmp_path):
@@ -42,3 +43,31 @@ def test_a_share_cut_mid_row_by_a_kill_reads_its_complete_rows(tmp_path):
     assert list(got) == list(PlantRow.__slots__) and all(len(v) == 0 for v in got.values())
     path.write_bytes(whole[:5])
     assert read_share(path) == {}
+
+
+def test_a_trace_written_in_chunks_reads_back_whole(tmp_path):
+    n = 23  # 3 chunks of 10, the last one short
+    cols = {c: np.arange(n) * (i + 1) * 0.5 for i, c in enumerate(COLUMNS)}
+    cols["ppd"][4] = math.nan
+    Trace(cols).write_csv(tmp_path / "trace.csv", chunk=10)
+    back = Trace.read_csv(tmp_path / "trace.csv")
+    assert len(back) == n
+    for c in COLUMNS:
+        np.testing.assert_array_equal(back[c], cols[c], err_msg=c)
+
+
+def test_a_long_line_is_drawn_as_its_envelope_keeping_every_peak():
+    n = 1_000_003
+    t = np.arange(n) * 0.001
+    y = np.sin(t)
+    y[123_457], y[987_001] = 40.0, -40.0  # one sample each: a sample of every n-th point would lose them
+    y[500_000:505_000] = math.nan  # a gap, wider than a bucket (of 2001 samples)
+    line = envelope(t, y, max_points=1000)
+    assert len(line.t) == len(line.y) <= 1000
+    assert np.nanmax(line.y) == 40.0 and np.nanmin(line.y) == -40.0
+    assert np.isnan(line.y).any(), "the gap stays a gap"
+    assert np.all(np.diff(line.t) >= 0) and line.t[0] == 0.0 and line.t[-1] <= t[-1]
+    # A line short enough is drawn as it is.
+    ts, ys = t[:1000], y[:1000]
+    short = envelope(ts, ys, max_points=1000)
+    assert short.t is ts and short.y is ys

@@ -54,9 +54,17 @@ class Trace:
         arr = np.array(list(rows), dtype=float).reshape(-1, len(COLUMNS))
         return cls({c: arr[:, i] for i, c in enumerate(COLUMNS)})
 
-    def write_csv(self, path: str | Path) -> None:
-        data = np.column_stack([self.columns[c] for c in COLUMNS])
-        np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
+    def write_csv(self, path: str | Path, chunk: int = 100_000) -> None:
+        """The trace as CSV, *chunk* rows at a time: its rows are never all copied at once.
+
+        A whole trace of an hour at 1 kHz stacked into rows at once was 3.6 million of them,
+        and writing it took 500 MB more than the trace itself here.
+        """
+        with Path(path).open("w") as f:
+            f.write(",".join(COLUMNS) + "\n")
+            for i in range(0, len(self), chunk):
+                rows = np.column_stack([self.columns[c][i : i + chunk] for c in COLUMNS])
+                np.savetxt(f, rows, delimiter=",", fmt="%.10g")
 
     @classmethod
     def read_csv(cls, path: str | Path) -> Trace:
