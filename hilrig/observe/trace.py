@@ -68,8 +68,8 @@ class Trace:
 
     @classmethod
     def read_csv(cls, path: str | Path) -> Trace:
-        data = np.genfromtxt(path, delimiter=",", names=True)
-        return cls({c: data[c] for c in COLUMNS})
+        """A trace that write_csv wrote, read as a node's share is (read_share)."""
+        return cls(read_share(path))
 
 
 # Each node writes its own share of a run's trace, streamed to disk as it goes, keyed by
