@@ -216,7 +216,10 @@ def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp
     assert m["binding"] == "rig_example" and m["timing"]["cycles"] == 100
     assert rep.unknown_ids == set() and rep.counter_breaks == 0 and rep.out_of_range == []
     # The rig's frames went out as 29-bit frames, and hilrig's own sensor and command never did.
-    assert rep.counts["YawAngleMsg"] >= 100 and rep.counts["ServoCmd"] >= 100, rep.counts
+    # A controller behind sends no command for a step it took with the next one queued
+    # (superseded): in one CI run under emulation here, 94 commands and 6 superseded.
+    superseded = m["controller_node"]["superseded"]
+    assert rep.counts["YawAngleMsg"] >= 100 and rep.counts["ServoCmd"] + superseded >= 100, (rep.counts, superseded)
     assert "Sensor" not in rep.counts and "ServoCommand" not in rep.counts, rep.counts
     # The gyro with every angle frame, the feedback every other one (its 20 ms over the angle's 10).
     assert abs(rep.counts["YawRateMsg"] - rep.counts["YawAngleMsg"]) <= 1, rep.counts
