@@ -51,6 +51,8 @@ class CaptureReport:
     interval_spread_s: dict[str, tuple[float, ...]] = field(default_factory=dict)
     #: Each message's capture timestamps, in order.
     times: dict[str, list[float]] = field(default_factory=dict)
+    #: The Step signal of each frame of the messages that have one, in capture order.
+    steps: dict[str, list[int]] = field(default_factory=dict)
 
 
 #: The counter signals these DBCs use: hilrig's E2E counter, a rig's bare alive counter.
@@ -66,6 +68,7 @@ def check_capture(frames: list[CapturedFrame], dbcs: tuple[Path, ...] = (DBC_PAT
         (m.frame_id, bool(m.is_extended_frame)): m for p in dbcs for m in cantools.database.load_file(str(p)).messages
     }
     times: dict[str, list[float]] = {}
+    steps: dict[str, list[int]] = {}
     last_counter: dict[int, int] = {}
     crc_failures = counter_breaks = 0
     out_of_range: list[str] = []
@@ -78,6 +81,8 @@ def check_capture(frames: list[CapturedFrame], dbcs: tuple[Path, ...] = (DBC_PAT
         sig = msg.decode(f.data, decode_choices=False)
         times.setdefault(msg.name, []).append(f.t)
         names = {s.name for s in msg.signals}
+        if "Step" in names:
+            steps.setdefault(msg.name, []).append(int(sig["Step"]))
         if "CRC" in names and not e2e.p01.e2e_p01_check(bytearray(f.data), f.frame_id):
             crc_failures += 1
         for counter in (c for c in COUNTERS if c in names):
@@ -109,7 +114,44 @@ def check_capture(frames: list[CapturedFrame], dbcs: tuple[Path, ...] = (DBC_PAT
         unknown,
         spread,
         times,
+        steps,
     )
+
+
+@dataclass(frozen=True)
+class Replies:
+    """How one message's frames answer another's, matched by their Step signal (see match_replies)."""
+
+    answered: int  # replies that named a request's step, in the requests' order
+    orphans: int  # replies whose step no request after the last one answered had
+    #: Requests after the first answered one and before the last, that no reply named.
+    unanswered: int
+    #: Requests from the first answered one to the end of the capture.
+    from_first: int
+
+
+def match_replies(rep: CaptureReport, request: str, reply: str) -> Replies:
+    """Match each *reply* frame to the next *request* frame with its Step, in capture order.
+
+    By step, not by time: a reply can precede its request on the wire (a controller whose
+    timer gave up on a late sample sends its step's command before the sample comes).
+    A reply whose step is not among the requests still ahead is an orphan.
+    """
+    requests, replies = rep.steps.get(request, []), rep.steps.get(reply, [])
+    at = first = None  # the index of the last request answered, and of the first
+    answered = orphans = unanswered = 0
+    for step in replies:
+        start = 0 if at is None else at + 1
+        k = next((i for i in range(start, len(requests)) if requests[i] == step), None)
+        if k is None:
+            orphans += 1
+            continue
+        if at is None:
+            first = k
+        else:
+            unanswered += k - at - 1
+        at, answered = k, answered + 1
+    return Replies(answered, orphans, unanswered, 0 if first is None else len(requests) - first)
 
 
 PROBE = "7FF#"  # not in the DBC: a frame to see that candump is listening before the run starts

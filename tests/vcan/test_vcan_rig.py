@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from candump import Candump, CaptureReport, check_capture, read_capture
+from candump import Candump, CaptureReport, check_capture, match_replies, read_capture
 from helpers import arming_log, hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
 from hilrig.paths import CONFIG_DIR
@@ -139,16 +139,18 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     for name in ("Sensor", "PlantTelemetry"):
         mean = rep.mean_interval_s[name]
         assert 0.04 <= mean <= 0.1, (name, mean, rep.interval_spread_s, rep.counts)
-    # The commands answer the sensor frames one for one, but for those a controller behind
-    # left unanswered with the next one already queued (superseded, as it counted them).
-    # Their own mean interval is not the platform's period: a run that starts while the
-    # emulator is catching up on its grid gets its frames faster than 50 ms for a while (a
-    # ServoCommand mean of 34 ms was seen).
-    commands = rep.times["ServoCommand"]
+    # The commands answer the sensor frames one for one, by step, but for those a controller
+    # behind left unanswered with the next one already queued (superseded, as it counted
+    # them). Matched by their Step signals, not by time: a time window around the commands
+    # once counted 196 commands and 9 superseded against 203 sensor frames, as superseded
+    # steps after the last command fell outside it. Their own mean interval is not the
+    # platform's period: a run that starts while the emulator is catching up on its grid gets
+    # its frames faster than 50 ms for a while (a ServoCommand mean of 34 ms was seen).
+    replies = match_replies(rep, "Sensor", "ServoCommand")
     superseded = m["controller_node"]["superseded"]
-    during = [t for t in rep.times["Sensor"] if commands[0] - 0.05 <= t <= commands[-1]]
-    assert len(commands) + superseded >= 200, (len(commands), superseded)
-    assert abs(len(commands) + superseded - len(during)) <= 1, (len(commands), superseded, len(during))
+    assert replies.orphans == 0 and replies.answered == rep.counts["ServoCommand"], replies
+    assert replies.unanswered <= superseded, (replies, superseded)
+    assert 200 <= replies.answered + superseded <= replies.from_first, (replies, superseded)
     # Heartbeats at their own 10 Hz, by class as above (their grid restarts after a stall
     # longer than a period, so a slow guest stretches them).
     assert 0.08 <= rep.mean_interval_s["PlantHeartbeat"] <= 0.2, rep.mean_interval_s
