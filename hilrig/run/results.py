@@ -114,6 +114,25 @@ class FaultRecord(BaseModel):
     guard_at_start: str | None = None
 
 
+class RunPhases(BaseModel):
+    """Where a run's wall time went, in s after `hilrig run` spawned its first node.
+
+    A node's start is mostly its imports: about 1 s here, and 25-30 s each under the VM's
+    emulation, where the start of a 10 s run took minutes.
+    """
+
+    #: Each node's READY (it has opened its bus), in the order they came.
+    ready_s: dict[str, float] = Field(default_factory=dict)
+    conductor_spawned_s: float | None = None
+    #: Real time: when the conductor armed the run and sent START (None in lockstep).
+    started_s: float | None = None
+    conductor_exit_s: float | None = None
+    #: Every node stopped (the run's wall_time_s).
+    stopped_s: float | None = None
+    #: From every node stopped to this report (the trace, the figure, the frame log's audit).
+    report_s: float | None = None
+
+
 class RunMetrics(BaseModel):
     scenario: str
     mode: str
@@ -134,6 +153,7 @@ class RunMetrics(BaseModel):
     exit_codes: dict[str, int | None]
     wall_time_s: float
     interrupted: bool
+    phases: RunPhases = Field(default_factory=RunPhases)
     faults: list[FaultRecord] = Field(default_factory=list)
     #: What the supervisor saw and did during the run: nodes that died, restarts.
     events: list[str] = Field(default_factory=list)

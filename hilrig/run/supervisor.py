@@ -65,7 +65,7 @@ from hilrig.run.checks import (
 from hilrig.run.faults import fault_checks, fault_records
 from hilrig.run.metrics import tracking_metrics
 from hilrig.run.provenance import provenance
-from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, TimingSummary
+from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, RunPhases, TimingSummary
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 
 EXTERNAL = Outcome.EXTERNAL
@@ -116,10 +116,14 @@ class ChildProcess:
     name: str
     proc: subprocess.Popen[str]
     lines: queue.Queue[str | None] = field(default_factory=queue.Queue)
+    #: When it said READY (time.monotonic()): its bus open, its start-up over.
+    ready_at: float | None = None
 
     def pump(self, echo: IO[str] | None) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
+            if line.startswith(f"READY {self.name}"):
+                self.ready_at = time.monotonic()
             if echo is not None and not line.startswith("READY"):
                 echo.write(line)
                 echo.flush()
@@ -186,6 +190,8 @@ class Orchestrator:
         self.recording_id = f"hilrig-{uuid.uuid4()}"  # every monitor of the run records under it
         self.monitor_restarts = 0
         self.ended_at = 0.0
+        self.conductor_spawned_at: float | None = None
+        self.conductor_exit_at: float | None = None
 
     def _spawn(self, name: str, args: list[str], on_bus: bool = True) -> ChildProcess:
         cmd = [sys.executable, "-m", "hilrig", *args]
@@ -338,7 +344,9 @@ class Orchestrator:
             if o.controller_node == "internal":
                 cond_args += ["--controller-watched"]  # its death is signalled: a silence may be a stall
             conductor = self._spawn("conductor", cond_args)
+            self.conductor_spawned_at = time.monotonic()
             codes["conductor"] = self.watch(conductor)
+            self.conductor_exit_at = time.monotonic()
             # The conductor's STOP ends every other node; give them a moment to flush. The
             # sentinel is not on the bus: it is told to stop, and writes what it saw.
             for n in self.nodes:
@@ -396,6 +404,23 @@ class Orchestrator:
             self.sc.sample_time,
             first,
             cond.steps_planned,
+        )
+
+    def phases(self, cond: ConductorReport) -> RunPhases:
+        """Where the run's wall time went, up to now (hilrig.run.results.RunPhases)."""
+        t0 = self.t0
+
+        def since(t: float | None) -> float | None:
+            return None if t is None else round(t - t0, 3)
+
+        ready = sorted((n.ready_at, n.name) for n in self.nodes if n.ready_at is not None)
+        return RunPhases(
+            ready_s={name: round(t - t0, 3) for t, name in ready},
+            conductor_spawned_s=since(self.conductor_spawned_at),
+            started_s=since(cond.started_at),  # the conductor's clock is CLOCK_MONOTONIC too
+            conductor_exit_s=since(self.conductor_exit_at),
+            stopped_s=since(self.ended_at or None),
+            report_s=round(time.monotonic() - self.ended_at, 3) if self.ended_at else None,
         )
 
     def report(self, elapsed: float, codes: dict[str, int | None], interrupted: bool = False) -> int:
@@ -504,6 +529,7 @@ class Orchestrator:
         if interrupted:
             metrics.verdict_reasons.append("interrupted")
         metrics.passed = verdict is Verdict.PASS
+        metrics.phases = self.phases(cond)
         rundir.write_metrics(self.out, metrics.model_dump(mode="json"))
         if o.junit is not None:
             from hilrig.run.junit import write_junit
