@@ -312,7 +312,8 @@ class Orchestrator:
         codes: dict[str, int | None] = {}
         try:
             # Listen-only nodes and the controller first, then the platform (which streams at
-            # once in real time), then the conductor, which waits for both and runs the timeline.
+            # once in real time: the frame log has its first frame), and with it the conductor,
+            # which waits for both and runs the timeline.
             background = self._listener_args()
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.mode == "realtime":
@@ -334,17 +335,21 @@ class Orchestrator:
                 starting.append(self._spawn("controller", ctl_args))
             for node in starting:
                 node.wait_ready(sc.timing.startup_timeout_s)
+            plant = None
             if o.plant == "emulator":
-                self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)]).wait_ready(
-                    sc.timing.startup_timeout_s
-                )
+                plant = self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)])
             cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised"]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
             if o.controller_node == "internal":
                 cond_args += ["--controller-watched"]  # its death is signalled: a silence may be a stall
+            # With the platform, not after it: the conductor waits for its peers' frames itself
+            # (wait_for_peers), and its start, mostly imports, overlaps the platform's. One
+            # start less in the run's critical path: about 1 s here, 25 s under emulation.
             conductor = self._spawn("conductor", cond_args)
             self.conductor_spawned_at = time.monotonic()
+            if plant is not None:
+                plant.wait_ready(sc.timing.startup_timeout_s)
             codes["conductor"] = self.watch(conductor)
             self.conductor_exit_at = time.monotonic()
             # The conductor's STOP ends every other node; give them a moment to flush. The
