@@ -1,8 +1,23 @@
-"""hilrig's exceptions. Each also inherits the matching builtin, as python-can's do."""
+"""hilrig's exceptions, and the exit codes a process ends with. Each exception also inherits the
+matching builtin, as python-can's do.
+
+Light on purpose: the command line imports it in every process, the stall sentinel's too.
+"""
 
 from __future__ import annotations
 
 from firmware_model.errors import ConfigError
+
+#: Exit codes of node processes.
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_PEER_LOST, EXIT_ESTOP, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+#: `hilrig run`: the checks could not judge the run, because the host stalled where they were to.
+EXIT_INCONCLUSIVE = 5
+EXIT_BUS_LOST = 6  # the bus failed under the node (BusLostError)
+#: What a failed bus asks of the person at the rig.
+BUS_FIX = (
+    "was the adapter unplugged, its interface taken down, or the bus driven off (bus-off)?"
+    " Check its cable, power, termination and bitrate, then `hilrig doctor --bus FILE`"
+)
 
 
 class HilrigError(Exception):

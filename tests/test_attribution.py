@@ -9,9 +9,10 @@ import time
 import pytest
 
 from hilrig.bus import BusConfig
+from hilrig.nodes.bounded import MAX_EVENTS
 from hilrig.nodes.port import WRITE_CPU_S, Port
-from hilrig.nodes.reports import MAX_EVENTS, DeadlineMiss, GuardChange, SentinelReport, SlowStep
-from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, cpu_ticks
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
+from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, SentinelReport, cpu_ticks
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
 from hilrig.run.attribution import (
@@ -321,7 +322,7 @@ def report(**fields) -> SentinelReport:
 def test_how_busy_the_cpus_were_is_taken_over_the_run_from_the_samples_that_bracket_it(tmp_path):
     # The machine's CPU time every half second: idle to 10.5 s, then both CPUs busy.
     ticks = [(10.0, 100, 1000), (10.5, 150, 1100), (11.0, 350, 1300), (11.5, 550, 1500), (12.0, 560, 1600)]
-    (tmp_path / "sentinel-cpu0.json").write_text(report(cpu_ticks=ticks).model_dump_json())
+    (tmp_path / "sentinel-cpu0.json").write_text(report(cpu_ticks=ticks).to_json())
     sentinels = read_sentinels(tmp_path)
     assert cpu_busy(sentinels, 10.6, 11.4) == pytest.approx((550 - 150) / (1500 - 1100))
     assert cpu_busy(sentinels, 10.0, 12.0) == pytest.approx(460 / 600)
@@ -393,3 +394,17 @@ def test_a_platform_failsafe_latched_on_a_command_silence_the_hosts_stalls_expla
     assert host_watchdog_latch(WatchdogLatch(1169, 3753.02, 0.060), stalls, 0.03, never, 0.01) is None
     # A silence the rig made, its commands dropped four steps up to the latch: the fault's.
     assert host_watchdog_latch(latch, stalls, 0.03, lambda j: 1166 <= j <= 1169, 0.01) is None
+
+
+def test_the_sentinel_starts_without_the_rigs_heavy_imports():
+    # It is started beside the real-time loops in every real-time run, and its start is
+    # the run's: without numpy, pydantic, python-can or cantools, 0.1 s rather than 1.1 s
+    # here (under the VM's emulation, seconds rather than about 30). What `hilrig sentinel`
+    # imports, from its command line to its loop, in a fresh interpreter:
+    probe = (
+        "import sys; from hilrig.cli import build_parser; build_parser('sentinel');"
+        " import hilrig.cli.sentinel, hilrig.nodes.sentinel;"
+        " print(sorted(m for m in ('numpy', 'pydantic', 'can', 'cantools', 'yaml', 'scipy') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

@@ -19,7 +19,8 @@ import yaml
 import hilrig.nodes.controller as controller_module
 from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig
-from hilrig.nodes.common import EXIT_OK, EXIT_PEER_LOST, now
+from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
+from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
 from hilrig.nodes.reports import Outcome
 from hilrig.protocol import Codec, Frame

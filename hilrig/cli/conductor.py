@@ -33,8 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.cli.validate import steps_for
-    from hilrig.nodes.common import EXIT_OK, install_signal_handlers
+    from hilrig.errors import EXIT_OK
     from hilrig.nodes.conductor import ConductorNode, run_conductor
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.scenario import load_scenario
 
     install_signal_handlers()

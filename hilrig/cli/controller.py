@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.nodes.common import install_signal_handlers
     from hilrig.nodes.controller import ControllerNode, run_controller
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.scenario import build_controller, load_scenario
 
     install_signal_handlers()

@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
 
     from hilrig.bus import enlarge_receive_buffer, open_bus
-    from hilrig.nodes.common import announce_ready, install_signal_handlers
+    from hilrig.nodes.process import announce_ready, install_signal_handlers
     from hilrig.observe.frame_log import read_frame_log
     from hilrig.protocol.decoding import FrameDecoder, live_messages
 

@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.nodes.common import install_signal_handlers
     from hilrig.nodes.logger import run_logger
+    from hilrig.nodes.process import install_signal_handlers
 
     install_signal_handlers()
     batch_s = apply_background(args)

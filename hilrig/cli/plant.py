@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.nodes.common import install_signal_handlers
     from hilrig.nodes.plant_emulator import run_plant
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.scenario import load_scenario
 
     install_signal_handlers()

@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilrig.cli.validate import steps_for
-    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.run.supervisor import Orchestrator, RunOptions
     from hilrig.scenario import load_scenario, resolve_scenario_path
 

@@ -19,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.nodes.sentinel import run_sentinel
 
     install_signal_handlers()

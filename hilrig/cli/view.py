@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
 
     from hilrig.errors import HilrigError
-    from hilrig.nodes.common import install_signal_handlers
+    from hilrig.nodes.process import install_signal_handlers
     from hilrig.observe.channels import ChannelMapper
     from hilrig.observe.frame_log import read_frame_log
     from hilrig.observe.recorder import Recorder, start_web_viewer, stop_web_viewer

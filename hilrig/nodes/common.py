@@ -1,4 +1,7 @@
-"""What every node process shares: signal handling, readiness, heartbeats, exit codes."""
+"""What every bus node shares: heartbeats, the clock, real-time set-up, its report's outcome.
+
+Its exit codes are hilrig.errors'; its signal handling and readiness, hilrig.nodes.process'.
+"""
 
 from __future__ import annotations
 
@@ -8,12 +11,12 @@ import os
 import signal
 import time
 from collections.abc import Mapping
-from types import FrameType
 from typing import Generic, Protocol, TypeVar
 
 import can
 
-from hilrig.errors import BusLostError
+from hilrig.errors import BUS_FIX, BusLostError
+from hilrig.nodes.process import announce_ready
 from hilrig.nodes.reports import NodeReport, Outcome
 from hilrig.protocol.vocabulary import ControllerHeartbeatState, RunControlMode
 
@@ -23,37 +26,10 @@ HeartbeatState = ControllerHeartbeatState
 #: The DBC's Mode value for each `--mode`.
 MODES: dict[str, RunControlMode] = {"lockstep": RunControlMode.LOCKSTEP, "realtime": RunControlMode.REALTIME}
 
-#: Exit codes of node processes.
-EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_PEER_LOST, EXIT_ESTOP, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
-#: `hilrig run`: the checks could not judge the run, because the host stalled where they were to.
-EXIT_INCONCLUSIVE = 5
-EXIT_BUS_LOST = 6  # the bus failed under the node (hilrig.errors.BusLostError)
-#: What a failed bus asks of the person at the rig.
-BUS_FIX = (
-    "was the adapter unplugged, its interface taken down, or the bus driven off (bus-off)?"
-    " Check its cable, power, termination and bitrate, then `hilrig doctor --bus FILE`"
-)
-
 
 def bus_lost(node: str, exc: Exception) -> BusLostError:
     """The error a node ends with when the bus fails under it, saying what to check."""
     return BusLostError(f"{node}: the bus failed ({exc}): {BUS_FIX}")
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived: stop, flush and exit (the nodes' `finally` blocks do)."""
-
-
-def install_signal_handlers() -> None:
-    def handler(signum: int, frame: FrameType | None) -> None:
-        # The first one stops the node; a second (a Ctrl-C reaches the whole group, and the
-        # supervisor's SIGTERM follows) must not cut its flush and report short.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        raise Interrupted(signal.Signals(signum).name)
-
-    signal.signal(signal.SIGTERM, handler)
-    signal.signal(signal.SIGINT, handler)
 
 
 def peer_died_signals() -> dict[str, signal.Signals]:
@@ -69,11 +45,6 @@ def peer_died_signals() -> dict[str, signal.Signals]:
 PEER_DIED_SIGNALS = peer_died_signals()
 #: Said in a node's report where this OS has none of Linux's scheduling controls.
 NOT_LINUX = "CPU pinning and nice are Linux's: skipped on this OS"
-
-
-def announce_ready(name: str) -> None:
-    """Tell a parent `hilrig run` that this node's bus is open."""
-    print(f"READY {name}", flush=True)
 
 
 R = TypeVar("R", bound=NodeReport)

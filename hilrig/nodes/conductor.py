@@ -39,25 +39,14 @@ import can
 import numpy as np
 
 from hilrig.bus import BusConfig, FrameKey
-from hilrig.errors import PeerLostError
+from hilrig.errors import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_OK, PeerLostError
 from hilrig.faults.inject import BusFaults, FaultBook, faulted_steps, span_of
 from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
-from hilrig.nodes.common import (
-    EXIT_ESTOP,
-    EXIT_FAILED,
-    EXIT_INCONCLUSIVE,
-    EXIT_OK,
-    MODES,
-    PEER_DIED_SIGNALS,
-    HeartbeatState,
-    ReportingNode,
-    bus_lost,
-    now,
-    run_node,
-)
+from hilrig.nodes.bounded import keep
+from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, ReportingNode, bus_lost, now, run_node
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome, keep
+from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome
 from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame

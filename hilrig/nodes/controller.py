@@ -28,24 +28,14 @@ import can
 from firmware_model import Controller
 from firmware_model.failsafe import InputGuard, LossState
 from hilrig.bus import BusConfig, FrameKey
-from hilrig.errors import PeerLostError
+from hilrig.errors import EXIT_ESTOP, EXIT_OK, EXIT_PEER_LOST, PeerLostError
 from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults
 from hilrig.faults.spec import Owner
-from hilrig.nodes.common import (
-    EXIT_ESTOP,
-    EXIT_OK,
-    EXIT_PEER_LOST,
-    Heartbeat,
-    HeartbeatState,
-    Interrupted,
-    ReportingNode,
-    bus_lost,
-    now,
-    realtime_setup,
-    run_node,
-)
+from hilrig.nodes.bounded import keep
+from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, now, realtime_setup, run_node
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port, write_host
+from hilrig.nodes.process import Interrupted
 from hilrig.nodes.reports import (
     ControllerReport,
     DeadlineMiss,
@@ -53,7 +43,6 @@ from hilrig.nodes.reports import (
     Outcome,
     SlowStep,
     Stats,
-    keep,
 )
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter

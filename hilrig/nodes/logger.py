@@ -8,7 +8,7 @@ from pathlib import Path
 import can
 
 from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
-from hilrig.nodes.common import announce_ready
+from hilrig.nodes.process import announce_ready
 from hilrig.protocol.decoding import live_messages
 
 #: How often the log is flushed to the file: a logger killed with -9 loses at most this much.

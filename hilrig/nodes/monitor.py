@@ -14,8 +14,8 @@ from pathlib import Path
 import can
 
 from hilrig.bus import BusConfig, enlarge_receive_buffer, open_bus
-from hilrig.nodes.common import announce_ready
 from hilrig.nodes.logger import FLUSH_S
+from hilrig.nodes.process import announce_ready
 from hilrig.observe.channels import ChannelMapper
 from hilrig.observe.frame_log import read_frame_log
 from hilrig.observe.recorder import Recorder

@@ -24,22 +24,14 @@ import can
 
 from hilrig.bus import BusConfig
 from hilrig.core import Clock, PlantLoop, Reply, SimulatedClock, WallClock
-from hilrig.errors import ConfigError, PeerLostError
+from hilrig.errors import EXIT_ESTOP, EXIT_OK, ConfigError, PeerLostError
 from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults, PlatformFaults, faulted_steps
 from hilrig.faults.spec import Owner, check_targets
 from hilrig.model.emulator import PlantEmulator, SensorSample
-from hilrig.nodes.common import (
-    EXIT_ESTOP,
-    EXIT_OK,
-    Heartbeat,
-    HeartbeatState,
-    ReportingNode,
-    bus_lost,
-    realtime_setup,
-    run_node,
-)
+from hilrig.nodes.bounded import keep
+from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, realtime_setup, run_node
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import DeadlineMiss, LateWake, Outcome, PlantReport, Stats, keep
+from hilrig.nodes.reports import DeadlineMiss, LateWake, Outcome, PlantReport, Stats
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.nodes.sentinel import STALL_S
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter

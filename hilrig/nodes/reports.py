@@ -11,7 +11,7 @@ import enum
 import math
 import time
 from pathlib import Path
-from typing import Self, TypeVar
+from typing import Self
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -118,51 +118,6 @@ class NodeReport(BaseModel):
             return cls.model_validate_json(path.read_text())
         except (OSError, ValidationError):
             return cls()
-
-
-class SentinelReport(BaseModel):
-    """What a stall sentinel saw (hilrig.nodes.sentinel): its late wake-ups, and the machine's CPU time."""
-
-    period_s: float
-    cpu: int | None = None
-    scheduling: str = ""
-    stall_threshold_s: float
-    seconds: float = 0.0
-    duty: float = 0.0  # its own CPU share over its last check period
-    #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
-    stalls: list[tuple[float, float]] = Field(default_factory=list)
-    steal_ticks: int | None = None
-    #: (when, busy ticks, total ticks): the machine's CPU time since boot, at its start,
-    #: every half second and at its end.
-    cpu_ticks: list[tuple[float, int, int]] = Field(default_factory=list)
-
-
-#: Events kept per report at most, so that memory stays bounded on a long, bad run.
-MAX_EVENTS = 10_000
-
-_E = TypeVar("_E")
-
-
-def keep(events: list[_E], event: _E, limit: int | None = None) -> bool:
-    """Add *event* to one of a report's lists of events unless it holds *limit* (MAX_EVENTS) already.
-
-    The one rule for every such list (misses, slow steps, late wakes, guard changes, the
-    conductor's held silences, a sentinel's stalls): the first events are kept, the rest
-    are counted where the report counts them. Returns whether it was kept.
-    """
-    if len(events) >= (MAX_EVENTS if limit is None else limit):
-        return False
-    events.append(event)
-    return True
-
-
-def whole_until(times: list[float], limit: int | None = None) -> float:
-    """Until when a list keep() filled, given its events' times, holds every event: its last one once full.
-
-    Lists fill at their own pace (a 1 kHz run has many more slow steps than misses), so
-    what one explains past the point another stopped keeping cannot be told.
-    """
-    return times[-1] if len(times) >= (MAX_EVENTS if limit is None else limit) else math.inf
 
 
 class DeadlineMiss(BaseModel):

@@ -28,7 +28,8 @@ import math
 import time
 from collections.abc import Callable
 
-from hilrig.nodes.reports import BusResponses, DeadlineMiss, Stats, keep
+from hilrig.nodes.bounded import keep
+from hilrig.nodes.reports import BusResponses, DeadlineMiss, Stats
 from hilrig.protocol import Frame
 from hilrig.protocol.steps import Answers
 from hilrig.safety import DeadlinePolicy

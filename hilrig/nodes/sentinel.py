@@ -24,13 +24,14 @@ slow controller. Without the privilege for SCHED_FIFO it runs SCHED_OTHER and sa
 
 from __future__ import annotations
 
+import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from hilrig.nodes.common import announce_ready
-from hilrig.nodes.reports import SentinelReport, keep
+from hilrig.nodes.bounded import keep
+from hilrig.nodes.process import announce_ready
 
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
@@ -38,6 +39,32 @@ MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very b
 MAX_CPU_SAMPLES = 100_000  # the machine's CPU time every PARENT_CHECK_S: 14 hours
 #: How often it looks whether its parent still lives.
 PARENT_CHECK_S = 0.5
+
+
+@dataclass(kw_only=True)
+class SentinelReport:
+    """What a stall sentinel saw: its late wake-ups, and the machine's CPU time.
+
+    A dataclass, not a pydantic model as the nodes' reports are: pydantic's import alone
+    took 0.3-0.4 s here, more than the rest of the sentinel's start. The supervisor
+    validates the file as it reads it (hilrig.run.attribution.read_sentinels).
+    """
+
+    period_s: float
+    cpu: int | None = None
+    scheduling: str = ""
+    stall_threshold_s: float
+    seconds: float = 0.0
+    duty: float = 0.0  # its own CPU share over its last check period
+    #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
+    stalls: list[tuple[float, float]] = field(default_factory=list)
+    steal_ticks: int | None = None
+    #: (when, busy ticks, total ticks): the machine's CPU time since boot, at its start,
+    #: every half second and at its end.
+    cpu_ticks: list[tuple[float, int, int]] = field(default_factory=list)
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
 
 
 @dataclass(frozen=True)
@@ -169,6 +196,6 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
         )
         path = out / f"{node_name(cpu)}.json"
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(report.model_dump_json())
+        tmp.write_text(report.to_json())
         tmp.replace(path)
     return 0

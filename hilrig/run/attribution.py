@@ -39,10 +39,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, LateWake, SentinelReport, SlowStep, whole_until
-from hilrig.nodes.sentinel import MAX_STALLS
+from hilrig.nodes.bounded import whole_until
+from hilrig.nodes.reports import DeadlineMiss, GuardChange, LateWake, SlowStep
+from hilrig.nodes.sentinel import MAX_STALLS, SentinelReport
 from hilrig.safety import WatchdogLatch
 
 #: The emulator's loop waking this late for a step is a stall of the host.
@@ -77,6 +78,10 @@ class Attribution:
         return {c.value: self.count(c) for c in Cause}
 
 
+#: Reads a sentinel's file, checking each field's type (its writer imports no pydantic).
+SENTINEL_REPORT = TypeAdapter(SentinelReport)
+
+
 def read_sentinels(run_dir: Path) -> list[SentinelReport]:
     """The reports of every sentinel of a run (one, or one per pinned CPU).
 
@@ -85,7 +90,7 @@ def read_sentinels(run_dir: Path) -> list[SentinelReport]:
     reports = []
     for path in sorted(run_dir.glob("sentinel*.json")):
         try:
-            reports.append(SentinelReport.model_validate_json(path.read_text()))
+            reports.append(SENTINEL_REPORT.validate_json(path.read_text()))
         except (OSError, ValidationError):
             continue
     return reports

@@ -22,18 +22,10 @@ from typing import IO, Any
 
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
-from hilrig.errors import HilrigError
+from hilrig.errors import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, HilrigError
 from hilrig.faults.inject import faulted_steps
 from hilrig.faults.spec import check_targets
-from hilrig.nodes.common import (
-    EXIT_ESTOP,
-    EXIT_FAILED,
-    EXIT_INCONCLUSIVE,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
-    PEER_DIED_SIGNALS,
-    pinned_cpu,
-)
+from hilrig.nodes.common import PEER_DIED_SIGNALS, pinned_cpu
 from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
 from hilrig.nodes.sentinel import node_name
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log

@@ -1,0 +1,36 @@
+"""The one rule for a report's lists of events: the first ones are kept, the rest counted.
+
+Light on purpose (the standard library only): the stall sentinel keeps its stalls by it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TypeVar
+
+#: Events kept per report at most, so that memory stays bounded on a long, bad run.
+MAX_EVENTS = 10_000
+
+_E = TypeVar("_E")
+
+
+def keep(events: list[_E], event: _E, limit: int | None = None) -> bool:
+    """Add *event* to one of a report's lists of events unless it holds *limit* (MAX_EVENTS) already.
+
+    The one rule for every such list (misses, slow steps, late wakes, guard changes, the
+    conductor's held silences, a sentinel's stalls): the first events are kept, the rest
+    are counted where the report counts them. Returns whether it was kept.
+    """
+    if len(events) >= (MAX_EVENTS if limit is None else limit):
+        return False
+    events.append(event)
+    return True
+
+
+def whole_until(times: list[float], limit: int | None = None) -> float:
+    """Until when a list keep() filled, given its events' times, holds every event: its last one once full.
+
+    Lists fill at their own pace (a 1 kHz run has many more slow steps than misses), so
+    what one explains past the point another stopped keeping cannot be told.
+    """
+    return times[-1] if len(times) >= (MAX_EVENTS if limit is None else limit) else math.inf
