@@ -73,6 +73,13 @@ def captured_run(
         f" checks {'passed' if m['passed'] else 'FAILED'}, {fr['lost']} lost, {fr['crc_errors']} CRC errors,"
         f" {fr['wrong_sequence']} out of sequence, {m['wall_time_s']:.0f} s wall"
     )
+    ph = m["phases"]
+    findings.append(
+        f"{mode}: where the wall time went: READY "
+        + ", ".join(f"{n} {t:.0f} s" for n, t in ph["ready_s"].items())
+        + f"; conductor out at {ph['conductor_exit_s'] or 0:.0f} s, all stopped at {ph['stopped_s'] or 0:.0f} s,"
+        f" then the report {ph['report_s'] or 0:.0f} s"
+    )
     findings.append(
         f"{mode}: candump -L captured {sum(rep.counts.values())} frames of {len(rep.counts)} messages;"
         f" {len(rep.unknown_ids)} unknown IDs, {rep.crc_failures} CRC failures,"
