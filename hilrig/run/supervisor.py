@@ -303,17 +303,11 @@ class Orchestrator:
         t0 = self.t0 = time.monotonic()
         codes: dict[str, int | None] = {}
         try:
-            # Listen-only nodes and the controller first, then the platform (which streams at
-            # once in real time: the frame log has its first frame), and with it the conductor,
-            # which waits for both and runs the timeline.
+            # Listen-only nodes and the controller first, then (real time) the stall sentinels,
+            # then the platform (which streams at once in real time: the frame log has its
+            # first frame), and with it the conductor, which waits for both and runs the timeline.
             background = self._listener_args()
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
-            if o.mode == "realtime":
-                # Watches the host for stalls, so that a miss it caused is not blamed on the
-                # controller: beside each pinned loop, where they are pinned (hilrig.nodes.sentinel).
-                for sentinel in _sentinels(sc.timing.pin_cpus and sc.timing.pinned_sentinels):
-                    args = ["sentinel", "--out", str(self.out), *sentinel.args]
-                    starting.append(self._spawn(sentinel.name, args, on_bus=False))
             if o.monitor:
                 starting.append(self._spawn("monitor", self._monitor_args("recording.rrd", o.viewer)))
             if o.controller_node == "internal":
@@ -327,6 +321,19 @@ class Orchestrator:
                 starting.append(self._spawn("controller", ctl_args))
             for node in starting:
                 node.wait_ready(sc.timing.startup_timeout_s)
+            if o.mode == "realtime":
+                # Watches the host for stalls, so that a miss it caused is not blamed on the
+                # controller: beside each pinned loop, where they are pinned (hilrig.nodes.sentinel).
+                # Once the listeners and the controller are up, and before the platform and the
+                # conductor, so that it sees the whole run: its 1 kHz wakes cost little here,
+                # but under the VM's emulation the logger and the controller took 48-60 s to
+                # start beside two of them, against 15-23 s in a lockstep run, which has none.
+                sentinels = [
+                    self._spawn(sentinel.name, ["sentinel", "--out", str(self.out), *sentinel.args], on_bus=False)
+                    for sentinel in _sentinels(sc.timing.pin_cpus and sc.timing.pinned_sentinels)
+                ]
+                for node in sentinels:
+                    node.wait_ready(sc.timing.startup_timeout_s)
             plant = None
             if o.plant == "emulator":
                 plant = self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)])
