@@ -9,12 +9,16 @@ times them as it times real ones. The vcan group checks the same on the wire wit
 """
 
 import json
+import math
 from collections import Counter
 
+import numpy as np
 from helpers import arming_log, run_rig, short_scenario
 
 from hilrig.observe.frame_log import read_frame_log
+from hilrig.observe.trace import Trace
 from hilrig.protocol.vocabulary import MessageId
+from hilrig.scenario import load_scenario
 
 CYCLES = 200  # 2 s at 100 Hz
 
@@ -33,8 +37,20 @@ def test_a_dry_run_sends_no_command_and_logs_each_it_would_have_sent(tmp_path, u
     # One for each step, but for those a controller behind superseded (it sends none for them).
     assert ids[MessageId.DryRunCommand] + m["controller_node"]["superseded"] >= CYCLES, ids
     assert m["controller_node"]["sent"].get("ServoCommand", 0) == 0
-    # The platform's servo never left failsafe: no command ever reached it.
-    assert m["plant"]["failsafe_steps"] >= CYCLES
+    # The platform's servo never left failsafe: no command ever reached it. Its watchdog,
+    # never fed, latched once, within its own time of the run's start, and from that step on
+    # every step of the run is at failsafe. Judged on the run's steps, not on the emulator's
+    # count of its own (which a stalled host's skipped ticks shorten: 198 of 200 in a CI run
+    # where the run started at once on the platform's first frames).
+    plant = m["plant"]
+    assert "ServoCommand" not in plant["frames"]["by_name"], plant["frames"]
+    latch = plant["first_watchdog_latch"]
+    scenario = load_scenario(sc)
+    grace = math.ceil(scenario.timing.watchdog_s / scenario.sample_time) + 1  # the watchdog's time, in steps
+    assert plant["watchdog_latches"] == 1 and latch is not None and latch["step"] <= grace, plant
+    failsafe = Trace.read_csv(out / "trace.csv").columns["failsafe"]
+    after = failsafe[latch["step"] :]
+    assert len(failsafe) == CYCLES and np.all(after[~np.isnan(after)] == 1), np.flatnonzero(after != 1)
     # The conductor timed the would-be commands as answers: no controller lost, every step judged.
     seen = m["conductor"]["responses"]
     assert seen["judged"] + seen["sensor_late"] == CYCLES and m["conductor"]["outcome"] == "completed"

@@ -65,6 +65,13 @@ def test_a_rigs_gyro_in_its_own_message_is_faulted_by_its_name_and_the_rule_hold
     m = json.loads((out / "metrics.json").read_text())
     assert r.returncode in (0, 1, 5), r.stdout + r.stderr
     judge_realtime_faults(m)
+    # A fault check the host's stalls left unjudged (inconclusive) has no reaction to compare:
+    # in one CI run on a host that slowed for a minute, both faults read reaction "none" and
+    # their checks did not fail, which only an unjudged check allows. The rig's honest
+    # verdict, not a result: said, and skipped, as the vcan group's own test does.
+    unjudged = [c["detail"] for c in m["checks"] if c["name"].startswith("fault_") and c["verdict"] == "inconclusive"]
+    if unjudged:
+        pytest.skip(f"the host's stalls left fault checks unjudged: {unjudged[0]}")
     assert [(f["target"], f["reaction"]) for f in m["faults"]] == [("YawRateMsg", "hold"), ("YawRateMsg", "failsafe")]
     # The gyro's frames, not the angle's, went missing: 3 + 8 of them, in the log as on the wire.
     seen = Counter(msg.arbitration_id for msg in read_frame_log(out / "frames.log"))
