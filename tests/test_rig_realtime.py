@@ -55,12 +55,12 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert 0 < resp["p50"] <= 1.2 * lat["p50"], (resp, lat)
     assert m["timing"]["platform_deadline_misses"] is not None
     # Where the wall time went: the logger and the controller were listening before the
-    # platform streamed its first frame (the conductor starts with the platform, and waits
-    # for it), and the run started after every node was up.
+    # platform streamed its first frame, the conductor after it, and the run started after
+    # every node was up.
     ph = m["phases"]
     ready = ph["ready_s"]
     assert {"logger", "controller", "plant", "conductor"} <= set(ready), ready
-    assert max(ready["logger"], ready["controller"]) <= ph["conductor_spawned_s"] <= ready["plant"], ph
+    assert max(ready["logger"], ready["controller"]) <= ready["plant"] <= ph["conductor_spawned_s"], ph
     assert max(ready.values()) <= ph["started_s"] < ph["conductor_exit_s"] <= ph["stopped_s"], ph
     assert abs(ph["stopped_s"] - m["wall_time_s"]) < 0.01 and ph["report_s"] > 0, ph
 

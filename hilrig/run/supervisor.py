@@ -305,7 +305,7 @@ class Orchestrator:
         try:
             # Listen-only nodes and the controller first, then (real time) the stall sentinels,
             # then the platform (which streams at once in real time: the frame log has its
-            # first frame), and with it the conductor, which waits for both and runs the timeline.
+            # first frame), then the conductor, which waits for both and runs the timeline.
             background = self._listener_args()
             starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.monitor:
@@ -342,13 +342,14 @@ class Orchestrator:
                 cond_args += ["--duration", str(o.duration)]
             if o.controller_node == "internal":
                 cond_args += ["--controller-watched"]  # its death is signalled: a silence may be a stall
-            # With the platform, not after it: the conductor waits for its peers' frames itself
-            # (wait_for_peers), and its start, mostly imports, overlaps the platform's. One
-            # start less in the run's critical path: about 1 s here, 25 s under emulation.
-            conductor = self._spawn("conductor", cond_args)
-            self.conductor_spawned_at = time.monotonic()
+            # After the platform's READY, not with it: started together, the run began within
+            # a few steps of the platform's first frame, and in one CI run of three the
+            # controller's input guard latched on a host stall at run step 35, before the
+            # platform's loop had run for long. (Started together, it saved about 1 s a run.)
             if plant is not None:
                 plant.wait_ready(sc.timing.startup_timeout_s)
+            conductor = self._spawn("conductor", cond_args)
+            self.conductor_spawned_at = time.monotonic()
             codes["conductor"] = self.watch(conductor)
             self.conductor_exit_at = time.monotonic()
             # The conductor's STOP ends every other node; give them a moment to flush. The
