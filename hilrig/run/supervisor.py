@@ -334,20 +334,19 @@ class Orchestrator:
                 ]
                 for node in sentinels:
                     node.wait_ready(sc.timing.startup_timeout_s)
-            plant = None
             if o.plant == "emulator":
-                plant = self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)])
+                # Before the conductor is spawned, not with it: started together, the run began
+                # within a few steps of the platform's first frame, and in one CI run of three
+                # the controller's input guard latched on a host stall at run step 35, before
+                # the platform's loop had run for long. (Together, they saved about 1 s a run.)
+                self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)]).wait_ready(
+                    sc.timing.startup_timeout_s
+                )
             cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised"]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
             if o.controller_node == "internal":
                 cond_args += ["--controller-watched"]  # its death is signalled: a silence may be a stall
-            # After the platform's READY, not with it: started together, the run began within
-            # a few steps of the platform's first frame, and in one CI run of three the
-            # controller's input guard latched on a host stall at run step 35, before the
-            # platform's loop had run for long. (Started together, it saved about 1 s a run.)
-            if plant is not None:
-                plant.wait_ready(sc.timing.startup_timeout_s)
             conductor = self._spawn("conductor", cond_args)
             self.conductor_spawned_at = time.monotonic()
             codes["conductor"] = self.watch(conductor)
