@@ -124,3 +124,68 @@ def judge_realtime_faults(m: dict) -> None:
     others = [c["name"] for c in m["checks"] if c["verdict"] == "fail" and not c["name"].startswith("fault_")]
     assert set(others) <= {"deadline_misses"}, [c for c in m["checks"] if c["name"] in others]
     assert m["conductor"]["outcome"] == "completed", m["conductor"]
+
+
+def responses_in_frame_log(run_dir: Path, steps: int) -> list[float]:
+    """Each run step's response on the bus (s), read from the logger's frame log: a second witness to the conductor's.
+
+    The same datagram carries the same kernel receive stamp on every socket, so the
+    logger's log times each step as the conductor's socket did. Read here with python-can
+    and cantools alone, by the conductor's rules (hilrig.nodes.responses): run step 0 is
+    START's Arg; a step's first ServoCommand answers it if stamped after its Sensor frame
+    (either may be read first) and read before the Sensor frame SETTLE_STEPS later; the
+    first *steps* run steps are timed.
+    """
+    import can
+    import cantools
+
+    from hilrig.nodes.responses import SETTLE_STEPS
+    from hilrig.protocol import DBC_PATH
+    from hilrig.protocol.vocabulary import RunControlCommand
+
+    by_id = {m.frame_id: m for m in cantools.database.load_file(str(DBC_PATH)).messages}
+    start: int | None = None
+    step = raw = -1  # the last Sensor frame's run step, and its Step signal
+    sensed: dict[int, float] = {}  # run step -> its Sensor frame's stamp
+    early: dict[int, float] = {}  # run step -> its command's stamp, read before the Sensor frame
+    answers: dict[int, float] = {}
+    for msg in can.LogReader(str(run_dir / "frames.log")):
+        m = by_id.get(msg.arbitration_id)
+        if m is None:
+            continue
+        sig = m.decode(bytes(msg.data), decode_choices=False)
+        if m.name == "RunControl" and sig["Command"] == RunControlCommand.START and start is None:
+            start = int(sig["Arg"]) & 0xFF
+        elif start is None:
+            continue
+        elif m.name == "Sensor" and (step >= 0 or int(sig["Step"]) == start):
+            ahead = (int(sig["Step"]) - raw) & 0xFF if step >= 0 else 1  # on, mod 256; 0: a repeat
+            if not ahead:
+                continue
+            step, raw = step + ahead, int(sig["Step"])
+            sensed[step] = msg.timestamp
+            if step in early and early[step] >= msg.timestamp and step < steps:
+                answers[step] = early[step] - msg.timestamp
+        elif m.name == "ServoCommand" and step >= 0:
+            k = step + ((int(sig["Step"]) - raw + 128) & 0xFF) - 128
+            if k > step:
+                early.setdefault(k, msg.timestamp)
+            elif k > step - SETTLE_STEPS and k in sensed and k < steps and k not in answers:
+                answers[k] = msg.timestamp - sensed[k]
+    return list(answers.values())
+
+
+def check_responses_against_log(run_dir: Path, m: dict) -> None:
+    """The run's bus response figures (metrics.json) are the frame log's, read apart from the rig.
+
+    The count and the maximum exactly (to the log's microsecond stamps), the median to the
+    0.5 % the rig's histogram keeps percentiles to (hilrig.nodes.reports.Stats).
+    """
+    import numpy as np
+    import pytest
+
+    logged = np.array(responses_in_frame_log(run_dir, m["timing"]["cycles"])) * 1e6
+    rt = m["timing"]["response_us"]
+    assert rt["count"] == len(logged) > 0, (rt, len(logged))
+    assert rt["max"] == pytest.approx(logged.max(), abs=1.0), (rt, logged.max())
+    assert rt["p50"] == pytest.approx(np.median(logged), rel=0.005, abs=1.0), (rt, np.median(logged))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from helpers import run_rig, short_scenario
+from helpers import check_responses_against_log, run_rig, short_scenario
 
 from hilrig.observe.trace import Trace
 from hilrig.protocol import DBC_PATH
@@ -67,7 +67,9 @@ def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
     assert m["timing"]["response_us"]["count"] == responses["judged"] - sum(
         x["latency_s"] is None for x in responses["misses"]
     )
-    assert 0 < m["timing"]["response_us"]["p50"] < 2000, m["timing"]["response_us"]
+    # Timed on the conductor's socket, as the logger's frame log times it: the frames'
+    # receive stamps, not when a busy host let the conductor read them.
+    check_responses_against_log(tmp_path / "run", m)
     assert m["timing"]["deadline_misses"] == responses["deadline_misses"]
     trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
     assert len(trace) == 400

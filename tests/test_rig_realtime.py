@@ -15,7 +15,7 @@ those misses are its own.
 
 import json
 
-from helpers import arming_log, run_rig, short_scenario
+from helpers import arming_log, check_responses_against_log, run_rig, short_scenario
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100
@@ -53,6 +53,7 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert seen["judged"] + seen["sensor_late"] == CYCLES, "every step judged, or the platform's frame was late"
     assert resp["count"] == seen["judged"] - sum(x["latency_s"] is None for x in seen["misses"])
     assert 0 < resp["p50"] <= 1.2 * lat["p50"], (resp, lat)
+    check_responses_against_log(tmp_path / "run", m)
     assert m["timing"]["platform_deadline_misses"] is not None
     # Where the wall time went: the logger and the controller were listening before the
     # platform streamed its first frame, the conductor after it, and the run started after
