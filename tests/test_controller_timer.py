@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import can
 import pytest
@@ -22,10 +23,11 @@ from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
-from hilrig.nodes.reports import Outcome
+from hilrig.nodes.reports import DeadlineMiss, Outcome
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
+from hilrig.run.attribution import Cause, attribute
 from hilrig.scenario import ARMED_MARGIN_S, build_controller, load_scenario
 
 
@@ -290,3 +292,39 @@ def test_a_tick_is_judged_to_its_command_not_to_the_telemetry_after_it(timer_nod
     node._tick(t0 + 1.5 * dt)
     assert (node.report.commands, node.report.tick_miss_count) == (2, 1)
     assert node.report.tick_misses[0].latency_s > deadline
+
+
+@pytest.mark.parametrize("gap", ["preempted", "computing"])
+def test_time_between_a_frames_read_and_its_step_is_the_hosts_only_where_the_host_took_it(node, monkeypatch, gap):
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    # Between the read and the step, the node's bookkeeping: there the host takes the CPU
+    # away (a sleep is what that looks like to the thread: wall time, no CPU), or the thread
+    # itself spins (CPU time: the rig's own work, which is not excused).
+    real = node._superseded
+
+    def bookkeeping(arrived: float, t_read: float) -> bool:
+        if gap == "preempted":
+            time.sleep(1.5 * deadline)
+        else:
+            end = time.thread_time() + 1.5 * deadline
+            while time.thread_time() < end:
+                pass
+        return real(arrived, t_read)
+
+    monkeypatch.setattr(node, "_superseded", bookkeeping)
+    node.handle(frame(codec, "Sensor", Status=0, Step=0, YawAngle=5.0, YawRate=0.0))
+    assert node.report.commands == 1
+    (slow,) = node.report.slow_steps  # kept, though the step itself was quick
+    assert slow.compute_s < 0.5 * deadline
+    # The conductor saw the command 0.2 ms after the step's end.
+    latency = 1.5 * deadline + slow.compute_s + 2e-4
+    miss = DeadlineMiss(step=0, t_sent=slow.t_rx - slow.queued_s, latency_s=latency, wake_late_s=0.0)
+    causes = attribute([miss], node.report.slow_steps, [], deadline).causes
+    if gap == "preempted":
+        assert slow.read_host_s >= 1.4 * deadline
+        assert causes == [Cause.HOST_STALL]
+    else:
+        assert slow.read_host_s < 0.2 * deadline
+        assert causes == [Cause.TRANSPORT]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,27 @@ LISTENS = (
 def _finite(x: Any, default: float = 0.0) -> float:
     v = float(x)
     return v if math.isfinite(v) else default
+
+
+@dataclass(frozen=True, slots=True)
+class FrameRead:
+    """When this process read a Sensor frame: on the host's clock, and on its thread's CPU clock.
+
+    Between the read and the step lies only the node's bookkeeping (p50 90 us here), yet
+    the host preempts it there too: in three 20 s runs at 100 Hz, such a gap was once 1.9 ms
+    of wall time for 0.9 ms of CPU. Untimed, a miss it caused read as the transport's.
+    """
+
+    t: float
+    cpu: float
+
+    @classmethod
+    def now(cls) -> FrameRead:
+        return cls(now(), time.thread_time())
+
+    def preempted(self, t: float, cpu: float) -> float:
+        """From the read to wall time *t* and thread CPU time *cpu*: how long the thread did not run."""
+        return max((t - self.t) - (cpu - self.cpu), 0.0)
 
 
 class ReferenceBook:
@@ -314,7 +336,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         name = f.name
         if name in self.fresh.messages:
             if f.status.valid:
-                t_read = now()
+                read = FrameRead.now()
+                t_read = read.t
                 arrived = host_time(f, self.clock_offset, t_read)
                 if not self.fresh.update(name, f.signals, arrived):
                     if self.timer and name == self.trigger:
@@ -359,7 +382,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 backlog_host = min(backlog, self._busy_host)
                 # The freshest valid values, each within its age (bound by the binding), or none.
                 values = self.fresh.sample(arrived).usable
-                self.sample(raw, values, queued, backlog, backlog_host, send=not self._superseded(arrived, t_read))
+                send = not self._superseded(arrived, t_read)
+                self.sample(raw, values, queued, backlog, backlog_host, send=send, read=read)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -667,17 +691,28 @@ class ControllerNode(ReportingNode[ControllerReport]):
         backlog: float = 0.0,
         backlog_host: float = 0.0,
         send: bool = True,
+        read: FrameRead | None = None,
     ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
         *queued*, *backlog*: how long the frame waited in the socket before this process
         read it, when it was not running, and while it was still busy with its last step.
         *send* False: a newer sample is already queued; the step sends no frame (_superseded).
+        *read*: when the frame was read (None: a step with no frame).
         """
         t_rx = now()
         self._heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(step, sample, received=t_rx, queued=queued, backlog=backlog, backlog_host=backlog_host, send=send)
+        self.step(
+            step,
+            sample,
+            received=t_rx,
+            queued=queued,
+            backlog=backlog,
+            backlog_host=backlog_host,
+            send=send,
+            read=read,
+        )
 
     def step(
         self,
@@ -689,15 +724,20 @@ class ControllerNode(ReportingNode[ControllerReport]):
         backlog_host: float = 0.0,
         late: float = 0.0,
         send: bool = True,
+        read: FrameRead | None = None,
     ) -> float | None:
         """read → update → write for one sample period; when its command went out (None: it sent none).
 
         *late*: how long after it was due the step ran (real time: a sample given up on half
         a period after it was due, a tick that fired late; a frame's own step runs on it).
         *send* False: the law takes the sample, and its command and telemetry are not sent.
+        *read*: when its frame was read, before *received*: the time between, not the step's own
+        compute, is kept with it.
         """
         t_rx = received
         cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
+        before = 0.0 if read is None else t_rx - read.t  # read to step: the node's bookkeeping
+        before_host = 0.0 if read is None else read.preempted(t_rx, cpu0)
         self._last_step = step
         k = self.run_steps.advance(step)  # the same k when a held step is taken up again
         lockstep = self.mode == RunControlMode.LOCKSTEP
@@ -740,7 +780,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         cpu = min(cpu_end - cpu0, compute)
         write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
         self.compute.add(compute)
-        if compute + queued + backlog > 0.5 * self.sc.timing.deadline_s:
+        if compute + queued + backlog + before > 0.5 * self.sc.timing.deadline_s:
             slow = SlowStep(
                 step=step,
                 t_rx=t_rx,
@@ -751,13 +791,14 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 write_cpu_s=write_cpu,
                 backlog_host_s=backlog_host,
                 write_host_s=write_host(write_cpu),
+                read_host_s=before_host,
             )
             keep(self.report.slow_steps, slow)
         telemetry0 = self.port.write_host_s
         self._telemetry(step, j, compute, send)
         end = now()
-        self._busy = (t_rx, end)
-        preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0)
+        self._busy = (t_rx - before, end)  # from its frame's read
+        preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0) + before_host
         self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0
         return sent_at if send else None
 

@@ -153,6 +153,9 @@ class SlowStep(BaseModel):
     backlog_host_s: float = 0.0
     #: Of write_cpu_s, what the write took past what one costs (hilrig.nodes.port.WRITE_CPU_S): the host's.
     write_host_s: float = 0.0
+    #: Between the frame's read and the step's start (the node's bookkeeping), the wall time
+    #: this thread did not run: preempted, the host's. Its CPU there is in none of the fields.
+    read_host_s: float = 0.0
 
 
 class GuardChange(BaseModel):

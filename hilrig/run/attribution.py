@@ -17,7 +17,8 @@ woke, which counts as a stall too.
    (a process that only sleeps to 1 kHz ticks) woke late during the step's window, or
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
    controller's read) because the host did not run the controller's process, or the
-   host preempted the step mid-compute (its wall time over its own CPU time), or writing
+   host preempted it between that read and the step's start, or mid-compute (its wall
+   time over its own CPU time), or writing
    its command held the CPU past what a write costs (hilrig.nodes.port.WRITE_CPU_S: a
    vCPU taken away is charged to the thread that ran). These parts of one step are disjoint, and
    are summed: over 1 ms, or enough that without them the response would have met the
@@ -190,6 +191,7 @@ def _host_part(s: SlowStep) -> float:
     """What the host took of one step, as the controller measured it: disjoint parts, summed."""
     return (
         s.queued_s  # the frame sat in its socket, the process not running
+        + s.read_host_s  # read, then preempted before the step began
         + _host_inside(s)  # preempted mid-step, and writing its command held the CPU past what a write costs
         + s.backlog_host_s  # the step before, the host's part of it, held this frame up
     )
