@@ -328,3 +328,62 @@ def test_time_between_a_frames_read_and_its_step_is_the_hosts_only_where_the_hos
     else:
         assert slow.read_host_s < 0.2 * deadline
         assert causes == [Cause.TRANSPORT]
+
+
+def _warm_up(node, codec: Codec, steps: int) -> None:
+    """Armed, with a reference, and *steps* quick steps: the run's median law CPU to set an outlier against."""
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=1000))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    for k in range(steps):
+        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0))
+
+
+def _spin(seconds: float) -> None:
+    """CPU time on this thread's own clock: what a law's work, or the kernel's charged to it, looks like."""
+    end = time.thread_time() + seconds
+    while time.thread_time() < end:
+        pass
+
+
+@pytest.mark.parametrize("slow", ["charged", "law"])
+def test_a_steps_law_cpu_it_does_not_need_run_again_is_the_hosts(node, monkeypatch, slow):
+    """The kernel's interrupt work charged to the controller's thread cannot be had on demand: a
+    spin in the live step only stands in for it ("charged"). A law slow for that input ("law")
+    spins on every run of it, the re-timer's copy too, and stays the controller's."""
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    _warm_up(node, codec, 30)
+    law = node._law
+
+    def law_with_spin(guard, sample, ref):
+        if sample is not None and sample[0] == 7.0 and (slow == "law" or guard is node.guard):
+            _spin(1.5 * deadline)
+        return law(guard, sample, ref)
+
+    monkeypatch.setattr(node, "_law", law_with_spin)
+    node.handle(frame(codec, "Sensor", Status=0, Step=30, YawAngle=7.0, YawRate=0.0))
+    assert node.report.commands == 31 and node.retimer.retimed == 1
+    (step,) = node.report.slow_steps
+    assert step.law_rerun_cpu_s is not None and step.law_typical_cpu_s is not None
+    assert step.law_typical_cpu_s < 0.1 * deadline, "its median: the quick steps before it"
+    # The conductor saw the command 0.2 ms after the step's end.
+    miss = DeadlineMiss(step=30, t_sent=step.t_rx - step.queued_s, latency_s=step.compute_s + 2e-4, wake_late_s=0.0)
+    causes = attribute([miss], node.report.slow_steps, [], deadline).causes
+    if slow == "charged":
+        assert step.law_rerun_cpu_s < 0.1 * deadline
+        assert step.law_host_s >= 1.3 * deadline
+        assert causes == [Cause.HOST_STALL]
+    else:
+        assert step.law_rerun_cpu_s >= 1.5 * deadline
+        # What is excused is only what the kernel charged besides (on a busy host, some): the law's own cost stays.
+        assert step.cpu_s - step.write_cpu_s - step.law_host_s >= 1.5 * deadline
+        assert causes == [Cause.CONTROLLER]
+
+
+def test_a_controller_slow_at_every_step_is_not_run_again(node):
+    """Its median is its slowness: no step is an outlier, and a slowed controller is not slowed threefold."""
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    node.slow_s = 0.6 * deadline
+    _warm_up(node, codec, 40)
+    assert len(node.report.slow_steps) == 40
+    assert node.retimer.retimed == 0
+    assert all(s.law_rerun_cpu_s is None and s.law_host_s == 0.0 for s in node.report.slow_steps)

@@ -18,8 +18,10 @@ holds its servo in failsafe, as with no controller at all.
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ from typing import Any
 import can
 
 from firmware_model import Controller
+from firmware_model.config import StrictModel
 from firmware_model.failsafe import InputGuard, LossState
 from hilrig.bus import BusConfig, FrameKey
 from hilrig.errors import EXIT_ESTOP, EXIT_OK, EXIT_PEER_LOST, PeerLostError
@@ -97,6 +100,84 @@ class FrameRead:
     def preempted(self, t: float, cpu: float) -> float:
         """From the read to wall time *t* and thread CPU time *cpu*: how long the thread did not run."""
         return max((t - self.t) - (cpu - self.cpu), 0.0)
+
+
+#: A law (an input guard around its controller) stepped once: (guard, sample, reference) -> command.
+Law = Callable[[InputGuard, tuple[float, float] | None, tuple[float, float]], float]
+
+
+@dataclass(frozen=True, slots=True)
+class Retimed:
+    """A step's law run again, on a copy of its state with the same input, to see what its CPU time was made of."""
+
+    rerun_s: float  # the CPU the law took run again (the lesser of two runs)
+    typical_s: float  # the median CPU of the run's steps before this one, its own bookkeeping with it
+    host_s: float  # what the step's CPU had past both: not the law's work, the host's
+
+
+class LawRetimer:
+    """Tells a law that was slow from CPU time the kernel charged to the controller's thread.
+
+    This kernel counts no interrupt time apart (CONFIG_IRQ_TIME_ACCOUNTING is off): an
+    interrupt or softirq that runs while the thread runs is charged to it as its own CPU
+    time, and the thread's CPU clock cannot tell that from a slow law. In seven 20 s runs
+    at 100 Hz here, 22 of 30 steps whose law part burned 0.4 to 3.6 ms of CPU (p50 60 us)
+    had a probe on the same CPU, at SCHED_FIFO, running its fixed workload at 1.0 to 2.3
+    times its median meanwhile: the CPU was not slow, the time was charged to this thread.
+
+    The firmware is deterministic and has no I/O, so such a step can be run again on a
+    copy of its state with the same input: a law that is slow for that input is slow again
+    (it is still the controller's), one that was charged for the kernel's work is not. Done
+    after the step's command and telemetry, for an outlier only: its law's CPU more than
+    RETIME_EXCESS of the deadline past the run's median, after RETIME_AFTER steps (a
+    controller slow at every step is its own median) and at most once per RETIME_EVERY_S
+    (a copy and two runs cost about 100 us; a slowed controller is not slowed threefold).
+    """
+
+    RETIME_EXCESS = 0.25
+    RETIME_AFTER = 20
+    RETIME_EVERY_S = 0.5
+
+    def __init__(self, deadline_s: float) -> None:
+        self.excess_s = self.RETIME_EXCESS * deadline_s
+        self.typical = Stats()
+        self._next = -math.inf
+        self.retimed = 0
+
+    def add(self, cpu_s: float) -> None:
+        """One step's law CPU (from its start to its command's write)."""
+        self.typical.add(cpu_s)
+
+    def outlier(self, cpu_s: float, t: float) -> bool:
+        """Whether a step's law CPU *cpu_s*, at host time *t*, is worth running again."""
+        if cpu_s < self.excess_s or self.typical.count < self.RETIME_AFTER or t < self._next:
+            return False
+        return cpu_s > self.typical.quantile(0.5) + self.excess_s
+
+    def retime(
+        self,
+        law: Law,
+        guard: InputGuard,
+        sample: tuple[float, float] | None,
+        ref: tuple[float, float],
+        cpu_s: float,
+        t: float,
+    ) -> Retimed:
+        """Run *law* again on a copy of *guard* (its state after the step) with the step's input; *cpu_s*: its CPU."""
+        self._next = t + self.RETIME_EVERY_S
+        self.retimed += 1
+        # Its configs are frozen: shared, not copied (a copy of the whole guard costs 200 us, this 65).
+        memo: dict[int, Any] = {
+            id(v): v for obj in (guard, guard.ctl) for v in vars(obj).values() if isinstance(v, StrictModel)
+        }
+        twin = copy.deepcopy(guard, memo)
+        rerun = math.inf
+        for _ in range(2):
+            c0 = time.thread_time()
+            law(twin, sample, ref)
+            rerun = min(rerun, time.thread_time() - c0)
+        typical = self.typical.quantile(0.5)
+        return Retimed(rerun_s=rerun, typical_s=typical, host_s=max(cpu_s - typical - rerun, 0.0))
 
 
 class ReferenceBook:
@@ -175,6 +256,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
         self.arming = Arming()
         self.guard = InputGuard(controller, scenario.guard)
+        #: Runs an outlier step's law again: the CPU the kernel charged to this thread is the host's.
+        self.retimer = LawRetimer(scenario.timing.deadline_s)
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
         self.delays = DelayFaults(self.faults, "ServoCommand")
@@ -756,17 +839,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         ref = self.refs.for_step(j + 1, t_rx) if origin is not None else self.refs.freshest
         if ref is None:
             return None  # no reference at all yet: nothing to track
-        if self.slow_s:
-            # Fault injection: an artificially slow controller, spinning as a slow law
-            # computes (a sleep would be no compute at all, and read as the host's stall).
-            # On its own CPU clock: a law costs its CPU time however often it is preempted.
-            # Spun to the wall clock, a step preempted 10 ms got 0.9 ms of CPU, and read as
-            # the host's stall (a clean CI run here put 107 of a slowed controller's 296 misses so).
-            spin_end = time.thread_time() + self.slow_s
-            while time.thread_time() < spin_end:
-                pass
         u = self._update(j, sample, ref, t_rx, late)
         cpu_law = time.thread_time()
+        law_cpu = cpu_law - cpu0
         if send:
             self._write(step, j, u)
             self.report.commands += 1
@@ -780,7 +855,17 @@ class ControllerNode(ReportingNode[ControllerReport]):
         cpu = min(cpu_end - cpu0, compute)
         write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
         self.compute.add(compute)
+        telemetry0 = self.port.write_host_s
+        self._telemetry(step, j, compute, send)
+        law_host = 0.0
         if compute + queued + backlog + before > 0.5 * self.sc.timing.deadline_s:
+            # Off the command's path: an outlier's law is run again once its frames are out.
+            retimed = (
+                self.retimer.retime(self._law, self.guard, sample, ref, law_cpu, t_rx)
+                if self.retimer.outlier(law_cpu, t_rx)
+                else None
+            )
+            law_host = retimed.host_s if retimed is not None else 0.0
             slow = SlowStep(
                 step=step,
                 t_rx=t_rx,
@@ -792,14 +877,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 backlog_host_s=backlog_host,
                 write_host_s=write_host(write_cpu),
                 read_host_s=before_host,
+                law_rerun_cpu_s=retimed.rerun_s if retimed is not None else None,
+                law_typical_cpu_s=retimed.typical_s if retimed is not None else None,
+                law_host_s=law_host,
             )
             keep(self.report.slow_steps, slow)
-        telemetry0 = self.port.write_host_s
-        self._telemetry(step, j, compute, send)
+        self.retimer.add(law_cpu)
         end = now()
         self._busy = (t_rx - before, end)  # from its frame's read
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0) + before_host
-        self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0
+        self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0 + law_host
         return sent_at if send else None
 
     def _update(
@@ -808,7 +895,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""
         guard = self.guard
         changes = guard.changes
-        u = guard.step(sample, ref)
+        u = self._law(guard, sample, ref)
         e = guard.last_event if guard.changes > changes else None
         if e is not None and e.cause is not None and guard.state is LossState.LATCHED:
             self.arming.latch_failsafe(t_rx, f"its input guard ({e.cause.value} samples past the hold)")
@@ -827,6 +914,19 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 ),
             )
         return u
+
+    def _law(self, guard: InputGuard, sample: tuple[float, float] | None, ref: tuple[float, float]) -> float:
+        """The law behind its input guard, one period: the step's whole compute, run again as is by LawRetimer."""
+        if self.slow_s:
+            # Fault injection: an artificially slow controller, spinning as a slow law
+            # computes (a sleep would be no compute at all, and read as the host's stall).
+            # On its own CPU clock: a law costs its CPU time however often it is preempted.
+            # Spun to the wall clock, a step preempted 10 ms got 0.9 ms of CPU, and read as
+            # the host's stall (a clean CI run here put 107 of a slowed controller's 296 misses so).
+            spin_end = time.thread_time() + self.slow_s
+            while time.thread_time() < spin_end:
+                pass
+        return guard.step(sample, ref)
 
     def _write(self, step: int, j: int, u: float) -> None:
         """The command of *step* (the binding's message), through the faults scheduled on it."""

@@ -156,6 +156,13 @@ class SlowStep(BaseModel):
     #: Between the frame's read and the step's start (the node's bookkeeping), the wall time
     #: this thread did not run: preempted, the host's. Its CPU there is in none of the fields.
     read_host_s: float = 0.0
+    #: Its law run again after the step, on a copy of its state with the same input
+    #: (hilrig.nodes.controller.LawRetimer): the CPU that took, and the run's median law CPU
+    #: before it. None when it was not run again (not an outlier, or one ran again just before).
+    law_rerun_cpu_s: float | None = None
+    law_typical_cpu_s: float | None = None
+    #: Of the step's law CPU, what it had past both: the kernel's work charged to the thread, the host's.
+    law_host_s: float = 0.0
 
 
 class GuardChange(BaseModel):

@@ -18,11 +18,14 @@ woke, which counts as a stall too.
    the Sensor frame sat in the controller's socket (its kernel receive timestamp to the
    controller's read) because the host did not run the controller's process, or the
    host preempted it between that read and the step's start, or mid-compute (its wall
-   time over its own CPU time), or writing
-   its command held the CPU past what a write costs (hilrig.nodes.port.WRITE_CPU_S: a
-   vCPU taken away is charged to the thread that ran). These parts of one step are disjoint, and
-   are summed: over 1 ms, or enough that without them the response would have met the
-   deadline, they are the host's. The sentinel, on the other vCPU, cannot see a stall of one process;
+   time over its own CPU time), or its law's CPU time was more than the law took run
+   again on a copy of its state with the same input, and the run's median step with it
+   (hilrig.nodes.controller.LawRetimer: this kernel charges its interrupt work to the
+   thread that ran), or writing its command held the CPU past what a write costs
+   (hilrig.nodes.port.WRITE_CPU_S: a vCPU taken away is charged to the thread that ran).
+   These parts of one step are disjoint, and are summed: over 1 ms, or enough that
+   without them the response would have met the deadline, they are the host's. The
+   sentinel, on the other vCPU, cannot see a stall of one process;
 3. **controller** again when it was slow at all, else **transport**: the frames were
    late on the bus itself, or in the platform's or the conductor's queue, or the send
    itself took the time (on a udp bus the sender's kernel delivers the frame to every
@@ -183,8 +186,8 @@ def attribute(
 
 
 def _host_inside(s: SlowStep) -> float:
-    """What the host took of one step while it computed: preempted, and holding the CPU in its write."""
-    return (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0) + s.write_host_s
+    """What the host took of one step while it computed: preempted, CPU its law did not need, its write held up."""
+    return (s.compute_s - s.cpu_s if s.cpu_s is not None else 0.0) + s.law_host_s + s.write_host_s
 
 
 def _host_part(s: SlowStep) -> float:
