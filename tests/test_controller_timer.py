@@ -387,3 +387,29 @@ def test_a_controller_slow_at_every_step_is_not_run_again(node):
     assert len(node.report.slow_steps) == 40
     assert node.retimer.retimed == 0
     assert all(s.law_rerun_cpu_s is None and s.law_host_s == 0.0 for s in node.report.slow_steps)
+
+
+def test_frames_a_stall_held_up_and_taken_back_to_back_are_not_the_controllers_backlog(node, monkeypatch):
+    """Three frames a period apart, all read 30 ms late (the host did not run the process): each
+    waits behind the step before it, whose work (0.35 of the deadline, spun as a law computes)
+    fits the period many times over. The third's response misses the deadline; the stall did it."""
+    codec, dt, deadline = Codec(), node.sc.sample_time, node.sc.timing.deadline_s
+    _warm_up(node, codec, 3)
+    law = node._law
+
+    def working_law(guard, sample, ref):
+        _spin(0.35 * deadline)
+        return law(guard, sample, ref)
+
+    monkeypatch.setattr(node, "_law", working_law)
+    t0 = controller_module.now() - 0.03 - 2 * dt
+    for k in range(3):
+        node.handle(
+            frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
+        )
+    last = node.report.slow_steps[-1]
+    assert last.step == 5 and last.backlog_s >= 0.35 * deadline, "it waited behind the step before"
+    assert last.backlog_own_s == 0.0, "behind the controller's own work alone, it would not have"
+    came = t0 + 2 * dt
+    miss = DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
+    assert attribute([miss], node.report.slow_steps, [], deadline).causes == [Cause.HOST_STALL]

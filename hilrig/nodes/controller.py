@@ -180,6 +180,38 @@ class LawRetimer:
         return Retimed(rerun_s=rerun, typical_s=typical, host_s=max(cpu_s - typical - rerun, 0.0))
 
 
+class OwnBacklog:
+    """How long a frame would have waited behind the controller's own work alone: a queue with the host taken out.
+
+    A frame that comes while the last step still runs waits behind it (its backlog), and
+    only the part of that step's work the host did not take was counted the controller's.
+    After a stall, though, the frames queued in the meantime are taken back to back, and
+    each waits behind the ones before it: at 500 Hz here a step costs 0.3 to 0.9 ms with
+    its writes, and in four 10 s runs 1 to 41 misses a run were put to the controller so,
+    whose steps all fit in the 2 ms period. Here each frame starts when it came or when the
+    controller's own work on the frames before it would have ended, whichever is later
+    (Lindley's recursion): a controller whose steps fit in the period has no backlog of
+    its own, and one slower than the period builds it step by step. Frames come a period
+    apart at the earliest: a burst that a stall upstream sent is not the controller's to keep up with.
+    """
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self._came = -math.inf  # when the last frame came, spaced a period from the one before
+        self._start = -math.inf  # when its step would have started
+        self._free = -math.inf  # when the controller's own work on it would have ended
+
+    def arrive(self, t: float) -> float:
+        """A frame that came at host time *t*: how long it would have waited behind the controller's own work."""
+        self._came = max(t, self._came + self.period_s)
+        self._start = max(self._came, self._free)
+        return self._start - self._came
+
+    def done(self, work_s: float) -> None:
+        """Its step's own work: its wall time from the read to its end, less what the host took."""
+        self._free = self._start + work_s
+
+
 class ReferenceBook:
     """The reference of each step, as the conductor sends it: by step, or else the freshest.
 
@@ -258,6 +290,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.guard = InputGuard(controller, scenario.guard)
         #: Runs an outlier step's law again: the CPU the kernel charged to this thread is the host's.
         self.retimer = LawRetimer(scenario.timing.deadline_s)
+        #: Each frame's backlog behind the controller's own work alone, the host's taken out.
+        self.own_backlog = OwnBacklog(scenario.sample_time)
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
         self.delays = DelayFaults(self.faults, "ServoCommand")
@@ -463,10 +497,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 queued = max(t_read - arrived - backlog, 0.0)
                 # Of the backlog, what the host took from that previous step is the host's.
                 backlog_host = min(backlog, self._busy_host)
+                backlog_own = min(self.own_backlog.arrive(arrived), backlog)
                 # The freshest valid values, each within its age (bound by the binding), or none.
                 values = self.fresh.sample(arrived).usable
                 send = not self._superseded(arrived, t_read)
-                self.sample(raw, values, queued, backlog, backlog_host, send=send, read=read)
+                self.sample(raw, values, queued, backlog, backlog_host, send=send, read=read, backlog_own=backlog_own)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -775,11 +810,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
         backlog_host: float = 0.0,
         send: bool = True,
         read: FrameRead | None = None,
+        backlog_own: float | None = None,
     ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
         *queued*, *backlog*: how long the frame waited in the socket before this process
-        read it, when it was not running, and while it was still busy with its last step.
+        read it, when it was not running, and while it was still busy with its last step;
+        *backlog_own*: how long it would have waited behind the controller's own work alone (OwnBacklog).
         *send* False: a newer sample is already queued; the step sends no frame (_superseded).
         *read*: when the frame was read (None: a step with no frame).
         """
@@ -795,6 +832,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             backlog_host=backlog_host,
             send=send,
             read=read,
+            backlog_own=backlog_own,
         )
 
     def step(
@@ -808,6 +846,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         late: float = 0.0,
         send: bool = True,
         read: FrameRead | None = None,
+        backlog_own: float | None = None,
     ) -> float | None:
         """read → update → write for one sample period; when its command went out (None: it sent none).
 
@@ -875,6 +914,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 cpu_s=cpu,
                 write_cpu_s=write_cpu,
                 backlog_host_s=backlog_host,
+                backlog_own_s=backlog_own,
                 write_host_s=write_host(write_cpu),
                 read_host_s=before_host,
                 law_rerun_cpu_s=retimed.rerun_s if retimed is not None else None,
@@ -887,6 +927,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._busy = (t_rx - before, end)  # from its frame's read
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0) + before_host
         self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0 + law_host
+        if read is not None:
+            self.own_backlog.done(end - read.t - self._busy_host)
         return sent_at if send else None
 
     def _update(

@@ -151,6 +151,11 @@ class SlowStep(BaseModel):
     #: Of backlog_s, what the host took from the previous step: it preempted it, or its
     #: writes held the CPU past what a write costs.
     backlog_host_s: float = 0.0
+    #: Of backlog_s, how long it would have waited behind the controller's own work alone
+    #: (hilrig.nodes.controller.OwnBacklog): frames taken back to back after a stall wait
+    #: behind each other, and only a controller slower than the period builds this up.
+    #: None in reports written before it was measured (then backlog_s less backlog_host_s).
+    backlog_own_s: float | None = None
     #: Of write_cpu_s, what the write took past what one costs (hilrig.nodes.port.WRITE_CPU_S): the host's.
     write_host_s: float = 0.0
     #: Between the frame's read and the step's start (the node's bookkeeping), the wall time

@@ -7,8 +7,10 @@ signals, in this order. The misses judged are the conductor's, timed on the bus
 woke, which counts as a stall too.
 
 1. **controller**, when its own compute for that step (measured from reading the Sensor
-   frame to sending the command, less the CPU the send took, and with the wait behind its
-   previous step less what the host took from that one) exceeds what the host took while
+   frame to sending the command, less the CPU the send took, and with its frame's wait
+   behind the controller's own work on the frames before it: hilrig.nodes.controller.
+   OwnBacklog, for after a stall the frames queued meanwhile are taken back to back, and
+   that wait is the stall's) exceeds what the host took while
    it computed (preempted, a write held up, a stall a sentinel saw in the window) by half
    the deadline or more: a slow controller cannot hide behind a stall, nor behind the time
    its frame sat queued before it began (a 6 ms step at a 4 ms deadline, read 4.9 ms late,
@@ -157,11 +159,9 @@ def attribute(
         # The controller's slow step with this 8-bit step number, whose frame arrived close to
         # this one's send (its read, less the time it sat queued: a long stall reads late).
         mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < deadline_s + 0.05]
-        # Its own cost: the step's compute less the send's CPU (the transport's), and the
-        # backlog of the step before still running less what the host took from that step.
-        compute = max(
-            [s.compute_s - (s.write_cpu_s or 0.0) + s.backlog_s - s.backlog_host_s for s in mine], default=0.0
-        )
+        # Its own cost: the step's compute less the send's CPU (the transport's), and its wait
+        # behind the controller's own work on the frames before it (OwnBacklog).
+        compute = max([s.compute_s - (s.write_cpu_s or 0.0) + _own_backlog(s) for s in mine], default=0.0)
         seen = [s.late for s in stalls if s.t < end and s.t + s.late > start]  # the sentinels' and the emulator's
         # Of that cost, what the host took while the step ran: what it took from the thread,
         # or a stall seen in the window (a vCPU taken away reads as the thread's own CPU).
@@ -183,6 +183,11 @@ def attribute(
             cause = Cause.CONTROLLER if compute > 0.5 * deadline_s else Cause.TRANSPORT
         out.causes.append(cause)
     return out
+
+
+def _own_backlog(s: SlowStep) -> float:
+    """How long a step's frame waited behind the controller's own work alone (older reports: less the host's part)."""
+    return s.backlog_own_s if s.backlog_own_s is not None else s.backlog_s - s.backlog_host_s
 
 
 def _host_inside(s: SlowStep) -> float:
