@@ -23,6 +23,7 @@ from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
+from hilrig.nodes.port import WRITE_CPU_S
 from hilrig.nodes.reports import DeadlineMiss, Outcome
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
@@ -413,3 +414,40 @@ def test_frames_a_stall_held_up_and_taken_back_to_back_are_not_the_controllers_b
     came = t0 + 2 * dt
     miss = DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
     assert attribute([miss], node.report.slow_steps, [], deadline).causes == [Cause.HOST_STALL]
+
+
+@pytest.fixture
+def node_500hz(monkeypatch):
+    """The paper's scenario at 500 Hz, 1 ms deadline: three writes a step, each under WRITE_CPU_S, outlast a period."""
+    monkeypatch.setattr(controller_module, "realtime_setup", lambda cpu=None: "skipped in this test process")
+    sc = load_scenario("paper_fig4", {"sample_time": 0.002, "timing.deadline_s": 0.001, "timing.telemetry_every": 1})
+    n = ControllerNode(sc, build_controller(sc, None), BusConfig(interface="virtual", channel="timer-500"), None)
+    yield n
+    n.close()
+
+
+def test_a_steps_writes_are_not_the_controllers_own_work_that_later_frames_wait_behind(node_500hz, monkeypatch):
+    """Writes that outlast the period together (a command and two telemetry frames, each spun 0.9 ms
+    of CPU, under what one write may cost, as a udp bus's kernel delivering to every socket does on a
+    busy host) make the next frames wait: the transport's, as a step's own write is, not the controller's."""
+    node, codec = node_500hz, Codec()
+    dt, deadline = node.sc.sample_time, node.sc.timing.deadline_s
+    _warm_up(node, codec, 3)
+    send = node.port.bus.send
+
+    def slow_send(msg, timeout=None):
+        _spin(0.9 * WRITE_CPU_S)
+        return send(msg, timeout)
+
+    monkeypatch.setattr(node.port.bus, "send", slow_send)
+    t0 = controller_module.now() - 0.03 - 2 * dt
+    for k in range(3):
+        node.handle(
+            frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
+        )
+    last = node.report.slow_steps[-1]
+    assert last.step == 5 and last.backlog_s >= 2.5 * WRITE_CPU_S, "it waited behind the step before, its writes"
+    assert last.backlog_own_s == 0.0
+    came = t0 + 2 * dt
+    miss = DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
+    assert attribute([miss], node.report.slow_steps, [], deadline).causes != [Cause.CONTROLLER]

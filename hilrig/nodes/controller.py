@@ -132,11 +132,13 @@ class LawRetimer:
     RETIME_EXCESS of the deadline past the run's median, after RETIME_AFTER steps (a
     controller slow at every step is its own median) and at most once per RETIME_EVERY_S
     (a copy and two runs cost about 100 us; a slowed controller is not slowed threefold).
+    Once per 0.5 s left an outlier 0.46 s after another unexamined: 1.0 ms of law CPU, put
+    to the controller, in one of four 10 s runs at 500 Hz here.
     """
 
     RETIME_EXCESS = 0.25
     RETIME_AFTER = 20
-    RETIME_EVERY_S = 0.5
+    RETIME_EVERY_S = 0.1
 
     def __init__(self, deadline_s: float) -> None:
         self.excess_s = self.RETIME_EXCESS * deadline_s
@@ -208,7 +210,7 @@ class OwnBacklog:
         return self._start - self._came
 
     def done(self, work_s: float) -> None:
-        """Its step's own work: its wall time from the read to its end, less what the host took."""
+        """Its step's own work: the CPU of its bookkeeping and its law, less what the host took of it."""
         self._free = self._start + work_s
 
 
@@ -928,7 +930,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
         preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0) + before_host
         self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0 + law_host
         if read is not None:
-            self.own_backlog.done(end - read.t - self._busy_host)
+            # The work the next frames wait behind that is the controller's own: its bookkeeping's
+            # CPU and its law's, less what the re-timer found the host's. Its frames' writes are
+            # the transport's, as in a step's own compute: at 500 Hz here one step's three writes
+            # took 0.5 to 1.2 ms of CPU after a 55 ms stall, and its own backlog grew to 4.8 ms.
+            self.own_backlog.done(before - before_host + law_cpu - law_host)
         return sent_at if send else None
 
     def _update(
