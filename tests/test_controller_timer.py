@@ -24,7 +24,7 @@ from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
 from hilrig.nodes.port import WRITE_CPU_S
-from hilrig.nodes.reports import DeadlineMiss, Outcome
+from hilrig.nodes.reports import DeadlineMiss, Outcome, SlowStep
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
@@ -390,11 +390,24 @@ def test_a_controller_slow_at_every_step_is_not_run_again(node):
     assert all(s.law_rerun_cpu_s is None and s.law_host_s == 0.0 for s in node.report.slow_steps)
 
 
+def _three_frames_read_late(node, codec: Codec) -> tuple[SlowStep, DeadlineMiss]:
+    """Frames of steps 3, 4 and 5, a period apart, read back to back 30 ms after the last came (the host
+    did not run the process): the last one's step, and its miss as the conductor would have timed it."""
+    dt = node.sc.sample_time
+    t0 = controller_module.now() - 0.03 - 2 * dt
+    for k in range(3):
+        node.handle(
+            frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
+        )
+    last, came = node.report.slow_steps[-1], t0 + 2 * dt
+    return last, DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
+
+
 def test_frames_a_stall_held_up_and_taken_back_to_back_are_not_the_controllers_backlog(node, monkeypatch):
     """Three frames a period apart, all read 30 ms late (the host did not run the process): each
     waits behind the step before it, whose work (0.35 of the deadline, spun as a law computes)
     fits the period many times over. The third's response misses the deadline; the stall did it."""
-    codec, dt, deadline = Codec(), node.sc.sample_time, node.sc.timing.deadline_s
+    codec, deadline = Codec(), node.sc.timing.deadline_s
     _warm_up(node, codec, 3)
     law = node._law
 
@@ -403,16 +416,9 @@ def test_frames_a_stall_held_up_and_taken_back_to_back_are_not_the_controllers_b
         return law(guard, sample, ref)
 
     monkeypatch.setattr(node, "_law", working_law)
-    t0 = controller_module.now() - 0.03 - 2 * dt
-    for k in range(3):
-        node.handle(
-            frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
-        )
-    last = node.report.slow_steps[-1]
+    last, miss = _three_frames_read_late(node, codec)
     assert last.step == 5 and last.backlog_s >= 0.35 * deadline, "it waited behind the step before"
     assert last.backlog_own_s == 0.0, "behind the controller's own work alone, it would not have"
-    came = t0 + 2 * dt
-    miss = DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
     assert attribute([miss], node.report.slow_steps, [], deadline).causes == [Cause.HOST_STALL]
 
 
@@ -431,7 +437,7 @@ def test_a_steps_writes_are_not_the_controllers_own_work_that_later_frames_wait_
     of CPU, under what one write may cost, as a udp bus's kernel delivering to every socket does on a
     busy host) make the next frames wait: the transport's, as a step's own write is, not the controller's."""
     node, codec = node_500hz, Codec()
-    dt, deadline = node.sc.sample_time, node.sc.timing.deadline_s
+    deadline = node.sc.timing.deadline_s
     _warm_up(node, codec, 3)
     send = node.port.bus.send
 
@@ -440,14 +446,7 @@ def test_a_steps_writes_are_not_the_controllers_own_work_that_later_frames_wait_
         return send(msg, timeout)
 
     monkeypatch.setattr(node.port.bus, "send", slow_send)
-    t0 = controller_module.now() - 0.03 - 2 * dt
-    for k in range(3):
-        node.handle(
-            frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
-        )
-    last = node.report.slow_steps[-1]
+    last, miss = _three_frames_read_late(node, codec)
     assert last.step == 5 and last.backlog_s >= 2.5 * WRITE_CPU_S, "it waited behind the step before, its writes"
     assert last.backlog_own_s == 0.0
-    came = t0 + 2 * dt
-    miss = DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
     assert attribute([miss], node.report.slow_steps, [], deadline).causes != [Cause.CONTROLLER]
