@@ -22,7 +22,7 @@ from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
-from hilrig.nodes.controller import ControllerNode
+from hilrig.nodes.controller import ControllerNode, LawRetimer
 from hilrig.nodes.port import WRITE_CPU_S
 from hilrig.nodes.reports import DeadlineMiss, Outcome, SlowStep
 from hilrig.protocol import Codec, Frame
@@ -363,7 +363,7 @@ def test_a_steps_law_cpu_it_does_not_need_run_again_is_the_hosts(node, monkeypat
     monkeypatch.setattr(node, "_law", law_with_spin)
     node.handle(frame(codec, "Sensor", Status=0, Step=30, YawAngle=7.0, YawRate=0.0))
     assert node.report.commands == 31 and node.retimer.retimed == 1
-    (step,) = node.report.slow_steps
+    (step,) = [s for s in node.report.slow_steps if s.step == 30]  # a warm-up step the host held up may be slow too
     assert step.law_rerun_cpu_s is not None and step.law_typical_cpu_s is not None
     assert step.law_typical_cpu_s < 0.1 * deadline, "its median: the quick steps before it"
     # The conductor saw the command 0.2 ms after the step's end.
@@ -380,6 +380,26 @@ def test_a_steps_law_cpu_it_does_not_need_run_again_is_the_hosts(node, monkeypat
         assert causes == [Cause.CONTROLLER]
 
 
+def test_the_kernels_charges_in_a_burst_are_each_run_again(node, monkeypatch):
+    """Charges come in bursts (two outliers 20 ms apart in a 100 Hz run here): consecutive steps charged
+    for the kernel's work (a spin in the live step only, as above) are each run again, and excused."""
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    _warm_up(node, codec, 30)
+    law = node._law
+
+    def charged(guard, sample, ref):
+        if guard is node.guard:
+            _spin(1.5 * deadline)
+        return law(guard, sample, ref)
+
+    monkeypatch.setattr(node, "_law", charged)
+    for k in range(30, 33):
+        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0))
+    steps = [s for s in node.report.slow_steps if s.step >= 30]
+    assert node.retimer.retimed == 3 and len(steps) == 3
+    assert all(s.law_host_s >= 1.3 * deadline for s in steps)
+
+
 def test_a_controller_slow_at_every_step_is_not_run_again(node):
     """Its median is its slowness: no step is an outlier, and a slowed controller is not slowed threefold."""
     codec, deadline = Codec(), node.sc.timing.deadline_s
@@ -388,6 +408,31 @@ def test_a_controller_slow_at_every_step_is_not_run_again(node):
     assert len(node.report.slow_steps) == 40
     assert node.retimer.retimed == 0
     assert all(s.law_rerun_cpu_s is None and s.law_host_s == 0.0 for s in node.report.slow_steps)
+
+
+def test_a_law_slow_at_some_steps_is_run_again_within_its_budget(node, monkeypatch):
+    """Every third step's law is slow for its input (1.5 deadlines of CPU, in every run of it): the
+    first is run again, and the re-runs then stop within the re-timer's share of the run's time."""
+    codec, deadline = Codec(), node.sc.timing.deadline_s
+    _warm_up(node, codec, 30)
+    law = node._law
+
+    def law_slow_for_some_inputs(guard, sample, ref):
+        if sample is not None and sample[0] == 7.0:
+            _spin(1.5 * deadline)
+        return law(guard, sample, ref)
+
+    monkeypatch.setattr(node, "_law", law_slow_for_some_inputs)
+    t0 = time.monotonic()
+    for k in range(30, 90):
+        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=7.0 if k % 3 == 0 else 5.0, YawRate=0.0))
+    elapsed = time.monotonic() - t0
+    rerun = [s for s in node.report.slow_steps if s.law_rerun_cpu_s is not None]
+    assert rerun and all(s.law_host_s < 0.5 * deadline for s in rerun), "slow again when run again: its own"
+    # Each re-run costs two runs of the slow law (3 deadlines); the budget's burst pays for one,
+    # and what it earns in the meantime (a share of the wall time) for no second.
+    spent = 3 * deadline * len(rerun)
+    assert spent <= LawRetimer.RETIME_BURST_S + LawRetimer.RETIME_SHARE * elapsed + 3 * deadline
 
 
 def _three_frames_read_late(node, codec: Codec) -> tuple[SlowStep, DeadlineMiss]:

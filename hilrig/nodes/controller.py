@@ -130,20 +130,24 @@ class LawRetimer:
     (it is still the controller's), one that was charged for the kernel's work is not. Done
     after the step's command and telemetry, for an outlier only: its law's CPU more than
     RETIME_EXCESS of the deadline past the run's median, after RETIME_AFTER steps (a
-    controller slow at every step is its own median) and at most once per RETIME_EVERY_S
-    (a copy and two runs cost about 100 us; a slowed controller is not slowed threefold).
-    Once per 0.5 s left an outlier 0.46 s after another unexamined: 1.0 ms of law CPU, put
-    to the controller, in one of four 10 s runs at 500 Hz here.
+    controller slow at every step is its own median), within a budget of CPU: RETIME_SHARE
+    of the run's time, up to RETIME_BURST_S saved (a copy and two runs of a quick law cost
+    about 100 us; a controller slow at some steps is not slowed threefold). The kernel's
+    charges come in bursts: a limit of one re-run every 0.5 s, then every 0.1 s, left
+    outliers 0.46 s and 20 ms after another unexamined (1.0 and 1.8 ms of law CPU, each
+    put to the controller; 500 Hz and 100 Hz runs here).
     """
 
     RETIME_EXCESS = 0.25
     RETIME_AFTER = 20
-    RETIME_EVERY_S = 0.1
+    RETIME_SHARE = 0.01
+    RETIME_BURST_S = 0.005
 
     def __init__(self, deadline_s: float) -> None:
         self.excess_s = self.RETIME_EXCESS * deadline_s
         self.typical = Stats()
-        self._next = -math.inf
+        self._budget_s = self.RETIME_BURST_S  # CPU time it may still spend running laws again
+        self._t: float | None = None  # when the budget was last topped up
         self.retimed = 0
 
     def add(self, cpu_s: float) -> None:
@@ -151,8 +155,11 @@ class LawRetimer:
         self.typical.add(cpu_s)
 
     def outlier(self, cpu_s: float, t: float) -> bool:
-        """Whether a step's law CPU *cpu_s*, at host time *t*, is worth running again."""
-        if cpu_s < self.excess_s or self.typical.count < self.RETIME_AFTER or t < self._next:
+        """Whether a step's law CPU *cpu_s*, at host time *t*, is worth running again (and within the budget)."""
+        if self._t is not None:
+            self._budget_s = min(self._budget_s + (t - self._t) * self.RETIME_SHARE, self.RETIME_BURST_S)
+        self._t = t
+        if cpu_s < self.excess_s or self.typical.count < self.RETIME_AFTER or self._budget_s <= 0.0:
             return False
         return cpu_s > self.typical.quantile(0.5) + self.excess_s
 
@@ -163,11 +170,10 @@ class LawRetimer:
         sample: tuple[float, float] | None,
         ref: tuple[float, float],
         cpu_s: float,
-        t: float,
     ) -> Retimed:
         """Run *law* again on a copy of *guard* (its state after the step) with the step's input; *cpu_s*: its CPU."""
-        self._next = t + self.RETIME_EVERY_S
         self.retimed += 1
+        spent0 = time.thread_time()
         # Its configs are frozen: shared, not copied (a copy of the whole guard costs 200 us, this 65).
         memo: dict[int, Any] = {
             id(v): v for obj in (guard, guard.ctl) for v in vars(obj).values() if isinstance(v, StrictModel)
@@ -179,6 +185,7 @@ class LawRetimer:
             law(twin, sample, ref)
             rerun = min(rerun, time.thread_time() - c0)
         typical = self.typical.quantile(0.5)
+        self._budget_s -= time.thread_time() - spent0
         return Retimed(rerun_s=rerun, typical_s=typical, host_s=max(cpu_s - typical - rerun, 0.0))
 
 
@@ -902,7 +909,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if compute + queued + backlog + before > 0.5 * self.sc.timing.deadline_s:
             # Off the command's path: an outlier's law is run again once its frames are out.
             retimed = (
-                self.retimer.retime(self._law, self.guard, sample, ref, law_cpu, t_rx)
+                self.retimer.retime(self._law, self.guard, sample, ref, law_cpu)
                 if self.retimer.outlier(law_cpu, t_rx)
                 else None
             )
