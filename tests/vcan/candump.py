@@ -54,6 +54,12 @@ class CaptureReport:
     #: The Step signal of each frame of the messages that have one, in capture order.
     steps: dict[str, list[int]] = field(default_factory=dict)
 
+    def mean_interval_within(self, name: str, start: float, end: float) -> float:
+        """Message *name*'s mean interval over its frames captured from *start* to *end* (first-to-last span)."""
+        ts = [t for t in self.times[name] if start <= t <= end]
+        assert len(ts) > 2, f"{len(ts)} {name} frames from {start} to {end}"
+        return (ts[-1] - ts[0]) / (len(ts) - 1)
+
 
 #: The counter signals these DBCs use: hilrig's E2E counter, a rig's bare alive counter.
 COUNTERS = ("Counter", "Alive")

@@ -142,10 +142,14 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     # so one run's median read 60 ms at a true 50 ms. And the guest does not always let the
     # emulator keep its grid at all: whole-run means of 54.7, 57 and 61.5 ms were seen. So
     # under emulation this tells the rig's rate class (20 Hz, not 100 Hz nor 10 Hz), not
-    # the figure; the figure is the host benchmarks' (tools/bench/rig_timing.py).
+    # the figure; the figure is the host benchmarks' (tools/bench/rig_timing.py). Over the
+    # run, from its first command to its last: the platform streams from its start, and on a
+    # slow day the guest started the conductor 127 s after it (its Python imports under TCG
+    # starving the emulator's loop), so the whole capture's Sensor mean read 106 ms.
+    commands = rep.times["ServoCommand"]
     for name in ("Sensor", "PlantTelemetry"):
-        mean = rep.mean_interval_s[name]
-        assert 0.04 <= mean <= 0.1, (name, mean, rep.interval_spread_s, rep.counts)
+        mean = rep.mean_interval_within(name, commands[0], commands[-1])
+        assert 0.04 <= mean <= 0.1, (name, mean, rep.mean_interval_s[name], rep.interval_spread_s, rep.counts)
     # The commands answer the sensor frames one for one, by step, but for those a controller
     # behind left unanswered with the next one already queued (superseded, as it counted
     # them). Matched by their Step signals, not by time: a time window around the commands
