@@ -163,7 +163,7 @@ class SlowStep(BaseModel):
     read_host_s: float = 0.0
     #: Its law run again after the step, on a copy of its state with the same input
     #: (hilrig.nodes.controller.LawRetimer): the CPU that took, and the run's median law CPU
-    #: before it. None when it was not run again (not an outlier, or one ran again just before).
+    #: before it. None when it was not run again (not an outlier, or the re-runs' CPU budget was spent).
     law_rerun_cpu_s: float | None = None
     law_typical_cpu_s: float | None = None
     #: Of the step's law CPU, what it had past both: the kernel's work charged to the thread, the host's.
