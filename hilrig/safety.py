@@ -14,7 +14,8 @@ the bus and act on what they answer.
   sensors: with no valid command the servo holds the last one for the timeout, then its
   failsafe latches until the platform is re-armed.
 - `CycleWatch`: a peer that leaves N of our cycles unanswered is lost. Counted in cycles,
-  not wall time, so that a stall of this process does not blame the peer.
+  not wall time, so that a stall of this process does not blame the peer; a peer whose
+  answers come, but late, is as far behind as its newest answer.
 - `SilenceWatch`: a peer that has not been heard for a time is lost (for a node that
   has no cycle of its own to count, such as the controller waiting for sensor frames).
 - `DeadlinePolicy`: what a late answer costs: a count, and then warn, failsafe or abort.
@@ -194,15 +195,26 @@ class CommandWatchdog:
 
 
 class CycleWatch:
-    """A peer is lost when *periods* of our cycles in a row pass with no answer from it."""
+    """A peer is lost when *periods* of our cycles in a row pass with no answer from it.
+
+    A peer that answers every cycle, but some cycles behind, is as far behind as its newest
+    answer, not one cycle further each time: it is late, not silent, and its lateness is its
+    answers' (deadline misses), not a loss. A 1 kHz run here had the controller answer each
+    sensor frame 4 to 66 ms after it came, every frame answered, on CPUs 100 % busy; counted
+    as silence, the controller was declared lost after 251 frames, at run step 251 of 10000.
+    """
 
     def __init__(self, periods: float) -> None:
         self.periods = periods
         self.unanswered = 0
 
-    def cycle(self, answered: bool) -> bool:
-        """Record one of our cycles; returns whether the peer is now lost."""
-        self.unanswered = 0 if answered else self.unanswered + 1
+    def cycle(self, answered: bool, behind: int | None = None) -> bool:
+        """Record one of our cycles; returns whether the peer is now lost.
+
+        *behind*: how many cycles its newest answer is behind this one (None: not known).
+        """
+        unanswered = 0 if answered else self.unanswered + 1
+        self.unanswered = unanswered if behind is None else min(unanswered, max(behind, 0))
         return self.unanswered >= self.periods
 
 

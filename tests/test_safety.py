@@ -154,6 +154,18 @@ def test_cycle_watch_declares_a_peer_lost_after_n_unanswered_cycles_in_a_row():
     assert c.unanswered == 3
 
 
+def test_cycle_watch_holds_a_peer_that_answers_every_cycle_late_as_far_behind_as_its_newest_answer():
+    c = CycleWatch(3)
+    # Each cycle's answer is for the cycle two before it: late every time, never silent.
+    assert not any(c.cycle(False, behind=2) for _ in range(100))
+    assert c.unanswered == 2
+    # Its answers fall further behind, one cycle a cycle: that is silence, and a loss at 3.
+    assert [c.cycle(False, behind=b) for b in (3, 4)] == [True, True]
+    # A late answer does not count as more cycles than have passed since it kept up.
+    c = CycleWatch(3)
+    assert not c.cycle(False, behind=50) and c.unanswered == 1
+
+
 def test_silence_watch_is_quiet_until_the_peer_was_heard_once():
     s = SilenceWatch(0.03)
     assert not s.lost(100.0), "monitoring starts at the first frame, as CANopen's heartbeat consumer"

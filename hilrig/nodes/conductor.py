@@ -17,6 +17,8 @@ one is missing.
 **Lost controller.** Counted in the platform's sensor frames: when `peer_timeout_periods`
 of them in a row are not answered by a ServoCommand, the controller is lost, and the
 conductor ends the run. The emulator's own watchdog has already put the servo in failsafe.
+A controller that answers, but late, is as far behind as its newest answer (CycleWatch):
+its late answers are deadline misses, not a silence that grows by one every frame.
 
 **A silent controller that is alive** (`watched`: `hilrig run` started it on this host and
 signals this node at once when its process dies) is not lost at 3 periods: these hosts
@@ -450,8 +452,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 self.dry_run_seen |= f.name == DRY_RUN
                 step = self.answers[f.name]
                 # A command that carries no step answers the last sensor frame.
-                self.last_answered = self.steps.near(int(f[step])) if step else self.steps.current
-                responses.command(self.last_answered, host_time(f, self.clock_offset, t))
+                its_step = self.steps.near(int(f[step])) if step else self.steps.current
+                # The newest step answered: a command held up behind a newer one answers nothing new.
+                self.last_answered = max(self.last_answered, its_step)
+                responses.command(its_step, host_time(f, self.clock_offset, t))
             elif f.name == self.sensor:
                 if self.stream.counted and host_time(f, self.clock_offset, t) < self._start_sent:
                     # On the bus before START, read after it: the other nodes count from the
@@ -474,7 +478,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 if j > 0:
                     # One cycle of ours: was the previous sensor frame answered?
                     answered = self.last_answered >= k - 1 or self.command_faulted(j - 1)
-                    lost = self.controller.cycle(answered)
+                    lost = self.controller.cycle(answered, behind=k - 1 - self.last_answered)
                     r.max_unanswered = max(r.max_unanswered, self.controller.unanswered)
                     if lost and not self._holds_silence(j):
                         self.outcome = Outcome.CONTROLLER_LOST
