@@ -103,6 +103,14 @@ class RunOptions:
     binding: Path | None = None
 
 
+def _nice(pid: int) -> int | None:
+    """The nice value of process *pid* (None off Unix, or once it is gone)."""
+    try:
+        return os.getpriority(os.PRIO_PROCESS, pid)
+    except (AttributeError, OSError):
+        return None
+
+
 @dataclass
 class ChildProcess:
     name: str
@@ -110,12 +118,15 @@ class ChildProcess:
     lines: queue.Queue[str | None] = field(default_factory=queue.Queue)
     #: When it said READY (time.monotonic()): its bus open, its start-up over.
     ready_at: float | None = None
+    #: Its nice value when it said READY (its priority set by then); None where it cannot be read.
+    nice: int | None = None
 
     def pump(self, echo: IO[str] | None) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             if line.startswith(f"READY {self.name}"):
                 self.ready_at = time.monotonic()
+                self.nice = _nice(self.proc.pid)
             if echo is not None and not line.startswith("READY"):
                 echo.write(line)
                 echo.flush()
@@ -227,7 +238,9 @@ class Orchestrator:
         return code
 
     def _restart_logger(self) -> None:
-        log = self._spawn("logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args()])
+        log = self._spawn(
+            "logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args(background=False)]
+        )
         try:
             log.wait_ready(self.sc.timing.startup_timeout_s)
         except HilrigError as exc:
@@ -266,11 +279,19 @@ class Orchestrator:
             return
         self.events.append(f"monitor restarted, recording to {name} under the same recording id")
 
-    def _listener_args(self) -> list[str]:
-        # Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
-        # not wake at each of the rig's frames on the cores the loop needs; in real time
-        # they also run at lower priority.
-        return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if self.opts.mode == "realtime" else [])]
+    def _listener_args(self, background: bool = True) -> list[str]:
+        """Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
+        not wake at each of the rig's frames on the cores the loop needs; in real time the
+        *background* ones also run at lower priority.
+
+        The logger is not one of them: its log is the evidence the run is audited on, and a
+        frame it drops fails the run. At nice 10 it fell behind at 1 kHz, the CPUs 100 % busy,
+        until its 16 MB receive buffer (20 000 frames, 5 s there) overflowed: 3 of 6 runs of
+        10 s logged 6 to 15 counter gaps. At the loop's priority, 0 of 3 did, for about 8 %
+        more deadline misses, all the host's (mean 6480 against 5977 a run).
+        """
+        low = background and self.opts.mode == "realtime"
+        return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if low else [])]
 
     def stop_all(self, grace: float = 5.0) -> None:
         for n in self.nodes:
@@ -306,8 +327,8 @@ class Orchestrator:
             # Listen-only nodes and the controller first, then (real time) the stall sentinels,
             # then the platform (which streams at once in real time: the frame log has its
             # first frame), then the conductor, which waits for both and runs the timeline.
-            background = self._listener_args()
-            starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
+            logger = self._listener_args(background=False)
+            starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *logger])]
             if o.monitor:
                 starting.append(self._spawn("monitor", self._monitor_args("recording.rrd", o.viewer)))
             if o.controller_node == "internal":
@@ -420,6 +441,7 @@ class Orchestrator:
         ready = sorted((n.ready_at, n.name) for n in self.nodes if n.ready_at is not None)
         return RunPhases(
             ready_s={name: round(t - t0, 3) for t, name in ready},
+            nice={n.name: n.nice for n in self.nodes if n.nice is not None},
             conductor_spawned_s=since(self.conductor_spawned_at),
             started_s=since(cond.started_at),  # the conductor's clock is CLOCK_MONOTONIC too
             conductor_exit_s=since(self.conductor_exit_at),
