@@ -12,7 +12,11 @@ from firmware_model.config import StrictModel
 class TimingConfig(StrictModel):
     deadline_s: float = Field(default=0.002, gt=0.0, description="sensor frame -> command, real time")
     watchdog_s: float = Field(default=0.03, gt=0.0, description="no valid command this long: servo to failsafe")
-    peer_timeout_periods: float = Field(default=3.0, gt=0.0, description="peer declared lost after this many periods")
+    peer_timeout_periods: float = Field(
+        default=3.0,
+        gt=0.0,
+        description="peer declared lost after this many periods unanswered (a late answer: as far behind as it is)",
+    )
     lockstep_timeout_s: float = Field(default=2.0, gt=0.0, description="peer declared lost in lockstep")
     startup_timeout_s: float = Field(default=20.0, gt=0.0, description="wait this long for the peer at start")
     heartbeat_s: float = Field(default=0.1, gt=0.0, description="heartbeat period")
