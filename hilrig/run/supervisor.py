@@ -287,7 +287,8 @@ class Orchestrator:
         15 counter gaps, which the audit reports and fails. At the loop's priority, 0 of 3 did
         (for about 8 % more deadline misses, all the host's), but the next full CI's real-time
         run in the VM, where the guest's CPUs are short, had its platform stream at 174 ms
-        instead of 50 ms; the cause was not settled, so the logger yields as before.
+        instead of 50 ms (164 ms alone; 102 and 128 ms with the logger niced, so not the
+        whole cause). Not settled: the logger yields as before.
         """
         low = self.opts.mode == "realtime"
         return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if low else [])]
