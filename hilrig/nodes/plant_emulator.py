@@ -481,7 +481,7 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             self._tick(k)
             step, sent = self.link.last_sent  # its Sensor frame went out (then it waited for the command)
             if step == k and sent - tick > STALL_S:
-                keep(self.report.late_wakes, LateWake(t=tick, late_s=sent - tick))
+                keep(self.report.late_wakes, LateWake(step=k, t=tick, woke_s=t - tick, late_s=sent - tick))
             self.hb.poll(self.now())
             k += 1
             if k % progress == 0:

@@ -192,8 +192,12 @@ class LateWake(BaseModel):
     frame delivered to some sockets and not yet to the others): the host did not run it.
     """
 
+    step: int  # the node's own step (the platform's from its start, not the run's)
     t: float  # when the step was due, host monotonic clock (the sentinel's and the controller's)
-    late_s: float  # how long after that its Sensor frame was sent
+    #: How long after that its loop woke, and its Sensor frame was sent: the frame went onto
+    #: the bus between the two (a capture's stamp on the tick's grid falls in this window).
+    woke_s: float
+    late_s: float
 
 
 class PlantReport(NodeReport):

@@ -13,17 +13,30 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from candump import Candump, CaptureReport, check_capture, match_replies, read_capture
+from candump import (
+    STAMP_RESOLUTION_S,
+    Candump,
+    CaptureReport,
+    check_capture,
+    grid_fit,
+    match_replies,
+    polled_beats,
+    read_capture,
+)
 from helpers import arming_log, hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
+from hilrig.nodes.bounded import MAX_EVENTS
+from hilrig.nodes.sentinel import STALL_S
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import DBC_PATH
 from hilrig.protocol.binding import BINDING_DIR
+from hilrig.timing import TimingConfig
 
 # Under emulation a run takes about a minute (tools/bench/vm_python_start.py: each Python start 1-15 s).
 pytestmark = [pytest.mark.vcan, pytest.mark.timeout(1800)]
 
 VCAN_BUS = CONFIG_DIR / "buses" / "vcan0.yaml"
+HEARTBEAT_S = TimingConfig().heartbeat_s  # the scenarios here keep it
 CONTROL_PATH = (
     "Sensor",
     "Reference",
@@ -132,24 +145,34 @@ def test_candump_capture_of_lockstep_decodes_with_the_dbc(lockstep):
         assert rep.counts[name] == m["timing"]["cycles"], name
 
 
-def test_realtime_rig_on_socketcan_at_its_rate(realtime):
+def test_realtime_rig_on_socketcan_at_its_rate(realtime, findings):
     m, rep = realtime.metrics, realtime.wire
     assert m["bus"]["interface"] == "socketcan"
     assert m["timing"]["cycles"] == 200
     assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
-    # The platform's rate is judged by its frames' mean interval, not their median: under
-    # TCG the guest wakes the nodes late in bursts and they catch up on their fixed grid,
-    # so one run's median read 60 ms at a true 50 ms. And the guest does not always let the
-    # emulator keep its grid at all: whole-run means of 54.7, 57 and 61.5 ms were seen. So
-    # under emulation this tells the rig's rate class (20 Hz, not 100 Hz nor 10 Hz), not
-    # the figure; the figure is the host benchmarks' (tools/bench/rig_timing.py). Over the
-    # run, from its first command to its last: the platform streams from its start, and on a
-    # slow day the guest started the conductor 127 s after it (its Python imports under TCG
-    # starving the emulator's loop), so the whole capture's Sensor mean read 106 ms.
+    # The platform keeps its 50 ms grid: each Sensor frame's stamp on the wire is on it, plus
+    # a delay inside the window the emulator itself reported for that step (woken late, and
+    # its send returned) or, for a step it did not report, under 1 ms. Its mean interval
+    # alone cannot say this under TCG: the guest does not always let the emulator keep up,
+    # and one behind its grid sends at its throughput (mean intervals over the run of 102,
+    # 128, 164 and 174 ms were seen against the 50 ms period). The emulator's late-wake
+    # records are what the verdict blames the host on; here the wire checks them, as one
+    # frame outside its window breaks the fit, and a wrong period drifts out by its error
+    # times the step (1 % over this capture's thousand-odd steps is half a second).
+    sensor = rep.times["Sensor"]
+    late_wakes = m["plant"]["late_wakes"]
+    assert len(late_wakes) < MAX_EVENTS, "the emulator's late wakes were cut short: no grid to check against"
+    windows = {w["step"]: (w["woke_s"], w["late_s"]) for w in late_wakes}
+    fit = grid_fit(sensor, rep.steps["Sensor"], 0.05, windows, STALL_S)
     commands = rep.times["ServoCommand"]
-    for name in ("Sensor", "PlantTelemetry"):
-        mean = rep.mean_interval_within(name, commands[0], commands[-1])
-        assert 0.04 <= mean <= 0.1, (name, mean, rep.mean_interval_s[name], rep.interval_spread_s, rep.counts)
+    findings.append(
+        f"realtime: {fit.frames} Sensor frames on the platform's 50 ms grid with {fit.slack_s * 1e3:.3f} ms to spare;"
+        f" {fit.late} sent late as the emulator reported (max {fit.max_late_s:.2f} s), so their mean interval over"
+        f" the run was {rep.mean_interval_within('Sensor', commands[0], commands[-1]) * 1e3:.0f} ms"
+    )
+    assert fit.slack_s >= -STAMP_RESOLUTION_S, fit
+    # One telemetry frame a step, after its Sensor frame (the last step's may be cut by STOP).
+    assert 0 <= rep.counts["Sensor"] - rep.counts["PlantTelemetry"] <= 1, rep.counts
     # The commands answer the sensor frames one for one, by step, but for those a controller
     # behind left unanswered with the next one already queued (superseded, as it counted
     # them). Matched by their Step signals, not by time: a time window around the commands
@@ -162,9 +185,10 @@ def test_realtime_rig_on_socketcan_at_its_rate(realtime):
     assert replies.orphans == 0 and replies.answered == rep.counts["ServoCommand"], replies
     assert replies.unanswered <= superseded, (replies, superseded)
     assert 200 <= replies.answered + superseded <= replies.from_first, (replies, superseded)
-    # Heartbeats at their own 10 Hz, by class as above (their grid restarts after a stall
-    # longer than a period, so a slow guest stretches them).
-    assert 0.08 <= rep.mean_interval_s["PlantHeartbeat"] <= 0.2, rep.mean_interval_s
+    # Heartbeats at their own 10 Hz, or, where the guest held the emulator's loop up, at its
+    # every step: by their mean, a guest this slow stretched them past any bound on the rate.
+    beats = polled_beats(rep.times["PlantHeartbeat"], sensor, HEARTBEAT_S)
+    assert beats.beats > 10 and beats.overdue == 0 and beats.excess == 0, beats
 
 
 def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
