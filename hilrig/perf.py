@@ -46,6 +46,7 @@ from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bu
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
 from hilrig.protocol.busload import bus_load, frame_bits, run_frames
+from hilrig.run.checks import SATURATED
 from hilrig.run.supervisor import FRAME_LOG
 
 PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
@@ -651,11 +652,120 @@ def to_plain(x: Any) -> Any:
 
 
 def to_json(res: BenchResult) -> str:
-    return json.dumps(to_plain(asdict(res)), indent=2) + "\n"
+    """The bench's figures, and its targets judged on them."""
+    return json.dumps(to_plain({**asdict(res), "targets": [asdict(t) for t in targets(res)]}), indent=2) + "\n"
 
 
 if __name__ == "__main__":
     main()
+
+
+@dataclass(frozen=True)
+class Target:
+    """One of the bench's targets (issue 10's), against this run's figure."""
+
+    what: str
+    goal: str
+    figure: str
+    #: None: this run cannot judge it (a run cut short, or one whose misses its own load may have caused).
+    met: bool | None
+    #: The figures beside it that say what limits it: how busy the CPUs were, whose the misses.
+    beside: str
+
+
+def _rig_misses(rt: dict[str, Any]) -> int | None:
+    """The misses a real-time run put on the rig (controller and transport); None if it did not attribute them."""
+    c = rt.get("misses_by_cause") or {}
+    return (c.get("controller", 0) + c.get("transport", 0)) if c else None
+
+
+def targets(res: BenchResult) -> list[Target]:
+    """The bench's targets, each judged on this run's figures and set beside what limits it."""
+    n = _figure
+    out: list[Target] = []
+    ls = next((x for x in res.lockstep if x["monitor"] and x["telemetry_every"] == 1), None)
+    if ls is not None:
+        cpu = ls["cpu_share"]
+        ratio = ls["step_over_floor_rtt"]
+        out.append(
+            Target(
+                "lockstep, monitor and logger running: step p50 / floor round trip p50",
+                "at most 2",
+                n(ratio, ".2f"),
+                None if not math.isfinite(ratio) else ratio <= 2.0,
+                f"step {n(ls['step_p50_us'])} us; CPU of plant + controller + conductor"
+                f" {n(sum(cpu.values()), '.0%')} of one",
+            )
+        )
+    for rt in res.realtime:
+        if rt["rate_hz"] not in (100.0, 1000.0):
+            continue
+        case = f"{rt['rate_hz']:g} Hz, {n(rt['deadline_us'])} us deadline, telemetry every {rt['telemetry_every']}"
+        busy = f"CPUs {n(rt['cpu_busy'], '.0%')} busy; {rt['cycles']} of {rt['cycles_planned']} cycles, {rt['outcome']}"
+        rig = _rig_misses(rt)
+        host = (rt.get("misses_by_cause") or {}).get("host_stall", 0)
+        # The rig that takes every CPU stalls its own loops: then the stalls that excuse its
+        # misses may be its own load, and none of them can be called the host's alone.
+        saturated = host > 0 and rt["cpu_busy"] >= SATURATED
+        out.append(
+            Target(
+                f"{case}: misses the rig caused (controller + transport)",
+                "0",
+                "-" if rig is None else str(rig),
+                None if rig is None or rt["outcome"] != "completed" or (rig == 0 and saturated) else rig == 0,
+                f"{host} put on host stalls"
+                + (", which at this load can be the rig's own" if saturated else "")
+                + f"; verdict {rt['verdict']}; {busy}",
+            )
+        )
+        if rt["rate_hz"] == 1000.0:
+            ratio = rt["p99_over_floor_p99"]
+            out.append(
+                Target(
+                    f"{case}: latency p99 / floor round trip p99",
+                    "at most 1.5",
+                    n(ratio, ".2f"),
+                    None if not math.isfinite(ratio) else ratio <= 1.5,
+                    f"p99 {n(rt['latency_us']['p99'])} us; {busy}",
+                )
+            )
+    controllers = {k: v for k, v in res.step_us.items() if not k.endswith("_with_e2e")}
+    if controllers:
+        name = max(controllers, key=lambda k: controllers[k])
+        worst = controllers[name]
+        out.append(
+            Target(
+                "each controller's step, median",
+                "under 10 us",
+                f"{n(worst, '.1f')} us ({name}, the slowest)",
+                worst < 10.0,
+                "",
+            )
+        )
+    return out
+
+
+def targets_table(res: BenchResult) -> list[str]:
+    """The targets' table (markdown lines)."""
+    verdict = {True: "met", False: "**not met**", None: "not judged"}
+    lines = [
+        "## Targets",
+        "",
+        "| target | goal | this run | | beside it |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for t in targets(res):
+        lines.append(f"| {t.what} | {t.goal} | {t.figure} | {verdict[t.met]} | {t.beside} |")
+    short = (
+        "" if res.plan == "full" else f" Its real-time runs here (`--{res.plan}`) are shorter than the 60 s they name."
+    )
+    return [
+        *lines,
+        "",
+        f"The targets are issue 10's.{short} The 100 Hz one is also 20 runs of 60 s in a row, which",
+        "tools/realtime_series.py runs; the flat memory of an hour at 1 kHz is tools/scale_run.py's.",
+        "",
+    ]
 
 
 def _causes(rt: dict[str, Any]) -> str:
@@ -680,6 +790,7 @@ def to_markdown(res: BenchResult) -> str:
         f" Python {m['python']}, {m['platform']}), {m['date']}, in {res.wall_s:.0f} s, on"
         f" {res.bus['interface']} {res.bus['channel']}. Every figure is measured in the same run as its floor.",
         "",
+        *targets_table(res),
         "## The floor",
         "",
         "| what | p50 | p99 | max | |",

@@ -109,8 +109,13 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
         assert finite(r["write_us_per_frame"]) and finite(r["bytes_per_frame"]), r
         assert set(r["mb_per_hour"]) == {"100", "500", "1000"} and all(map(finite, r["mb_per_hour"].values()))
     assert logs[".log"]["killed_readable"] == logs[".log"]["frames"]
+    # Each target judged on the figures above: met, not met, or not judged (None) with why beside it.
+    goals = ["at most 2", "0", "0", "at most 1.5", "0", "at most 1.5", "under 10 us"]
+    assert [t["goal"] for t in b["targets"]] == goals
+    assert all(t["met"] in (True, False, None) and t["figure"] for t in b["targets"]), b["targets"]
     text = md.read_text()
     for heading in (
+        "## Targets",
         "## The floor",
         "## Lockstep",
         "## Real time",
