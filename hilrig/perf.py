@@ -199,6 +199,17 @@ def _rig(args: list[str], out: Path, bus: Path) -> dict[str, Any]:
     return m
 
 
+def _failed(m: dict[str, Any]) -> list[str]:
+    """The checks a run failed, by name: what a fail verdict was for."""
+    return [c["name"] for c in m.get("checks", []) if c.get("verdict") == "fail"]
+
+
+def _verdict(run: dict[str, Any]) -> str:
+    """A run's verdict for a table, with the checks it failed."""
+    failed = run.get("failed_checks") or []
+    return f"{run['verdict']} ({', '.join(failed)})" if failed else str(run["verdict"])
+
+
 def _cpu(m: dict[str, Any]) -> dict[str, float]:
     wall = m.get("wall_time_s") or math.nan
     return {
@@ -297,6 +308,7 @@ def realtime(tmp: Path, bus: Path, case: RealtimeCase, seconds: float, floor_p99
         "deadline_misses": t["deadline_misses"],
         "misses_by_cause": t.get("misses_by_cause") or {},
         "verdict": m.get("verdict"),
+        "failed_checks": _failed(m),
         "p99_over_floor_p99": p99 / floor_p99_us,
         "cpu_share": _cpu(m),
         # All the machine's CPUs, every process's (/proc/stat): a rig that takes them stalls its loops.
@@ -393,6 +405,7 @@ def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE)
         "cycles_planned": t["cycles_planned"],
         "outcome": m["conductor"]["outcome"],
         "verdict": m.get("verdict"),
+        "failed_checks": _failed(m),
         # A long run's misses, put to their causes as the real-time figure's are.
         "deadline_misses": t["deadline_misses"],
         "misses_by_cause": t.get("misses_by_cause") or {},
@@ -715,7 +728,7 @@ def targets(res: BenchResult) -> list[Target]:
                 None if rig is None or rt["outcome"] != "completed" or (rig == 0 and saturated) else rig == 0,
                 f"{host} put on host stalls"
                 + (", which at this load can be the rig's own" if saturated else "")
-                + f"; verdict {rt['verdict']}; {busy}",
+                + f"; verdict {_verdict(rt)}; {busy}",
             )
         )
         if rt["rate_hz"] == 1000.0:
@@ -834,7 +847,7 @@ def to_markdown(res: BenchResult) -> str:
             f" {n(rt['jitter_p99_us'])} |"
             f" {_causes(rt)} | {n(rt['p99_over_floor_p99'], '.2f')} |"
             f" {n(cpu['plant'], '.0%')} / {n(cpu['controller'], '.0%')} / {n(cpu['conductor'], '.0%')} |"
-            f" {n(rt['cpu_busy'], '.0%')} | {rt['superseded']} | {rt['outcome']} | {rt['verdict']} |"
+            f" {n(rt['cpu_busy'], '.0%')} | {rt['superseded']} | {rt['outcome']} | {_verdict(rt)} |"
         )
     lines += [
         "",
@@ -938,7 +951,7 @@ def scale_table(runs: list[dict[str, Any]]) -> list[str]:
         mem = " / ".join(f"{rss.get('early', {}).get(r, '-')}-{rss.get('late', {}).get(r, '-')}" for r in ROLES)
         lines.append(
             f"| {sc['seconds'] / 60:g} min | {sc['rate_hz']:g} Hz | {sc['telemetry_every']} |"
-            f" {sc['cycles']} of {sc['cycles_planned']} | {_causes(sc)} | {sc['verdict']} |"
+            f" {sc['cycles']} of {sc['cycles_planned']} | {_causes(sc)} | {_verdict(sc)} |"
             f" {n(step['p50'])} / {n(step['p99'])} | {n(lat['p50'])} / {n(lat['p99'])} | {mem} |"
             f" {n(sc['frames_log_bytes_per_hour'] / 1e6)} |"
         )

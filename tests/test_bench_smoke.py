@@ -50,7 +50,9 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             "cpu_busy",
             "superseded",
             "responses_timed",
+            "failed_checks",
         }, rt
+        assert (rt["verdict"] == "fail") == bool(rt["failed_checks"]), rt
         assert finite(rt["jitter_p99_us"]), rt
         assert 0.0 < rt["cpu_busy"] <= 1.0 and rt["superseded"] >= 0, rt
         if rt["rate_hz"] == 100:

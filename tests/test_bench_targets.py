@@ -11,7 +11,9 @@ import math
 from hilrig.perf import BenchResult, targets, targets_table
 
 
-def realtime(rate: float, every: int, causes: dict[str, int], busy: float, p99_ratio: float, outcome="completed"):
+def realtime(
+    rate: float, every: int, causes: dict[str, int], busy: float, p99_ratio: float, outcome="completed", failed=()
+):
     return {
         "rate_hz": rate,
         "deadline_us": 2000.0 if rate == 100.0 else 500.0,
@@ -25,7 +27,8 @@ def realtime(rate: float, every: int, causes: dict[str, int], busy: float, p99_r
         "jitter_p99_us": 100.0,
         "deadline_misses": sum(causes.values()),
         "misses_by_cause": causes,
-        "verdict": "pass",
+        "verdict": "fail" if failed else "pass",
+        "failed_checks": list(failed),
         "p99_over_floor_p99": p99_ratio,
         "cpu_share": {"plant": 0.1, "controller": 0.1, "conductor": 0.1},
         "cpu_busy": busy,
@@ -79,7 +82,10 @@ def test_a_saturated_runs_host_stalls_do_not_meet_the_no_rig_misses_target():
 
 def test_the_doc_shows_each_target_with_its_verdict_and_what_is_beside_it():
     stalled = {"controller": 0, "transport": 0, "host_stall": 300}
-    text = "\n".join(targets_table(bench(3.9, realtime(1000.0, 10, stalled, 1.0, 24.7))))
+    text = "\n".join(targets_table(bench(3.9, realtime(1000.0, 10, stalled, 1.0, 24.7, failed=["frame_log"]))))
     assert "| 3.90 | **not met** |" in text
-    assert "| 0 | not judged | 300 put on host stalls, which at this load can be the rig's own;" in text
+    assert (
+        "| 0 | not judged | 300 put on host stalls, which at this load can be the rig's own; verdict fail (frame_log);"
+        in text
+    )
     assert "| 24.70 | **not met** | p99 7410 us; CPUs 100% busy;" in text
