@@ -7,6 +7,8 @@ import sys
 import time
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hilrig.bus import BusConfig
 from hilrig.nodes.bounded import MAX_EVENTS
@@ -16,8 +18,10 @@ from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, SentinelReport, cpu_
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
 from hilrig.run.attribution import (
+    LONG_STALL_S,
     Cause,
     Stall,
+    StallIndex,
     attribute,
     cpu_busy,
     evidence_until,
@@ -408,3 +412,23 @@ def test_the_sentinel_starts_without_the_rigs_heavy_imports():
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", out
+
+
+_times = st.floats(0.0, 10.0, allow_nan=False)
+_stalls = st.lists(st.builds(Stall, _times, st.one_of(st.floats(0.0, 0.05), st.floats(LONG_STALL_S, 5.0))), max_size=60)
+
+
+@settings(max_examples=300)
+@given(_stalls, _times, st.floats(0.0, 0.2))
+def test_the_stall_index_finds_exactly_the_stalls_a_scan_of_them_all_finds(stalls, start, width):
+    # The rule the index must keep: began before the window's end, ended after its start.
+    expected = sorted((s for s in stalls if s.t < start + width and s.t + s.late > start), key=lambda s: (s.t, s.late))
+    found = sorted(StallIndex(stalls).overlapping(start, start + width), key=lambda s: (s.t, s.late))
+    assert found == expected
+
+
+def test_a_long_stall_that_began_long_before_a_window_is_found_beside_short_ones():
+    index = StallIndex([Stall(0.0, 3.0), Stall(2.9, 0.002), Stall(2.5, 0.01), Stall(3.2, 0.001)])
+    found = sorted(index.overlapping(2.9005, 2.9010), key=lambda s: s.t)
+    assert found == [Stall(0.0, 3.0), Stall(2.9, 0.002)]
+    assert index.overlapping(3.1, 3.15) == []  # after the long one ended, before the next began

@@ -39,6 +39,7 @@ was host stalls is *inconclusive*: it could not judge those cycles.
 
 from __future__ import annotations
 
+import bisect
 import enum
 import math
 from collections.abc import Callable
@@ -66,6 +67,35 @@ class Cause(enum.StrEnum):
 class Stall:
     t: float  # when the sentinel's tick was due, host monotonic clock
     late: float  # how late it woke
+
+
+#: A stall this long or longer is looked at for every window (StallIndex): there are few.
+LONG_STALL_S = 0.1
+
+
+class StallIndex:
+    """The stalls, sorted by when they began, for finding those that overlap a window quickly.
+
+    Every miss looks for the stalls in its window. Scanning them all cost 1.5 s for 1000
+    misses against 10 000 stalls here, and grows as their product: an hour at 1 kHz keeps up
+    to 10 000 misses and 100 000 stalls a sentinel. A stall that overlaps [start, end) began
+    before *end*, and at most its length before *start*: bisected on its start, bounded by
+    the longest of the short ones; the long ones (LONG_STALL_S or more) are each checked.
+    """
+
+    def __init__(self, stalls: list[Stall]) -> None:
+        short = sorted((s for s in stalls if s.late < LONG_STALL_S), key=lambda s: s.t)
+        self._short = short
+        self._starts = [s.t for s in short]
+        self._reach = max((s.late for s in short), default=0.0)
+        self._long = [s for s in stalls if s.late >= LONG_STALL_S]
+
+    def overlapping(self, start: float, end: float) -> list[Stall]:
+        """The stalls that began before *end* and ended after *start*."""
+        lo = bisect.bisect_left(self._starts, start - self._reach)
+        hi = bisect.bisect_left(self._starts, end)
+        found = [s for s in self._short[lo:hi] if s.t + s.late > start]
+        return found + [s for s in self._long if s.t < end and s.t + s.late > start]
 
 
 @dataclass
@@ -150,7 +180,7 @@ def attribute(
     by_step: dict[int, list[SlowStep]] = {}
     for s in slow:
         by_step.setdefault(s.step & 0xFF, []).append(s)
-    stalls = sorted(stalls or [], key=lambda s: s.t)
+    index = StallIndex(stalls or [])
     out = Attribution()
     for m in misses:
         if m.t_sent > until:
@@ -162,7 +192,7 @@ def attribute(
         # Its own cost: the step's compute less the send's CPU (the transport's), and its wait
         # behind the controller's own work on the frames before it (OwnBacklog).
         compute = max([s.compute_s - (s.write_cpu_s or 0.0) + _own_backlog(s) for s in mine], default=0.0)
-        seen = [s.late for s in stalls if s.t < end and s.t + s.late > start]  # the sentinels' and the emulator's
+        seen = [s.late for s in index.overlapping(start, end)]  # the sentinels' and the emulator's
         # Of that cost, what the host took while the step ran: what it took from the thread,
         # or a stall seen in the window (a vCPU taken away reads as the thread's own CPU).
         # Not the wait before the step began: time the frame sat queued excuses no compute.
