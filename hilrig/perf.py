@@ -421,13 +421,18 @@ def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE)
 # -- the parts -----------------------------------------------------------------------------
 
 
-def _median_us(fn: Callable[[], object], repeats: int) -> float:
+def median_time_s(fn: Callable[[], object], repeats: int) -> float:
+    """The median wall time of *repeats* calls of *fn*, in seconds: the one timer of the benches."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e6
+    return statistics.median(times)
+
+
+def _median_us(fn: Callable[[], object], repeats: int) -> float:
+    return median_time_s(fn, repeats) * 1e6
 
 
 def step_costs(repeats: int) -> dict[str, float]:

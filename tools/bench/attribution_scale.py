@@ -22,13 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import random
-import statistics
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 from hilrig.nodes.reports import DeadlineMiss
 from hilrig.paths import PROJECT_DIR
+from hilrig.perf import median_time_s
 from hilrig.run.attribution import WAKE_LATE_S, Stall, StallIndex, attribute
 
 DEADLINE_S = 0.0005
@@ -48,15 +46,6 @@ def scan(stalls: list[Stall], start: float, end: float) -> list[Stall]:
     return [s for s in stalls if s.t < end and s.t + s.late > start]
 
 
-def median_s(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
 def measure(misses: int, stalls: int, repeats: int) -> dict[str, float]:
     ms, ss = made_up(misses, stalls)
     index = StallIndex(ss)
@@ -64,9 +53,9 @@ def measure(misses: int, stalls: int, repeats: int) -> dict[str, float]:
     for w in windows:
         if sorted(scan(ss, *w), key=lambda s: s.t) != sorted(index.overlapping(*w), key=lambda s: s.t):
             raise SystemExit(f"the index and the scan differ in the window {w}")
-    scan_s = median_s(lambda: [scan(ss, *w) for w in windows], repeats)
-    index_s = median_s(lambda: [index.overlapping(*w) for w in windows], repeats)
-    whole_s = median_s(lambda: attribute(ms, [], ss, DEADLINE_S), repeats)
+    scan_s = median_time_s(lambda: [scan(ss, *w) for w in windows], repeats)
+    index_s = median_time_s(lambda: [index.overlapping(*w) for w in windows], repeats)
+    whole_s = median_time_s(lambda: attribute(ms, [], ss, DEADLINE_S), repeats)
     return {
         "misses": misses,
         "stalls": stalls + 1,

@@ -17,12 +17,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import can
@@ -32,18 +29,10 @@ from hilrig.errors import ProtocolError
 from hilrig.observe.channels import ChannelMapper
 from hilrig.observe.recorder import Recorder
 from hilrig.paths import CONFIG_DIR, PROJECT_DIR
+from hilrig.perf import median_time_s
 from hilrig.protocol.decoding import FrameDecoder
 
 SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
-
-
-def timed(fn: Callable[[], object], repeats: int) -> float:
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out)
 
 
 def main() -> None:
@@ -112,10 +101,10 @@ def main() -> None:
     n = len(msgs)
     res = {
         "frames": n,
-        "decode_s": timed(decode, args.repeats),
-        "decode_map_s": timed(decode_map, args.repeats),
-        "monitor_s": timed(monitor, args.repeats),
-        "per_sample_s_extrapolated": timed(per_sample, max(1, args.repeats // 2)) * n / len(subset),
+        "decode_s": median_time_s(decode, args.repeats),
+        "decode_map_s": median_time_s(decode_map, args.repeats),
+        "monitor_s": median_time_s(monitor, args.repeats),
+        "per_sample_s_extrapolated": median_time_s(per_sample, max(1, args.repeats // 2)) * n / len(subset),
         "rig_realtime_fps": 720.0,
         "rig_lockstep_fps": lockstep_fps,
     }
