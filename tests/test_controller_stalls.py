@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import random
 import signal
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
@@ -23,6 +25,7 @@ from helpers import short_scenario
 from test_rig_processes import node_pid, start, wait_for_frame
 
 CYCLES = 400  # 4 s at 100 Hz
+PERIOD_S = 0.01
 MISS_LIMIT = CYCLES // 100
 
 
@@ -32,7 +35,7 @@ class Staller:
     def __init__(self, pid: int, mean_gap_s: float = 0.2, span_s: tuple[float, float] = (0.003, 0.015)) -> None:
         self.pid = pid
         self.mean_gap_s, self.span_s = mean_gap_s, span_s
-        self.stalls = 0
+        self.spans: list[float] = []  # each stop it made, how long
         self._rng = random.Random(1)
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -52,16 +55,31 @@ class Staller:
                 os.kill(self.pid, signal.SIGSTOP)
             except ProcessLookupError:
                 return  # the run is over
+            span = self._rng.uniform(*self.span_s)
             try:
-                self._done.wait(self._rng.uniform(*self.span_s))
+                self._done.wait(span)
             finally:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(self.pid, signal.SIGCONT)
-            self.stalls += 1
+            self.spans.append(span)
+
+    @property
+    def stalls(self) -> int:
+        return len(self.spans)
+
+    def cycles_touched(self, period_s: float) -> int:
+        """The cycles its stops could have made late: those each one overlaps, and the one after it."""
+        return sum(math.ceil(span / period_s) + 2 for span in self.spans)
 
 
-def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> tuple[dict, int]:
-    """A 4 s real-time run with its controller stalled from the run's start: its metrics and the stalls made."""
+@dataclass(frozen=True)
+class StalledRun:
+    metrics: dict  # the run's metrics.json
+    staller: Staller  # the stops it made
+
+
+def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> StalledRun:
+    """A 4 s real-time run with its controller stalled from the run's start."""
     sc = short_scenario(
         tmp_path,
         timing={"deadline_s": 0.004, "max_deadline_misses": MISS_LIMIT, **timing},
@@ -74,12 +92,13 @@ def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> 
     with Staller(node_pid("controller", out)) as staller:
         _, stderr = run.communicate(timeout=120)
     assert "Traceback" not in stderr, stderr
-    return json.loads((out / "metrics.json").read_text()), staller.stalls
+    return StalledRun(json.loads((out / "metrics.json").read_text()), staller)
 
 
 def test_a_controller_the_host_keeps_stopping_is_never_failed_for_it(tmp_path, udp_bus):
-    m, stalls = stalled_run(tmp_path, udp_bus)
-    assert stalls >= 5, stalls
+    run = stalled_run(tmp_path, udp_bus)
+    m = run.metrics
+    assert run.staller.stalls >= 5, run.staller.spans
     by_cause = m["timing"]["misses_by_cause"]
     # The stalls cost deadlines (a 15 ms stop is past a 4 ms one), and each is the host's.
     assert by_cause["host_stall"] >= 1, by_cause
@@ -92,8 +111,16 @@ def test_a_slow_controller_the_host_keeps_stopping_still_fails_on_its_own_misses
     # 6 ms of CPU a step against a 4 ms deadline: every cycle is missed, stalls or not.
     # Late on every cycle: the plant would call it lost after 3 (peer_timeout_periods), so
     # that is raised here to let the run go on and count (as tests/test_rig_realtime.py does).
-    m, stalls = stalled_run(tmp_path, udp_bus, "--slow-ms", "6", peer_timeout_periods=1000)
-    assert stalls >= 5, stalls
+    run = stalled_run(tmp_path, udp_bus, "--slow-ms", "6", peer_timeout_periods=1000)
+    m = run.metrics
+    assert run.staller.stalls >= 5, run.staller.spans
     assert m["verdict"] == "fail", m["checks"]
     by_cause = m["timing"]["misses_by_cause"]
-    assert by_cause["controller"] > CYCLES * 0.9, by_cause
+    assert by_cause["transport"] == 0 and sum(by_cause.values()) == m["timing"]["deadline_misses"], by_cause
+    # The stalls excuse only the cycles they touch: this test's stops, and those the
+    # sentinels saw (at most 3 cycles each at this rate). It asked for 90 % of the cycles to
+    # be the controller's, and failed once at exactly 360 of 400 with 40 put on stalls, when
+    # the machine was loaded beside it: that figure was the host's, not the rule's.
+    excusable = run.staller.cycles_touched(PERIOD_S) + 3 * (m["timing"]["host_stalls"] or 0)
+    assert by_cause["host_stall"] <= excusable, (by_cause, run.staller.spans, m["timing"]["host_stalls"])
+    assert by_cause["controller"] >= CYCLES - excusable, (by_cause, excusable)
