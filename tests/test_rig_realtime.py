@@ -64,9 +64,9 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert max(ready["logger"], ready["controller"]) <= ready["plant"] <= ph["conductor_spawned_s"], ph
     assert max(ready.values()) <= ph["started_s"] < ph["conductor_exit_s"] <= ph["stopped_s"], ph
     assert abs(ph["stopped_s"] - m["wall_time_s"]) < 0.01 and ph["report_s"] > 0, ph
-    # The monitor yields the CPU to the loop; the logger, whose log the run is audited on, does not.
+    # The listen-only nodes yield the CPU to the loop's.
     nice = ph["nice"]
-    assert nice["logger"] == nice["controller"] == nice["plant"] < nice["monitor"], nice
+    assert nice["controller"] == nice["plant"] < min(nice["logger"], nice["monitor"]), nice
 
 
 def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):

@@ -123,7 +123,7 @@ class RunPhases(BaseModel):
 
     #: Each node's READY (it has opened its bus), in the order they came.
     ready_s: dict[str, float] = Field(default_factory=dict)
-    #: Each node's nice value at its READY: in real time the monitor yields to the loop, the logger does not.
+    #: Each node's nice value at its READY: in real time the listeners (logger, monitor) yield to the loop.
     nice: dict[str, int] = Field(default_factory=dict)
     conductor_spawned_s: float | None = None
     #: Real time: when the conductor armed the run and sent START (None in lockstep).

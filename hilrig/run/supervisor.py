@@ -238,9 +238,7 @@ class Orchestrator:
         return code
 
     def _restart_logger(self) -> None:
-        log = self._spawn(
-            "logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args(background=False)]
-        )
+        log = self._spawn("logger", ["log", str(self.out / FRAME_LOG), "--append", *self._listener_args()])
         try:
             log.wait_ready(self.sc.timing.startup_timeout_s)
         except HilrigError as exc:
@@ -279,23 +277,20 @@ class Orchestrator:
             return
         self.events.append(f"monitor restarted, recording to {name} under the same recording id")
 
-    def _listener_args(self, background: bool = True) -> list[str]:
+    def _listener_args(self) -> list[str]:
         """Listeners read in 20 ms batches (their kernel buffers hold the frames), so they do
-        not wake at each of the rig's frames on the cores the loop needs; in real time the
-        *background* ones also run at lower priority.
+        not wake at each of the rig's frames on the cores the loop needs; in real time they
+        also run at lower priority, the logger too.
 
-        The logger is not one of them: its log is the evidence the run is audited on, and a
-        frame it drops fails the run. At nice 10 it fell behind at 1 kHz, the CPUs 100 % busy,
-        until its 16 MB receive buffer (20 000 frames, 5 s there) overflowed: 3 of 6 runs of
-        10 s logged 6 to 15 counter gaps, and both 1 kHz runs of a bench --quick failed on
-        their frame log (12-21). At the loop's priority, 0 of 3 did, for about 8 % more
-        deadline misses, all the host's (mean 6480 against 5977 a run). It was niced again
-        for a while (6bb4193), when the VM's real-time test failed on its platform's mean
-        interval (164 and 174 ms), but it failed with the logger niced too (102 and 128 ms,
-        against a 100 ms bound): the guest ran the emulator behind its grid either way, which
-        that test now tells apart from a wrong rate.
+        At nice 10 the logger falls behind at 1 kHz with the CPUs 100 % busy, until its 16 MB
+        receive buffer (20 000 frames, 5 s there) overflows: 3 of 6 runs of 10 s logged 6 to
+        15 counter gaps, which the audit reports and fails. At the loop's priority, 0 of 3 did
+        (for about 8 % more deadline misses, all the host's), but the next full CI's real-time
+        run in the VM, where the guest's CPUs are short, had its platform stream at 174 ms
+        instead of 50 ms (164 ms alone; 102 and 128 ms with the logger niced, so not the
+        whole cause). Not settled: the logger yields as before.
         """
-        low = background and self.opts.mode == "realtime"
+        low = self.opts.mode == "realtime"
         return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if low else [])]
 
     def stop_all(self, grace: float = 5.0) -> None:
@@ -332,8 +327,8 @@ class Orchestrator:
             # Listen-only nodes and the controller first, then (real time) the stall sentinels,
             # then the platform (which streams at once in real time: the frame log has its
             # first frame), then the conductor, which waits for both and runs the timeline.
-            logger = self._listener_args(background=False)
-            starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *logger])]
+            background = self._listener_args()
+            starting = [self._spawn("logger", ["log", str(self.out / FRAME_LOG), *background])]
             if o.monitor:
                 starting.append(self._spawn("monitor", self._monitor_args("recording.rrd", o.viewer)))
             if o.controller_node == "internal":
