@@ -285,10 +285,12 @@ class Orchestrator:
         At nice 10 the logger falls behind at 1 kHz with the CPUs 100 % busy, until its 16 MB
         receive buffer (20 000 frames, 5 s there) overflows: 3 of 6 runs of 10 s logged 6 to
         15 counter gaps, which the audit reports and fails. At the loop's priority, 0 of 3 did
-        (for about 8 % more deadline misses, all the host's), but the next full CI's real-time
-        run in the VM, where the guest's CPUs are short, had its platform stream at 174 ms
-        instead of 50 ms (164 ms alone; 102 and 128 ms with the logger niced, so not the
-        whole cause). Not settled: the logger yields as before.
+        (for about 8 % more deadline misses, all the host's). Tried twice, it was taken back
+        twice: first for the VM's rate test, which failed with the logger niced too and no
+        longer judges the emulator's throughput; then (12-21) because the full CI with it
+        failed two real-time tests here, 9 transport misses in the controller-stall test
+        (limit 4) and a timer run a tick short, which the CIs with it niced did not. One run
+        each way: not settled, so the logger yields as before.
         """
         low = self.opts.mode == "realtime"
         return ["--batch-ms", str(LISTENER_BATCH_MS), *(["--background"] if low else [])]
