@@ -43,6 +43,7 @@ import can
 import yaml
 
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bus
+from hilrig.nodes.evidence import EVIDENCE_DIR
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
 from hilrig.protocol.busload import bus_load, frame_bits, run_frames
@@ -395,6 +396,7 @@ def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE)
         memory.join()
     minutes = seconds / 60.0
     disk = {p.name: p.stat().st_size for p in out.iterdir() if p.is_file()}
+    evidence = sum(p.stat().st_size for p in (out / EVIDENCE_DIR).glob("*") if p.is_file())
     ctl = m["controller_node"]["compute_us"]
     t = m["timing"]
     return {
@@ -414,6 +416,8 @@ def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE)
         "rss_kib": memory.early_and_late(),
         "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
         "frames_log_bytes_per_hour": disk.get(FRAME_LOG, 0) / minutes * 60.0,
+        # Every miss, slow step, late wake and stall, for attribution (hilrig.nodes.evidence).
+        "evidence_bytes_per_hour": evidence / minutes * 60.0,
         "wall_s": m["_wall_s"],
     }
 
@@ -790,7 +794,10 @@ def _causes(rt: dict[str, Any]) -> str:
     c = rt.get("misses_by_cause") or {}
     if not c:
         return str(rt["deadline_misses"])
-    return f"{c.get('controller', 0)} / {c.get('transport', 0)} / {c.get('host_stall', 0)}"
+    left = rt["deadline_misses"] - sum(c.values())
+    return f"{c.get('controller', 0)} / {c.get('transport', 0)} / {c.get('host_stall', 0)}" + (
+        f" ({left} not attributed)" if left > 0 else ""
+    )
 
 
 def to_markdown(res: BenchResult) -> str:
@@ -948,8 +955,9 @@ def scale_table(runs: list[dict[str, Any]]) -> list[str]:
         "",
         "| run | rate | telemetry every | cycles | misses: controller / transport / host stall | verdict |"
         " controller step p50 / p99 (us) | latency p50 / p99 (us) |"
-        " RSS early-late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        " RSS early-late, plant / controller / conductor / log / monitor (KiB) | frame log per hour (MB) |"
+        " evidence per hour (MB) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for sc in runs:
         step, lat, rss = sc["controller_step_us"], sc["latency_us"], sc["rss_kib"]
@@ -959,5 +967,6 @@ def scale_table(runs: list[dict[str, Any]]) -> list[str]:
             f" {sc['cycles']} of {sc['cycles_planned']} | {_causes(sc)} | {_verdict(sc)} |"
             f" {n(step['p50'])} / {n(step['p99'])} | {n(lat['p50'])} / {n(lat['p99'])} | {mem} |"
             f" {n(sc['frames_log_bytes_per_hour'] / 1e6)} |"
+            f" {n(sc.get('evidence_bytes_per_hour', math.nan) / 1e6, '.1f')} |"
         )
     return [*lines, ""]

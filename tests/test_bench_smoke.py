@@ -102,6 +102,7 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
         assert set(memory[when]) == {"plant", "controller", "conductor", "log", "monitor"}, memory
         assert all(kib > 0 for kib in memory[when].values())
     assert scale["bytes_per_minute"]["frames.log"] > 0 and finite(scale["frames_log_bytes_per_hour"])
+    assert finite(scale["evidence_bytes_per_hour"]) and scale["evidence_bytes_per_hour"] >= 0  # none missed: empty
     # The frame log's formats, measured on the lockstep run's own frames: each written and read
     # back whole, and the candump text the rig logs survives a kill -9 up to its last flush.
     logs = {r["format"]: r for r in b["frame_log"]}

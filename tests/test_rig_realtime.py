@@ -17,6 +17,8 @@ import json
 
 from helpers import arming_log, check_responses_against_log, run_rig, short_scenario
 
+from hilrig.run.attribution import Evidence
+
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100
 
@@ -41,6 +43,10 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert by_cause["controller"] + by_cause["transport"] <= MISS_LIMIT, by_cause
     assert sum(by_cause.values()) == m["timing"]["deadline_misses"], "every miss is attributed"
     assert m["timing"]["host_stalls"] is not None, "the sentinel reported"
+    # Judged from the nodes' evidence files, which hold every miss and every stall.
+    ev = Evidence.read(tmp_path / "run", "conductor")
+    assert ev is not None and len(ev.misses) == m["timing"]["deadline_misses"]
+    assert ev.sentinel_stalls == m["timing"]["host_stalls"]
     assert 0.0 < m["timing"]["cpu_busy"] <= 1.0, "the sentinel sampled the machine's CPU time over the run"
     assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]

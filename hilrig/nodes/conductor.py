@@ -47,8 +47,9 @@ from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, ReportingNode, bus_lost, now, run_node
+from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import BusTracking, ConductorReport, Outcome
+from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome
 from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
@@ -434,7 +435,10 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self._send_control(RunControlCommand.START, RunStart.arg(self.stream.counted, self.s0, lead))
         self.events.append(f"armed; run starts at platform step {self.s0 & 0xFF} (mod 256)")
         responses = self.responses = ResponseWatch(
-            self.sc.timing.deadline_s, self.s0, lambda j: self.command_faulted(j) or self.sensor_faulted(j)
+            self.sc.timing.deadline_s,
+            self.s0,
+            lambda j: self.command_faulted(j) or self.sensor_faulted(j),
+            event_file(self.out, "conductor", MISSES),
         )
         while True:
             f = self._recv(self.platform.timeout)

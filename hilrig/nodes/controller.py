@@ -37,10 +37,13 @@ from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults
 from hilrig.faults.spec import Owner
 from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, now, realtime_setup, run_node
+from hilrig.nodes.evidence import event_file
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port, write_host
 from hilrig.nodes.process import Interrupted
 from hilrig.nodes.reports import (
+    MISSES,
+    SLOW_STEPS,
     ControllerReport,
     DeadlineMiss,
     GuardChange,
@@ -295,6 +298,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.command_message = "DryRunCommand" if dry_run else b.servo_command.message.name
         self.codec = Codec(binding=b)
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
+        # Every slow step and timer miss, past the report's first MAX_EVENTS too: attribution's
+        # evidence (hilrig.nodes.evidence). Made at the first: the mode comes with the run.
+        self.slow_file = event_file(out, "controller", SLOW_STEPS, lazy=True)
+        self.misses_file = event_file(out, "controller", MISSES, lazy=True)
         self.arming = Arming()
         self.guard = InputGuard(controller, scenario.guard)
         #: Runs an outlier step's law again: the CPU the kernel charged to this thread is the host's.
@@ -360,6 +367,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.port.shutdown()
         if self.trace is not None:
             self.trace.close()
+        for f in (self.slow_file, self.misses_file):
+            if f is not None:
+                f.close()
         r = self.report
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
         r.missing_reference, r.stale_reference = self.refs.missing, self.refs.stale
@@ -753,7 +763,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         took = late + ((sent_at or began) - began)
         if took > deadline:
             self.report.tick_miss_count += 1
-            keep(self.report.tick_misses, DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late))
+            miss = DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
+            keep(self.report.tick_misses, miss, file=self.misses_file)
 
     def _silence(self, t: float) -> float:
         """How long the step's inputs have been silent at *t*: the trigger's stream, or the stalest value it needs."""
@@ -930,7 +941,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 law_typical_cpu_s=retimed.typical_s if retimed is not None else None,
                 law_host_s=law_host,
             )
-            keep(self.report.slow_steps, slow)
+            keep(self.report.slow_steps, slow, file=self.slow_file)
         self.retimer.add(law_cpu)
         end = now()
         self._busy = (t_rx - before, end)  # from its frame's read

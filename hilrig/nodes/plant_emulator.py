@@ -30,8 +30,9 @@ from hilrig.faults.spec import Owner, check_targets
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, realtime_setup, run_node
+from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import DeadlineMiss, LateWake, Outcome, PlantReport, Stats
+from hilrig.nodes.reports import LATE_WAKES, DeadlineMiss, LateWake, Outcome, PlantReport, Stats
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.nodes.sentinel import STALL_S
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
@@ -256,6 +257,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self.emu = PlantEmulator(scenario)
         self.codec = Codec(binding=b)
         self.report = PlantReport(mode=mode, outcome=Outcome.RUNNING)
+        # Real time, every late wake, past the report's first MAX_EVENTS too: attribution's evidence.
+        self.late_file = event_file(out if self.realtime else None, "plant", LATE_WAKES)
         self.events = self.report.events
         self.latency, self.period, self.jitter = Stats(), Stats(), Stats()
         self.trace = ShareWriter(out / SHARE_FILES[PlantRow], PlantRow)
@@ -390,6 +393,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
         self.hb.stop()
         self.port.shutdown()
         self.trace.close()
+        if self.late_file is not None:
+            self.late_file.close()
         r = self.report
         r.latency_us, r.period_us, r.jitter_us = (
             self.latency.summary(1e6),
@@ -481,7 +486,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             self._tick(k)
             step, sent = self.link.last_sent  # its Sensor frame went out (then it waited for the command)
             if step == k and sent - tick > STALL_S:
-                keep(self.report.late_wakes, LateWake(step=k, t=tick, woke_s=t - tick, late_s=sent - tick))
+                wake = LateWake(step=k, t=tick, woke_s=t - tick, late_s=sent - tick)
+                keep(self.report.late_wakes, wake, file=self.late_file)
             self.hb.poll(self.now())
             k += 1
             if k % progress == 0:

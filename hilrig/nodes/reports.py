@@ -16,6 +16,7 @@ from typing import Self
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hilrig.faults.inject import Injected
+from hilrig.nodes.evidence import FLOAT, INT, Layout
 from hilrig.protocol.health import FrameHealth
 from hilrig.safety import ArmEvent, WatchdogLatch
 
@@ -198,6 +199,29 @@ class LateWake(BaseModel):
     #: the bus between the two (a capture's stamp on the tick's grid falls in this window).
     woke_s: float
     late_s: float
+
+
+def layout_of(model: type[BaseModel], kind: str) -> Layout:
+    """The record of one event model in its evidence file (hilrig.nodes.evidence): its fields, in order.
+
+    Each int field an integer, each float one (optional or not) a float; a field of any
+    other type cannot be a record's.
+    """
+    fields = []
+    for name, f in model.model_fields.items():
+        if f.annotation is int:
+            fields.append((name, INT))
+        elif f.annotation in (float, float | None):
+            fields.append((name, FLOAT))
+        else:
+            raise TypeError(f"{model.__name__}.{name}: a {f.annotation} cannot go in an evidence record")
+    return Layout(kind, tuple(fields))
+
+
+#: The evidence files' records of the events attribution reads (hilrig.run.attribution).
+MISSES = layout_of(DeadlineMiss, "misses")
+SLOW_STEPS = layout_of(SlowStep, "slow_steps")
+LATE_WAKES = layout_of(LateWake, "late_wakes")
 
 
 class PlantReport(NodeReport):

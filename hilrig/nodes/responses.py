@@ -29,6 +29,7 @@ import time
 from collections.abc import Callable
 
 from hilrig.nodes.bounded import keep
+from hilrig.nodes.evidence import EventFile
 from hilrig.nodes.reports import BusResponses, DeadlineMiss, Stats
 from hilrig.protocol import Frame
 from hilrig.protocol.steps import Answers
@@ -82,12 +83,16 @@ class ResponseWatch:
     test drives it with made-up times.
     """
 
-    def __init__(self, deadline_s: float, origin: int, broken: Callable[[int], bool]) -> None:
+    def __init__(
+        self, deadline_s: float, origin: int, broken: Callable[[int], bool], file: EventFile | None = None
+    ) -> None:
         self.policy = DeadlinePolicy(deadline_s, "warn")  # one rule for what a miss is
         self.origin = origin
         self.broken = broken
         self.stats = Stats()
         self.report = BusResponses()
+        #: Where every miss goes too, past the report's first MAX_EVENTS (hilrig.nodes.evidence); closed by finish().
+        self.file = file
         self._answers = Answers()  # platform step -> its Sensor frame's arrival, and the first command to it
         #: When the controller said it had disarmed (None while it says it is armed).
         self._disarmed_at: float | None = None
@@ -131,6 +136,8 @@ class ResponseWatch:
             if t - t_sensor > self.policy.deadline_s:
                 self._judge(k, t_sensor, None)
         self.report.response_us = self.stats.summary(1e6)
+        if self.file is not None:
+            self.file.close()
         return self.report
 
     def _judge(self, k: int, t_sensor: float, latency: float | None) -> None:
@@ -146,4 +153,5 @@ class ResponseWatch:
             r.deadline_misses += 1
             # wake_late_s 0: whether the platform's loop woke late does not enter a time
             # measured from its frame's arrival.
-            keep(r.misses, DeadlineMiss(step=k, t_sent=t_sensor, latency_s=latency, wake_late_s=0.0))
+            miss = DeadlineMiss(step=k, t_sent=t_sensor, latency_s=latency, wake_late_s=0.0)
+            keep(r.misses, miss, file=self.file)

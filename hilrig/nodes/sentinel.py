@@ -31,12 +31,15 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from hilrig.nodes.bounded import keep
+from hilrig.nodes.evidence import FLOAT, EventFile, Layout
 from hilrig.nodes.process import announce_ready
 
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
 MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very bad host
 MAX_CPU_SAMPLES = 100_000  # the machine's CPU time every PARENT_CHECK_S: 14 hours
+#: Its evidence file's record (hilrig.nodes.evidence): every stall, past MAX_STALLS too.
+STALLS = Layout("stalls", (("t", FLOAT), ("late", FLOAT)))
 #: How often it looks whether its parent still lives.
 PARENT_CHECK_S = 0.5
 
@@ -140,6 +143,7 @@ def _pin(cpu: int) -> str:
 
 def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> int:
     stalls: list[tuple[float, float]] = []
+    stall_file = EventFile(STALLS.path(out, node_name(cpu)), STALLS, tuple)  # (tick, late) tuples already
     scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
     fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
     start = t0 = time.perf_counter()
@@ -174,12 +178,13 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             now = time.perf_counter()
             late = now - tick
             if late > STALL_S:
-                keep(stalls, (tick, late), MAX_STALLS)
+                keep(stalls, (tick, late), MAX_STALLS, stall_file)
             if late > period:  # after a stall, restart the grid rather than burst through the ticks it missed
                 t0, k = now, 0
     except KeyboardInterrupt:
         pass
     finally:
+        stall_file.close()
         ticks1 = cpu_ticks()
         if ticks1 is not None:
             busy.append((time.perf_counter(), ticks1.busy, ticks1.total))

@@ -35,6 +35,11 @@ woke, which counts as a stall too.
 
 Only controller and transport misses count against the limits. A run whose only trouble
 was host stalls is *inconclusive*: it could not judge those cycles.
+
+The evidence is read whole from the run's evidence files (hilrig.nodes.evidence: every
+miss, slow step, late wake and stall, as the nodes streamed them), and the misses are
+judged in batches of their time (attribute_evidence); the reports' lists, their first
+MAX_EVENTS of each, serve only a run that has no files.
 """
 
 from __future__ import annotations
@@ -42,19 +47,25 @@ from __future__ import annotations
 import bisect
 import enum
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
-from pydantic import TypeAdapter, ValidationError
+import numpy as np
+from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from hilrig.nodes.bounded import whole_until
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, LateWake, SlowStep
-from hilrig.nodes.sentinel import MAX_STALLS, SentinelReport
+from hilrig.nodes.evidence import EVIDENCE_DIR, INT, Layout
+from hilrig.nodes.reports import LATE_WAKES, MISSES, SLOW_STEPS, DeadlineMiss, GuardChange, LateWake, SlowStep
+from hilrig.nodes.sentinel import MAX_STALLS, STALLS, SentinelReport
 from hilrig.safety import WatchdogLatch
 
 #: The emulator's loop waking this late for a step is a stall of the host.
 WAKE_LATE_S = 0.001
+#: A slow step is a miss's when its frame arrived (read, less the time it sat queued) within
+#: the deadline and this of the miss's send: its 8-bit step number repeats every 256 steps.
+SLOW_MATCH_S = 0.05
 
 
 class Cause(enum.StrEnum):
@@ -77,25 +88,45 @@ class StallIndex:
     """The stalls, sorted by when they began, for finding those that overlap a window quickly.
 
     Every miss looks for the stalls in its window. Scanning them all cost 1.5 s for 1000
-    misses against 10 000 stalls here, and grows as their product: an hour at 1 kHz keeps up
-    to 10 000 misses and 100 000 stalls a sentinel. A stall that overlaps [start, end) began
-    before *end*, and at most its length before *start*: bisected on its start, bounded by
-    the longest of the short ones; the long ones (LONG_STALL_S or more) are each checked.
+    misses against 10 000 stalls here, and grows as their product: an hour at 1 kHz has
+    hundreds of thousands of misses and up to 100 000 stalls a sentinel. A stall that
+    overlaps [start, end) began before *end*, and at most its length before *start*:
+    bisected on its start, bounded by the longest of the short ones; the long ones
+    (LONG_STALL_S or more) are each checked. Kept as two lists of floats, not as Stall
+    objects: an evidence file's stalls come as arrays (Evidence.read).
     """
 
-    def __init__(self, stalls: list[Stall]) -> None:
-        short = sorted((s for s in stalls if s.late < LONG_STALL_S), key=lambda s: s.t)
-        self._short = short
-        self._starts = [s.t for s in short]
-        self._reach = max((s.late for s in short), default=0.0)
-        self._long = [s for s in stalls if s.late >= LONG_STALL_S]
+    def __init__(self, stalls: Iterable[Stall] = ()) -> None:
+        stalls = list(stalls)
+        self._build([s.t for s in stalls], [s.late for s in stalls])
+
+    @classmethod
+    def of_arrays(cls, t: np.ndarray, late: np.ndarray) -> StallIndex:
+        index = cls.__new__(cls)
+        index._build(t.tolist(), late.tolist())
+        return index
+
+    def _build(self, t: list[float], late: list[float]) -> None:
+        short = sorted((a, b) for a, b in zip(t, late, strict=True) if b < LONG_STALL_S)
+        self._starts = [a for a, _ in short]
+        self._lates = [b for _, b in short]
+        self._reach = max(self._lates, default=0.0)
+        self._long = [Stall(a, b) for a, b in zip(t, late, strict=True) if b >= LONG_STALL_S]
+
+    def __len__(self) -> int:
+        return len(self._starts) + len(self._long)
 
     def overlapping(self, start: float, end: float) -> list[Stall]:
         """The stalls that began before *end* and ended after *start*."""
         lo = bisect.bisect_left(self._starts, start - self._reach)
         hi = bisect.bisect_left(self._starts, end)
-        found = [s for s in self._short[lo:hi] if s.t + s.late > start]
+        starts, lates = self._starts, self._lates
+        found = [Stall(starts[i], lates[i]) for i in range(lo, hi) if starts[i] + lates[i] > start]
         return found + [s for s in self._long if s.t < end and s.t + s.late > start]
+
+
+def _index(stalls: Sequence[Stall] | StallIndex | None) -> StallIndex:
+    return stalls if isinstance(stalls, StallIndex) else StallIndex(stalls or ())
 
 
 @dataclass
@@ -170,9 +201,9 @@ def evidence_until(slow: list[SlowStep], late_wakes: list[LateWake], sentinels: 
 
 
 def attribute(
-    misses: list[DeadlineMiss],
-    slow: list[SlowStep],
-    stalls: list[Stall] | None,
+    misses: Sequence[DeadlineMiss],
+    slow: Sequence[SlowStep],
+    stalls: Sequence[Stall] | StallIndex | None,
     deadline_s: float,
     until: float = math.inf,
 ) -> Attribution:
@@ -180,7 +211,7 @@ def attribute(
     by_step: dict[int, list[SlowStep]] = {}
     for s in slow:
         by_step.setdefault(s.step & 0xFF, []).append(s)
-    index = StallIndex(stalls or [])
+    index = _index(stalls)
     out = Attribution()
     for m in misses:
         if m.t_sent > until:
@@ -188,7 +219,8 @@ def attribute(
         start, end = m.t_sent - WAKE_LATE_S, m.t_sent + deadline_s
         # The controller's slow step with this 8-bit step number, whose frame arrived close to
         # this one's send (its read, less the time it sat queued: a long stall reads late).
-        mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < deadline_s + 0.05]
+        near = deadline_s + SLOW_MATCH_S
+        mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < near]
         # Its own cost: the step's compute less the send's CPU (the transport's), and its wait
         # behind the controller's own work on the frames before it (OwnBacklog).
         compute = max([s.compute_s - (s.write_cpu_s or 0.0) + _own_backlog(s) for s in mine], default=0.0)
@@ -215,6 +247,107 @@ def attribute(
     return out
 
 
+#: Misses attributed at a time from the evidence files (attribute_evidence): each batch
+#: takes the slow steps of its span of time only, so memory holds one batch's models.
+BATCH = 10_000
+
+
+def dtype_of(layout: Layout) -> np.dtype:
+    """The numpy record of an evidence file's layout: its struct's fields, little-endian, unpadded."""
+    return np.dtype([(name, "<i8" if code == INT else "<f8") for name, code in layout.fields])
+
+
+def read_events(path: Path, layout: Layout) -> np.ndarray | None:
+    """An evidence file's records (hilrig.nodes.evidence), up to its last whole one; None when there is none."""
+    dtype = dtype_of(layout)
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        return None
+    return np.fromfile(path, dtype=dtype, count=size // dtype.itemsize)
+
+
+_M = TypeVar("_M", bound=BaseModel)
+
+
+def _models(records: np.ndarray, model: type[_M]) -> list[_M]:
+    """Records as models, each NaN of an optional field as None (the files write None as NaN)."""
+    names = records.dtype.names or ()
+    nullable = {i for i, n in enumerate(names) if model.model_fields[n].annotation == (float | None)}
+    out = []
+    for row in records.tolist():
+        values = {n: (None if i in nullable and v != v else v) for i, (n, v) in enumerate(zip(names, row, strict=True))}
+        out.append(model.model_construct(**values))
+    return out
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """What a run's deadline misses are judged on, read whole from its evidence files.
+
+    The reports keep the first MAX_EVENTS of each list; these files keep every event
+    (hilrig.nodes.evidence), so a long run's misses are all attributed.
+    """
+
+    misses: np.ndarray
+    slow: np.ndarray  # the controller's slow steps (none for an outside controller)
+    #: The sentinels' stalls and the platform's own late steps (hilrig.run.supervisor says why both).
+    stalls: StallIndex
+    #: The sentinels' stalls alone; None when no sentinel wrote a file.
+    sentinel_stalls: int | None
+
+    @classmethod
+    def read(cls, run_dir: Path, judge: str) -> Evidence | None:
+        """The evidence of the run in *run_dir*, whose misses *judge* (conductor, or controller on its timer) wrote.
+
+        None when *judge* wrote no misses file (a run from before the files, or one that
+        never started): the reports' lists are then all there is.
+        """
+        misses = read_events(MISSES.path(run_dir, judge), MISSES)
+        if misses is None:
+            return None
+        slow = read_events(SLOW_STEPS.path(run_dir, "controller"), SLOW_STEPS)
+        sentinel = [
+            a
+            for f in sorted((run_dir / EVIDENCE_DIR).glob(f"sentinel*.{STALLS.kind}.bin"))
+            if (a := read_events(f, STALLS)) is not None
+        ]
+        spans = [(a["t"], a["late"]) for a in sentinel]
+        if (wakes := read_events(LATE_WAKES.path(run_dir, "plant"), LATE_WAKES)) is not None:
+            spans.append((wakes["t"], wakes["late_s"]))
+        none = np.zeros(0)
+        return cls(
+            misses=misses,
+            slow=slow if slow is not None else np.zeros(0, dtype=dtype_of(SLOW_STEPS)),
+            stalls=StallIndex.of_arrays(
+                np.concatenate([none, *(t for t, _ in spans)]), np.concatenate([none, *(late for _, late in spans)])
+            ),
+            sentinel_stalls=sum(len(a) for a in sentinel) if sentinel else None,
+        )
+
+
+def attribute_evidence(ev: Evidence, deadline_s: float, batch: int = BATCH) -> Attribution:
+    """Every miss's cause (attribute()), from a run's evidence files: in batches, in the order they were sent.
+
+    Each batch takes the slow steps whose frames arrived within its span of time (their
+    read less the time they sat queued, the match attribute() makes), so it judges each
+    miss on the same slow steps as attribute() on the whole lists would.
+    """
+    misses = ev.misses[np.argsort(ev.misses["t_sent"], kind="stable")]
+    arrival = ev.slow["t_rx"] - ev.slow["queued_s"]
+    order = np.argsort(arrival, kind="stable")
+    slow, arrival = ev.slow[order], arrival[order]
+    near = deadline_s + SLOW_MATCH_S
+    out = Attribution()
+    for i in range(0, len(misses), batch):
+        part = misses[i : i + batch]
+        lo = int(np.searchsorted(arrival, part["t_sent"][0] - near, "left"))
+        hi = int(np.searchsorted(arrival, part["t_sent"][-1] + near, "right"))
+        steps = _models(slow[lo:hi], SlowStep)
+        out.causes += attribute(_models(part, DeadlineMiss), steps, ev.stalls, deadline_s).causes
+    return out
+
+
 def _own_backlog(s: SlowStep) -> float:
     """How long a step's frame waited behind the controller's own work alone (older reports: less the host's part)."""
     return s.backlog_own_s if s.backlog_own_s is not None else s.backlog_s - s.backlog_host_s
@@ -235,13 +368,13 @@ def _host_part(s: SlowStep) -> float:
     )
 
 
-def _stalls_explain(t: float, silence_s: float, hold_s: float, stalls: list[Stall] | None) -> bool:
+def _stalls_explain(t: float, silence_s: float, hold_s: float, stalls: Sequence[Stall] | StallIndex | None) -> bool:
     """Whether, less the time the host stalled within it, a silence ending at *t* would have been held.
 
     The stalls' union, not their sum: both sentinels see a stop of the whole host at once.
     """
     start = t - silence_s
-    spans = sorted((max(s.t, start), min(s.t + s.late, t)) for s in stalls or ())
+    spans = sorted((max(s.t, start), min(s.t + s.late, t)) for s in _index(stalls).overlapping(start, t))
     stalled, reach = 0.0, start
     for lo, hi in spans:
         lo = max(lo, reach)
@@ -267,7 +400,7 @@ def _rig_made(step: int, silence_s: float, hold_s: float, rig_broke: Callable[[i
 
 def host_latch(
     guard: list[GuardChange],
-    stalls: list[Stall] | None,
+    stalls: Sequence[Stall] | StallIndex | None,
     hold_s: float,
     rig_broke: Callable[[int], bool],
     dt: float,
@@ -291,7 +424,7 @@ def host_latch(
 
 def host_watchdog_latch(
     latch: WatchdogLatch | None,
-    stalls: list[Stall] | None,
+    stalls: Sequence[Stall] | StallIndex | None,
     timeout_s: float,
     rig_broke: Callable[[int], bool],
     dt: float,

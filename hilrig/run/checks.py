@@ -117,8 +117,9 @@ def deadline_check(att: Attribution | None, misses: int, limit: int, cpu_busy: f
     counts = ", ".join(f"{att.count(c)} {c.value.replace('_', ' ')}" for c in Cause)
     detail = f"{att.judged} misses of the controller or the transport (limit {limit}); all {misses}: {counts}"
     if misses > len(att.causes):
-        # A report keeps its first MAX_EVENTS misses (hilrig.nodes.reports.keep): the rest of
-        # a long bad run are counted, not attributed, so they cannot pass it, nor fail it alone.
+        # Judged on the reports' lists alone (no evidence files: hilrig.nodes.evidence), their
+        # first MAX_EVENTS (hilrig.nodes.bounded.keep): the rest of a long bad run are
+        # counted, not attributed, so they cannot pass it, nor fail it alone.
         detail += f", and {misses - len(att.causes)} past the first {len(att.causes)} not attributed"
     if att.judged > limit:
         return Check("deadline_misses", Verdict.FAIL, detail + busy)

@@ -36,8 +36,11 @@ from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
 from hilrig.run.attribution import (
+    Evidence,
     Stall,
+    StallIndex,
     attribute,
+    attribute_evidence,
     cpu_busy,
     evidence_until,
     host_latch,
@@ -517,12 +520,19 @@ class Orchestrator:
             # and the sentinel, still running, sees no stall of its own; one held up in its
             # send has delivered its Sensor frame to the conductor and not yet to the controller.
             # (An outside platform has none: the sentinel's and the controller's own remain.)
-            held_up = (stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes]
-            # The conductor's misses, as the bus showed them.
-            until = evidence_until(ctl.slow_steps, plant.late_wakes, sentinels)
-            attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s, until)
+            # Every miss, slow step and stall, from the nodes' evidence files; a run without
+            # them (it never started) has its reports' first MAX_EVENTS of each.
+            evidence = Evidence.read(self.out, "controller" if timer else "conductor")
+            if evidence is not None:
+                held_up: StallIndex = evidence.stalls
+                attribution = attribute_evidence(evidence, sc.timing.deadline_s)
+                metrics.timing.host_stalls = evidence.sentinel_stalls
+            else:
+                held_up = StallIndex((stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes])
+                until = evidence_until(ctl.slow_steps, plant.late_wakes, sentinels)
+                attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s, until)
+                metrics.timing.host_stalls = None if stalls is None else len(stalls)
             metrics.timing.misses_by_cause = attribution.as_dict()
-            metrics.timing.host_stalls = None if stalls is None else len(stalls)
             if cond.started_at is not None:
                 metrics.timing.cpu_busy = cpu_busy(sentinels, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
