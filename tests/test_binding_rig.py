@@ -153,15 +153,20 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     assert checks["tracking"]["verdict"] == "pass", checks["tracking"]
     ctl = m["controller_node"]
     # The steps were its timer's (a frame-triggered controller counts no ticks): one a
-    # period while it was armed, from ARM, which comes ARM_SETTLE_S (0.1 s) before the run's
-    # first step, to STOP, but for those a stall of a period or more passed (a CI run counted
-    # 1196 ticks in 1200 periods). The first tick comes half a period after the first frame
-    # after ARM, up to 1.5 periods in; the time is the controller's own record of its arming.
-    armed, disarmed = (e["t"] for e in ctl["arming"][:2])
+    # period from its first tick to its disarm at STOP, but for those a stall of a period or
+    # more passed (a CI run counted 1196 ticks in 1200 periods). The first tick comes half a
+    # period after the first frame after ARM; timed from ARM, a frame a stall held up at the
+    # start took a CI run 0.09 of a period past the bound, so it is timed from the
+    # controller's own record of its first tick. The last tick due before the disarm may
+    # lose to it, and each restart of the grid puts the count up to a period off the time
+    # it took (its new phase is the late tick's).
+    (armed, disarmed), first = (e["t"] for e in ctl["arming"][:2]), ctl["first_tick_due"]
     assert arming_log(ctl)[1] == ("disarmed", "conductor (end of run)"), ctl["arming"]
+    assert armed < first < disarmed, (armed, first, disarmed)
     periods = ctl["ticks"] + ctl["tick_regrid_s"] / 0.01
-    window = (disarmed - armed) / 0.01
-    assert window - 2 <= periods <= window + 1, (ctl["ticks"], ctl["tick_regrid_s"], window)
+    window = (disarmed - first) / 0.01  # ticks due at first, first + 1 period, ... before the disarm
+    off = 1 + ctl["tick_regrids"]
+    assert window - off <= periods <= window + off, (ctl["ticks"], ctl["tick_regrid_s"], ctl["tick_regrids"], window)
     assert ctl["sent"]["ServoCmd"] == ctl["ticks"], (ctl["ticks"], ctl["sent"])
     cond = {c["name"]: c for c in m["conductor"]["checks"]}
     assert cond["deadline_misses"]["verdict"] == "not_applicable", cond["deadline_misses"]

@@ -742,6 +742,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._expected = scheduled + dt if late < dt else t + dt
         if late >= dt:
             self.report.tick_regrid_s += late  # periods the stall took from the grid: their ticks are not run
+            self.report.tick_regrids += 1
         latest, last = self._freshest, self._last_step
         if last is None and latest is None:
             return
@@ -753,6 +754,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         latched_before = self.guard.state is LossState.LATCHED
         self.sensors += 1
         self.report.ticks += 1
+        if self.report.first_tick_due is None:
+            self.report.first_tick_due = scheduled
         # From the tick it was due at to its command sent: the answer the deadline is on. Not
         # to its telemetry too: on a slow host two telemetry writes after an on-time command
         # made 2.3 ms ticks of 2 ms deadlines, which the attribution put to the transport

@@ -271,11 +271,17 @@ class ControllerReport(NodeReport):
     #: `trigger: timer`: the steps its own timer ran, and those that missed the deadline (how
     #: late the tick fired plus the step's compute), as the platform's misses are recorded.
     ticks: int = 0
+    #: When its first tick of them was due (host monotonic clock): ticks + tick_regrid_s /
+    #: period span from there to its disarm, whenever its first frame came.
+    first_tick_due: float | None = None
     tick_misses: list[DeadlineMiss] = Field(default_factory=list)
     tick_miss_count: int = 0
     #: The time ticks late by a period or more lost: the grid starts again from the late one,
     #: and the ticks it passed are not run (ticks + tick_regrid_s / period is the periods armed).
     tick_regrid_s: float = 0.0
+    #: How many times the grid started again so: each puts the count of its ticks up to a
+    #: period off the time it took (the new grid's phase is the late tick's).
+    tick_regrids: int = 0
 
 
 class BusResponses(BaseModel):
