@@ -249,7 +249,7 @@ def attribute(
 
 #: Misses attributed at a time from the evidence files (attribute_evidence): each batch
 #: takes the slow steps of its span of time only, so memory holds one batch's models.
-BATCH = 10_000
+BATCH = 1000
 
 
 def dtype_of(layout: Layout) -> np.dtype:
@@ -261,10 +261,11 @@ def read_events(path: Path, layout: Layout) -> np.ndarray | None:
     """An evidence file's records (hilrig.nodes.evidence), up to its last whole one; None when there is none."""
     dtype = dtype_of(layout)
     try:
-        size = path.stat().st_size
+        n = path.stat().st_size // dtype.itemsize
     except FileNotFoundError:
         return None
-    return np.fromfile(path, dtype=dtype, count=size // dtype.itemsize)
+    # Mapped, not read: an hour's slow steps are 137 MB of pages the kernel can drop again.
+    return np.memmap(path, dtype=dtype, mode="r", shape=(n,)) if n else np.zeros(0, dtype=dtype)
 
 
 _M = TypeVar("_M", bound=BaseModel)
@@ -326,6 +327,24 @@ class Evidence:
         )
 
 
+def _may_match(steps: np.ndarray, arrival: np.ndarray, misses: np.ndarray, near: float) -> np.ndarray:
+    """Which slow steps may be a miss's (attribute()'s match), as a mask: those of a missed step number near its send.
+
+    Only those are made models, which was 80 % of the cost (2.2 of 2.7 s here): their time
+    in buckets *near* wide, a match's arrival is within a bucket of the miss's send.
+    """
+
+    def keys(t: np.ndarray, step: np.ndarray, shift: int = 0) -> np.ndarray:
+        return (np.floor(t / near).astype(np.int64) + shift) * 256 + (step & 0xFF)
+
+    missed = np.unique(keys(misses["t_sent"], misses["step"]))
+    return (
+        np.isin(keys(arrival, steps), missed)
+        | np.isin(keys(arrival, steps, -1), missed)
+        | np.isin(keys(arrival, steps, 1), missed)
+    )
+
+
 def attribute_evidence(ev: Evidence, deadline_s: float, batch: int = BATCH) -> Attribution:
     """Every miss's cause (attribute()), from a run's evidence files: in batches, in the order they were sent.
 
@@ -333,17 +352,19 @@ def attribute_evidence(ev: Evidence, deadline_s: float, batch: int = BATCH) -> A
     read less the time they sat queued, the match attribute() makes), so it judges each
     miss on the same slow steps as attribute() on the whole lists would.
     """
-    misses = ev.misses[np.argsort(ev.misses["t_sent"], kind="stable")]
+    by_send = np.argsort(ev.misses["t_sent"], kind="stable")
     arrival = ev.slow["t_rx"] - ev.slow["queued_s"]
-    order = np.argsort(arrival, kind="stable")
-    slow, arrival = ev.slow[order], arrival[order]
+    by_arrival = np.argsort(arrival, kind="stable")  # indices, not a sorted copy of the records
+    arrival = arrival[by_arrival]
     near = deadline_s + SLOW_MATCH_S
     out = Attribution()
-    for i in range(0, len(misses), batch):
-        part = misses[i : i + batch]
+    for i in range(0, len(by_send), batch):
+        part = ev.misses[by_send[i : i + batch]]
         lo = int(np.searchsorted(arrival, part["t_sent"][0] - near, "left"))
         hi = int(np.searchsorted(arrival, part["t_sent"][-1] + near, "right"))
-        steps = _models(slow[lo:hi], SlowStep)
+        span = by_arrival[lo:hi]
+        candidates = span[_may_match(ev.slow["step"][span], arrival[lo:hi], part, near)]
+        steps = _models(ev.slow[candidates], SlowStep)
         out.causes += attribute(_models(part, DeadlineMiss), steps, ev.stalls, deadline_s).causes
     return out
 
