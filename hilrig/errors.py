@@ -40,8 +40,21 @@ class FrameLogError(HilrigError, ValueError):
     """A frame log that cannot be read; the message names the file and the formats that can."""
 
 
+class EvidenceError(HilrigError, ValueError):
+    """A run's evidence file is not of the layout this version writes (hilrig.nodes.evidence)."""
+
+
 class ProtocolError(HilrigError, ValueError):
     """A frame could not be decoded or failed its E2E check."""
 
 
-__all__ = ["BusError", "BusLostError", "ConfigError", "FrameLogError", "HilrigError", "PeerLostError", "ProtocolError"]
+__all__ = [
+    "BusError",
+    "BusLostError",
+    "ConfigError",
+    "EvidenceError",
+    "FrameLogError",
+    "HilrigError",
+    "PeerLostError",
+    "ProtocolError",
+]

@@ -414,6 +414,22 @@ def test_the_sentinel_starts_without_the_rigs_heavy_imports():
     assert out.strip() == "[]", out
 
 
+def test_a_step_the_controller_did_not_answer_being_late_is_judged_on_the_answer_it_would_have_sent():
+    # 1 kHz, a 0.5 ms deadline: the frame sat 0.9 ms in the controller's socket, was read
+    # 1.3 ms after it came, computed in 25 us, and no command went (superseded: the next
+    # sample was queued). Without the host's 0.9 ms its answer was in time: the host's.
+    def unsent(read_after: float, queued: float) -> SlowStep:
+        return SlowStep(step=1, t_rx=10.0 + read_after, compute_s=25e-6, queued_s=queued, sent=False)
+
+    deadline = 0.0005
+    assert attribute([miss(1, 10.0)], [unsent(0.0013, 0.0009)], [], deadline).causes == [Cause.HOST_STALL]
+    # Read 1.6 ms after it came, of which 0.9 ms in the socket: 0.7 ms on the way is the transport's.
+    assert attribute([miss(1, 10.0)], [unsent(0.0016, 0.0009)], [], deadline).causes == [Cause.TRANSPORT]
+    # Answered (its command lost on the way): no answer it would have sent to judge, the transport's.
+    sent = SlowStep(step=1, t_rx=10.0013, compute_s=25e-6, queued_s=0.0009)
+    assert attribute([miss(1, 10.0)], [sent], [], deadline).causes == [Cause.TRANSPORT]
+
+
 _times = st.floats(0.0, 10.0, allow_nan=False)
 _stalls = st.lists(st.builds(Stall, _times, st.one_of(st.floats(0.0, 0.05), st.floats(LONG_STALL_S, 5.0))), max_size=60)
 

@@ -11,8 +11,9 @@ import random
 import pytest
 from pydantic import BaseModel
 
+from hilrig.errors import EvidenceError
 from hilrig.nodes.bounded import MAX_EVENTS, keep
-from hilrig.nodes.evidence import BUFFER_BYTES, EventFile, event_file, values_of
+from hilrig.nodes.evidence import BUFFER_BYTES, EventFile, Layout, event_file, values_of
 from hilrig.nodes.reports import LATE_WAKES, MISSES, SLOW_STEPS, DeadlineMiss, LateWake, SlowStep, layout_of
 from hilrig.nodes.sentinel import STALLS
 from hilrig.run.attribution import (
@@ -178,4 +179,16 @@ def test_a_node_that_learns_its_mode_from_the_bus_leaves_no_file_when_it_had_no_
         assert f is not None
         f.close()
     assert not SLOW_STEPS.path(tmp_path, "controller").exists()
-    assert MISSES.path(tmp_path, "conductor").stat().st_size == 0  # there: the conductor judged, and none missed
+    there = read_events(MISSES.path(tmp_path, "conductor"), MISSES)
+    assert there is not None and len(there) == 0  # there: the conductor judged, and none missed
+
+
+def test_a_file_of_another_layout_is_refused_by_name_not_misread(tmp_path):
+    # A run of another version (a slow step had 13 fields before `sent`), judged by this one.
+    path = SLOW_STEPS.path(tmp_path, "controller")
+    older = Layout(SLOW_STEPS.kind, SLOW_STEPS.fields[:-1])
+    f = EventFile(path, older, values_of(older))
+    f.add(_slow(1, 10.0, 0.001))
+    f.close()
+    with pytest.raises(EvidenceError, match=r"controller\.slow_steps\.bin.*another version"):
+        read_events(path, SLOW_STEPS)

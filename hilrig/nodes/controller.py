@@ -943,6 +943,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 law_rerun_cpu_s=retimed.rerun_s if retimed is not None else None,
                 law_typical_cpu_s=retimed.typical_s if retimed is not None else None,
                 law_host_s=law_host,
+                sent=send,
             )
             keep(self.report.slow_steps, slow, file=self.slow_file)
         self.retimer.add(law_cpu)

@@ -7,11 +7,12 @@ event of the lists attribution reads (the conductor's misses, the controller's s
 steps and timer misses, the emulator's late wakes, each sentinel's stalls) to a file of
 its own under the run's `evidence/`, and hilrig.run.attribution sweeps them all.
 
-Fixed-size binary records (struct, little-endian, int64 and float64 fields; None as NaN)
-rather than JSON lines: a slow step is 112 bytes against 352 as JSON, and a 1 kHz run here
-had one in three steps slow (3389 of 10 000), so an hour of them is about 135 MB rather
-than 420. A file cut short (the node killed -9) is read up to its last whole record: what
-is lost is what was still in its buffer (BUFFER_BYTES, about 580 slow steps).
+Fixed-size binary records (struct, little-endian, int64 and float64 fields; None as NaN),
+behind a first line that names the kind and its fields (a reader of another layout says
+so), rather than JSON lines: a slow step is 120 bytes against 352 as JSON, and a 1 kHz run
+here had one in three steps slow (3389 of 10 000), so an hour of them is about 145 MB
+rather than 420. A file cut short (the node killed -9) is read up to its last whole
+record: what is lost is what was still in its buffer (BUFFER_BYTES, about 540 slow steps).
 
 The standard library only: the sentinel writes its stalls through it.
 """
@@ -52,6 +53,11 @@ class Layout:
     def path(self, run_dir: Path, node: str) -> Path:
         return run_dir / EVIDENCE_DIR / f"{node}.{self.kind}.bin"
 
+    @property
+    def header(self) -> bytes:
+        """The file's first line: its kind and fields, so that a reader of another layout knows it is not its own."""
+        return f"hilrig evidence {self.kind}: {' '.join(f'{n}:{c}' for n, c in self.fields)}\n".encode()
+
 
 def values_of(layout: Layout) -> Callable[[object], tuple[float | int, ...]]:
     """A record's values from an event with an attribute for each field (None as NaN)."""
@@ -86,6 +92,7 @@ class EventFile:
     def _open(self) -> BinaryIO:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb", buffering=BUFFER_BYTES)  # noqa: SIM115  (closed in close())
+        self._file.write(self.layout.header)
         return self._file
 
     def add(self, event: object) -> None:

@@ -169,6 +169,9 @@ class SlowStep(BaseModel):
     law_typical_cpu_s: float | None = None
     #: Of the step's law CPU, what it had past both: the kernel's work charged to the thread, the host's.
     law_host_s: float = 0.0
+    #: False: its command was not sent, the step being late with the next sample already
+    #: queued (hilrig.nodes.controller.ControllerNode._superseded).
+    sent: bool = True
 
 
 class GuardChange(BaseModel):
@@ -204,12 +207,12 @@ class LateWake(BaseModel):
 def layout_of(model: type[BaseModel], kind: str) -> Layout:
     """The record of one event model in its evidence file (hilrig.nodes.evidence): its fields, in order.
 
-    Each int field an integer, each float one (optional or not) a float; a field of any
-    other type cannot be a record's.
+    Each int or bool field an integer, each float one (optional or not) a float; a field of
+    any other type cannot be a record's.
     """
     fields = []
     for name, f in model.model_fields.items():
-        if f.annotation is int:
+        if f.annotation in (int, bool):
             fields.append((name, INT))
         elif f.annotation in (float, float | None):
             fields.append((name, FLOAT))

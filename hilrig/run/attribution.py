@@ -55,6 +55,7 @@ from typing import TypeVar
 import numpy as np
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from hilrig.errors import EvidenceError
 from hilrig.nodes.bounded import whole_until
 from hilrig.nodes.evidence import EVIDENCE_DIR, INT, Layout
 from hilrig.nodes.reports import LATE_WAKES, MISSES, SLOW_STEPS, DeadlineMiss, GuardChange, LateWake, SlowStep
@@ -235,7 +236,14 @@ def attribute(
         # Or less than that, but without it the response would have met the deadline: under
         # a 1 ms deadline (500 Hz), a frame read 0.85 ms after it came, then computed in
         # 0.21 ms, was put to the transport (362 of one run's 363 transport misses were so).
-        explains = m.latency_s is not None and host_late > 0.0 and m.latency_s - host_late <= deadline_s
+        # A step the controller computed and did not answer, being late (superseded), is judged
+        # on the answer it would have sent: its read and compute. At 1 kHz here, 41 of a run's
+        # 44 transport misses were such steps, read 0.9-1.4 ms after the frame came, of which
+        # it had sat 0.7-1.0 ms in the controller's socket, and computed in 20-70 us.
+        latency = m.latency_s
+        if latency is None and (unsent := [s for s in mine if not s.sent]):
+            latency = max(s.t_rx + s.compute_s for s in unsent) - m.t_sent
+        explains = latency is not None and host_late > 0.0 and latency - host_late <= deadline_s
         if compute and compute - inside >= 0.5 * deadline_s:
             cause = Cause.CONTROLLER  # more compute than a stall of the host explains
         elif host_late > WAKE_LATE_S or explains:
@@ -259,13 +267,21 @@ def dtype_of(layout: Layout) -> np.dtype:
 
 def read_events(path: Path, layout: Layout) -> np.ndarray | None:
     """An evidence file's records (hilrig.nodes.evidence), up to its last whole one; None when there is none."""
-    dtype = dtype_of(layout)
+    dtype, header = dtype_of(layout), layout.header
     try:
-        n = path.stat().st_size // dtype.itemsize
+        with path.open("rb") as f:
+            head = f.read(len(header))
+        size = path.stat().st_size
     except FileNotFoundError:
         return None
+    if head != header[: len(head)]:
+        raise EvidenceError(
+            f"{path}: not a file of {layout.kind} as this hilrig writes them (its first line: {head[:120]!r});"
+            " a run of another version: judge it with that version"
+        )
+    n = max(size - len(header), 0) // dtype.itemsize
     # Mapped, not read: an hour's slow steps are 137 MB of pages the kernel can drop again.
-    return np.memmap(path, dtype=dtype, mode="r", shape=(n,)) if n else np.zeros(0, dtype=dtype)
+    return np.memmap(path, dtype=dtype, mode="r", offset=len(header), shape=(n,)) if n else np.zeros(0, dtype=dtype)
 
 
 _M = TypeVar("_M", bound=BaseModel)

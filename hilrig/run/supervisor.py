@@ -22,7 +22,15 @@ from typing import IO, Any
 
 from hilrig.bus import BusChoice
 from hilrig.cli.viewer_args import viewer_argv
-from hilrig.errors import EXIT_ESTOP, EXIT_FAILED, EXIT_INCONCLUSIVE, EXIT_INTERRUPTED, EXIT_OK, HilrigError
+from hilrig.errors import (
+    EXIT_ESTOP,
+    EXIT_FAILED,
+    EXIT_INCONCLUSIVE,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EvidenceError,
+    HilrigError,
+)
 from hilrig.faults.inject import faulted_steps
 from hilrig.faults.spec import check_targets
 from hilrig.nodes.common import PEER_DIED_SIGNALS, pinned_cpu
@@ -522,7 +530,11 @@ class Orchestrator:
             # (An outside platform has none: the sentinel's and the controller's own remain.)
             # Every miss, slow step and stall, from the nodes' evidence files; a run without
             # them (it never started) has its reports' first MAX_EVENTS of each.
-            evidence = Evidence.read(self.out, "controller" if timer else "conductor")
+            try:
+                evidence = Evidence.read(self.out, "controller" if timer else "conductor")
+            except EvidenceError as exc:
+                metrics.events.append(f"{exc}; judged on the reports' lists")
+                evidence = None
             if evidence is not None:
                 held_up: StallIndex = evidence.stalls
                 attribution = attribute_evidence(evidence, sc.timing.deadline_s)
