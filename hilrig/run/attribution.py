@@ -213,6 +213,7 @@ def attribute(
     for s in slow:
         by_step.setdefault(s.step & 0xFF, []).append(s)
     index = _index(stalls)
+    near = deadline_s + SLOW_MATCH_S
     out = Attribution()
     for m in misses:
         if m.t_sent > until:
@@ -220,7 +221,6 @@ def attribute(
         start, end = m.t_sent - WAKE_LATE_S, m.t_sent + deadline_s
         # The controller's slow step with this 8-bit step number, whose frame arrived close to
         # this one's send (its read, less the time it sat queued: a long stall reads late).
-        near = deadline_s + SLOW_MATCH_S
         mine = [s for s in by_step.get(m.step & 0xFF, ()) if abs(s.t_rx - s.queued_s - m.t_sent) < near]
         # Its own cost: the step's compute less the send's CPU (the transport's), and its wait
         # behind the controller's own work on the frames before it (OwnBacklog).
@@ -329,16 +329,14 @@ class Evidence:
             for f in sorted((run_dir / EVIDENCE_DIR).glob(f"sentinel*.{STALLS.kind}.bin"))
             if (a := read_events(f, STALLS)) is not None
         ]
-        spans = [(a["t"], a["late"]) for a in sentinel]
+        starts, lates = [np.zeros(0)] + [a["t"] for a in sentinel], [np.zeros(0)] + [a["late"] for a in sentinel]
         if (wakes := read_events(LATE_WAKES.path(run_dir, "plant"), LATE_WAKES)) is not None:
-            spans.append((wakes["t"], wakes["late_s"]))
-        none = np.zeros(0)
+            starts.append(wakes["t"])
+            lates.append(wakes["late_s"])
         return cls(
             misses=misses,
             slow=slow if slow is not None else np.zeros(0, dtype=dtype_of(SLOW_STEPS)),
-            stalls=StallIndex.of_arrays(
-                np.concatenate([none, *(t for t, _ in spans)]), np.concatenate([none, *(late for _, late in spans)])
-            ),
+            stalls=StallIndex.of_arrays(np.concatenate(starts), np.concatenate(lates)),
             sentinel_stalls=sum(len(a) for a in sentinel) if sentinel else None,
         )
 

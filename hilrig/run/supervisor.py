@@ -523,13 +523,12 @@ class Orchestrator:
         attribution = host = platform = None
         if o.mode == "realtime":
             sentinels = read_sentinels(self.out)
-            stalls = stalls_seen(sentinels)
-            # The platform's own late steps are stalls too: a stopped emulator sends nothing,
+            # Every miss, slow step and stall, from the nodes' evidence files; a run without
+            # them (it never started) has its reports' first MAX_EVENTS of each. The
+            # platform's own late steps are stalls too: a stopped emulator sends nothing,
             # and the sentinel, still running, sees no stall of its own; one held up in its
             # send has delivered its Sensor frame to the conductor and not yet to the controller.
             # (An outside platform has none: the sentinel's and the controller's own remain.)
-            # Every miss, slow step and stall, from the nodes' evidence files; a run without
-            # them (it never started) has its reports' first MAX_EVENTS of each.
             try:
                 evidence = Evidence.read(self.out, "controller" if timer else "conductor")
             except EvidenceError as exc:
@@ -540,6 +539,7 @@ class Orchestrator:
                 attribution = attribute_evidence(evidence, sc.timing.deadline_s)
                 metrics.timing.host_stalls = evidence.sentinel_stalls
             else:
+                stalls = stalls_seen(sentinels)
                 held_up = StallIndex((stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes])
                 until = evidence_until(ctl.slow_steps, plant.late_wakes, sentinels)
                 attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s, until)
