@@ -7,11 +7,18 @@ import shutil
 import socket
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
+import pytest
 import yaml
 
+from hilrig.bus import load_bus_config, open_bus
+from hilrig.errors import ProtocolError
 from hilrig.paths import CONFIG_DIR
+from hilrig.protocol import Codec
+from hilrig.protocol.vocabulary import ControllerHeartbeatState, MessageId, RunControlCommand
 
 PAPER = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
 
@@ -113,17 +120,20 @@ def realtime_fault_mix(dt: float, watchdog_s: float) -> list[dict]:
 
 
 def judge_realtime_faults(m: dict) -> None:
-    """Every fault check of a real-time run passed, and no other check failed but the deadline's.
+    """Every fault check of a real-time run passed, and no other check failed: inconclusive is not a pass.
 
-    The deadline verdict on a host that stalls is the real-time issue's to judge (its misses
-    attributed, a host stall inconclusive); here the faults' detection and reaction are judged.
+    A run still inconclusive (the caller runs it with --rerun-inconclusive first) is skipped,
+    saying which checks the host left unjudged and why.
     """
     faults = [c for c in m["checks"] if c["name"].startswith("fault_")]
     assert len(faults) == len(m["faults"]) > 0, m["checks"]
-    assert all(c["passed"] for c in faults), [c["detail"] for c in faults if not c["passed"]]
-    others = [c["name"] for c in m["checks"] if c["verdict"] == "fail" and not c["name"].startswith("fault_")]
-    assert set(others) <= {"deadline_misses"}, [c for c in m["checks"] if c["name"] in others]
+    failed = [c for c in m["checks"] if c["verdict"] == "fail"]
+    assert not failed, failed
     assert m["conductor"]["outcome"] == "completed", m["conductor"]
+    unjudged = [f"{c['name']}: {c['detail']}" for c in m["checks"] if c["verdict"] == "inconclusive"]
+    if unjudged:
+        pytest.skip(f"inconclusive after {len(m['attempts']) or 1} attempt(s): {'; '.join(unjudged)}")
+    assert all(c["verdict"] == "pass" for c in faults), faults
 
 
 def responses_in_frame_log(run_dir: Path, steps: int) -> list[float]:
@@ -189,3 +199,46 @@ def check_responses_against_log(run_dir: Path, m: dict) -> None:
     assert rt["count"] == len(logged) > 0, (rt, len(logged))
     assert rt["max"] == pytest.approx(logged.max(), abs=1.0), (rt, logged.max())
     assert rt["p50"] == pytest.approx(np.median(logged), rel=0.005, abs=1.0), (rt, np.median(logged))
+
+
+class LateController(threading.Thread):
+    """An outside controller ECU: alive and commanding, each command for the sensor frame before the last."""
+
+    def __init__(self, bus_yaml: Path, behind: int) -> None:
+        super().__init__(daemon=True)
+        self.bus = open_bus(
+            load_bus_config(bus_yaml), filters=frozenset({(MessageId.Sensor, False), (MessageId.RunControl, False)})
+        )
+        self.codec = Codec()
+        self.behind = behind
+        self.answered = 0
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        steps: list[int] = []
+        heartbeat = 0.0
+        while not self.stop.is_set():
+            msg = self.bus.recv(0.02)
+            if (t := time.monotonic()) - heartbeat >= 0.05:
+                heartbeat = t
+                state = {"State": ControllerHeartbeatState.OPERATIONAL}
+                self.bus.send(self.codec.encode("ControllerHeartbeat", state))
+            if msg is None:
+                continue
+            try:
+                f = self.codec.decode(msg)
+            except ProtocolError:
+                continue
+            if f.name == "RunControl" and int(f["Command"]) == RunControlCommand.STOP:
+                return
+            if f.name == "Sensor" and f.status.valid:
+                steps.append(int(f["Step"]))
+                if len(steps) > self.behind:
+                    step = steps[-1 - self.behind]
+                    self.bus.send(self.codec.encode("ServoCommand", {"Mode": 0, "Step": step, "Command": 0.0}))
+                    self.answered += 1
+
+    def close(self) -> None:
+        self.stop.set()
+        self.join(timeout=10)
+        self.bus.shutdown()

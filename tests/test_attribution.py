@@ -1,183 +1,239 @@
-"""Each deadline miss is put to its cause, and only the controller's and the transport's count."""
+"""Each deadline miss is put to its cause by the one rule of docs/verdict.md."""
 
-import math
+import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hilrig.bus import BusConfig
-from hilrig.nodes.bounded import MAX_EVENTS
-from hilrig.nodes.port import WRITE_CPU_S, Port
-from hilrig.nodes.reports import DeadlineMiss, GuardChange, SlowStep
-from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, SentinelReport, cpu_ticks
-from hilrig.protocol import Codec
-from hilrig.protocol.binding import hilrig_binding
+from hilrig.errors import EvidenceError
+from hilrig.nodes.evidence import EventFile, event_file
+from hilrig.nodes.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, GuardChange, Outcome, StepTiming
+from hilrig.nodes.runqueue import Mark, RunQueue
+from hilrig.nodes.sentinel import MAX_FIFO_DUTY, STALLS, DutyWatch, SentinelReport, cpu_ticks
 from hilrig.run.attribution import (
-    LONG_STALL_S,
     Cause,
-    Stall,
-    StallIndex,
+    RunEvidence,
+    Spans,
     attribute,
     cpu_busy,
-    evidence_until,
     host_latch,
     host_watchdog_latch,
     read_sentinels,
-    stalls_seen,
+    records,
 )
-from hilrig.run.checks import Verdict, deadline_check, run_verdict
+from hilrig.run.checks import Check, LatchWindow, Verdict, deadline_check, tracking_before_latch
 from hilrig.run.faults import fault_checks
 from hilrig.run.results import FaultRecord
 from hilrig.safety import WatchdogLatch
 from hilrig.scenario import load_scenario
 
 DEADLINE = 0.002
-#: A command frame's signals, as the controller sends them.
-COMMAND = hilrig_binding().command_signals(1.0)
+PERIOD = 0.01
 
 
-def miss(step: int, t: float, wake_late: float = 0.0, latency: float | None = None) -> DeadlineMiss:
-    return DeadlineMiss(step=step, t_sent=t, latency_s=latency, wake_late_s=wake_late)
+def spans(*pairs: tuple[float, float]) -> Spans:
+    return Spans([t for t, _ in pairs], [n for _, n in pairs])
 
 
-def test_a_miss_when_the_emulator_itself_woke_late_is_the_hosts():
-    att = attribute([miss(1, 10.0, wake_late=0.004)], [], [], DEADLINE)
-    assert att.causes == [Cause.HOST_STALL]
+def miss(step: int, t: float, latency: float | None = None) -> DeadlineMiss:
+    return DeadlineMiss(step=step, t_sent=t, latency_s=latency, wake_late_s=0.0)
 
 
-def test_a_miss_during_a_stall_the_sentinel_saw_is_the_hosts():
-    stall = Stall(t=10.0005, late=0.006)  # the sentinel slept through the step's window
-    att = attribute([miss(1, 10.0)], [], [stall], DEADLINE)
-    assert att.causes == [Cause.HOST_STALL]
-    # The same miss, with the stall a second earlier: not the host's.
-    assert attribute([miss(1, 10.0)], [], [Stall(9.0, 0.006)], DEADLINE).causes == [Cause.TRANSPORT]
+def took(step: int, arrived: float, law_s: float, runq: float | None = 0.0, sent: bool = True) -> StepTiming:
+    """A step the controller recorded: its law took *law_s* from its frame's arrival."""
+    end = arrived + law_s
+    sent_at = end if sent else None
+    return StepTiming(step=step, arrived=arrived, law_begin=arrived, law_end=end, sent=sent_at, runq_s=runq)
 
 
-def test_a_miss_whose_step_the_controller_computed_slowly_is_the_controllers():
-    slow = [SlowStep(step=1, t_rx=10.0001, compute_s=0.006)]
-    assert attribute([miss(257, 10.0)], slow, [], DEADLINE).causes == [Cause.CONTROLLER]  # 257 is step 1 mod 256
-    # A slow step of the same 8-bit number 2.56 s earlier is another step.
-    assert attribute([miss(257, 12.56)], slow, [], DEADLINE).causes == [Cause.TRANSPORT]
+def causes(misses: list[DeadlineMiss], steps: list[StepTiming], host: Spans | None = None, **kw) -> list[Cause]:
+    return attribute(records(misses, MISSES), records(steps, STEPS), host or Spans(), DEADLINE, PERIOD, **kw).causes
 
 
-def test_only_the_controllers_and_the_transports_misses_count_and_stalls_make_it_inconclusive():
-    stalls = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0, wake_late=0.01)], [], [], DEADLINE)
-    check = deadline_check(stalls, misses=2, limit=0)
-    assert check.verdict is Verdict.INCONCLUSIVE and "2 host stall" in check.detail
-    assert run_verdict([check]) is Verdict.INCONCLUSIVE
-    own = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0)], [], [], DEADLINE)
-    failing = deadline_check(own, misses=2, limit=0)
-    assert failing.verdict is Verdict.FAIL and "1 misses of the controller or the transport" in failing.detail
-    assert run_verdict([check, failing]) is Verdict.FAIL
-    assert deadline_check(None, misses=0, limit=0).verdict is Verdict.PASS
-    # Within the limit even counting the host's misses: judged, and passed.
-    assert deadline_check(stalls, misses=2, limit=5).verdict is Verdict.PASS
+def test_a_step_the_controller_took_long_over_is_its_own_however_it_spent_the_time():
+    # Burned or blocked (a lock, a flush, a write), once or in a burst, fast when run again
+    # or not: with no run-queue wait and no sentinel stall, the law's time is the law's.
+    assert causes([miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006)]) == [Cause.CONTROLLER]
+    burst = [miss(k, 10.0 + k * PERIOD, 0.004) for k in range(5)]
+    assert causes(burst, [took(k, 10.0 + k * PERIOD, 0.004) for k in range(5)]) == [Cause.CONTROLLER] * 5
+    # The kernel could not say (no schedstat): no evidence, the controller's.
+    assert causes([miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006, runq=None)]) == [Cause.CONTROLLER]
 
 
-def test_misses_past_those_a_report_keeps_are_named_and_cannot_pass_a_run():
-    # A long run kept its first misses only (hilrig.nodes.reports.keep): here 2 of 5.
-    stalls = attribute([miss(1, 1.0, wake_late=0.01), miss(2, 2.0, wake_late=0.01)], [], [], DEADLINE)
-    check = deadline_check(stalls, misses=5, limit=0)
-    assert check.verdict is Verdict.INCONCLUSIVE, check
-    assert "all 5: 0 controller, 0 transport, 2 host stall, and 3 past the first 2 not attributed" in check.detail
-    # Those it kept already fail it: the rest change nothing.
-    own = attribute([miss(1, 1.0)], [], [], DEADLINE)
-    assert deadline_check(own, misses=4, limit=0).verdict is Verdict.FAIL
+def test_a_miss_whose_step_was_quick_is_the_transports():
+    # Its step took under half the deadline (so it recorded none): the bus took the time.
+    assert causes([miss(1, 10.0, 0.003)], []) == [Cause.TRANSPORT]
+    assert causes([miss(1, 10.0)], []) == [Cause.TRANSPORT], "its command lost on the way"
 
 
-def test_misses_past_where_a_list_of_evidence_stopped_keeping_are_not_attributed():
-    # A full list of slow steps ends at its last: a miss after it would lose its compute.
-    slow = [SlowStep(step=k & 0xFF, t_rx=1.0 + k * 1e-3, compute_s=0.006) for k in range(MAX_EVENTS)]
-    until = evidence_until(slow, [], [])
-    assert until == slow[-1].t_rx
-    late = miss(MAX_EVENTS + 5, until + 0.005)
-    att = attribute([miss(1, 1.001), late], slow, [], DEADLINE, until)
-    assert att.causes == [Cause.CONTROLLER]  # the late one is not read as the transport's
-    assert "and 1 past the first 1 not attributed" in deadline_check(att, misses=2, limit=0).detail
-    # Lists that are not full bound nothing; a sentinel's stalls are kept to their own bound.
-    assert evidence_until(slow[:-1], [], [SentinelReport(period_s=1e-3, stall_threshold_s=2e-3)]) == math.inf
+def test_a_wait_for_its_cpu_that_explains_the_miss_is_the_hosts_and_one_that_does_not_is_the_controllers():
+    assert causes([miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006, runq=0.0045)]) == [Cause.HOST_STALL]
+    # 6 ms less 3 ms of waiting is still past the 2 ms deadline: the rest was the controller's.
+    assert causes([miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006, runq=0.003)]) == [Cause.CONTROLLER]
 
 
-def test_a_slow_controller_cannot_hide_behind_a_stall_of_the_host():
-    slow = [SlowStep(step=1, t_rx=10.0001, compute_s=0.006)]
-    # The host stalled 2 ms in the window, but the controller computed for 6 ms: 4 ms more
-    # than the stall explains, twice the half-deadline rule.
-    assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.002)], DEADLINE).causes == [Cause.CONTROLLER]
-    # A stall as long as the compute explains it all: the host's.
-    assert attribute([miss(1, 10.0)], slow, [Stall(10.0005, 0.006)], DEADLINE).causes == [Cause.HOST_STALL]
+def test_a_sentinel_stall_counts_only_where_it_overlaps_the_steps_own_window():
+    step = [took(1, 10.0, 0.006)]
+    assert causes([miss(1, 10.0, 0.006)], step, spans((10.001, 0.005))) == [Cause.HOST_STALL]
+    # A long stall that ended just before the frame came excuses nothing of the step.
+    assert causes([miss(1, 10.0, 0.006)], step, spans((9.95, 0.0499))) == [Cause.CONTROLLER]
+    # One that reaches 1 ms into it: 6 ms less 1 ms is past the deadline.
+    assert causes([miss(1, 10.0, 0.006)], step, spans((9.95, 0.051))) == [Cause.CONTROLLER]
+    # Two sentinels seeing one stop of the host are counted once (the spans' union).
+    both = spans((10.001, 0.003), (10.0012, 0.0028))  # 3 ms of host time, not 5.8
+    assert causes([miss(1, 10.0, 0.006)], step, both) == [Cause.CONTROLLER]
 
 
-def test_a_frame_left_in_the_controllers_socket_is_a_stall_of_the_host_not_transport():
-    # The sentinel runs on the other vCPU and saw nothing; the controller computed in 0.2 ms,
-    # but read the frame 3 ms after the kernel received it: its process was not running.
-    queued = [SlowStep(step=1, t_rx=10.003, compute_s=0.0002, queued_s=0.003)]
-    assert attribute([miss(1, 10.0)], queued, [], DEADLINE).causes == [Cause.HOST_STALL]
-    # Read at once and computed at once: the time went elsewhere, on the bus or in a queue not its own.
-    prompt = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0002, queued_s=0.0)]
-    assert attribute([miss(1, 10.0)], prompt, [], DEADLINE).causes == [Cause.TRANSPORT]
-    # A queue wait does not excuse compute: 6 ms of it, 3 ms queued, is still the controller's.
-    both = [SlowStep(step=1, t_rx=10.003, compute_s=0.006, queued_s=0.003)]
-    assert attribute([miss(1, 10.0)], both, [], DEADLINE).causes == [Cause.CONTROLLER]
-    # Nor a longer one: a slowed controller's step of a local run (4 ms deadline), 6.3 ms of
-    # compute, 6.2 of it its own CPU, read 4.9 ms after its frame came: once put to the host.
-    long_wait = [SlowStep(step=1, t_rx=10.0049, compute_s=0.00633, queued_s=0.0049, cpu_s=0.00624, write_cpu_s=0.00023)]
-    assert attribute([miss(1, 10.0)], long_wait, [], 0.004).causes == [Cause.CONTROLLER]
-    # The same wait with 0.3 ms of compute: the host's.
-    light = [SlowStep(step=1, t_rx=10.0049, compute_s=0.0003, queued_s=0.0049, cpu_s=0.0003, write_cpu_s=0.0001)]
-    assert attribute([miss(1, 10.0)], light, [], 0.004).causes == [Cause.HOST_STALL]
+def test_a_superseded_step_is_judged_on_the_answer_it_would_have_sent():
+    # 1 kHz: no command went (the next sample was queued); its law ended 1.3 ms after its frame came.
+    step = [took(1, 10.0, 0.0013, runq=0.0009, sent=False)]
+    res = attribute(records([miss(1, 10.0)], MISSES), records(step, STEPS), Spans(), 0.0005, 0.001)
+    assert res.causes == [Cause.HOST_STALL] and res.excused_by == {"run_queue": 1, "sentinel": 0}
+    late = [took(1, 10.0, 0.0016, runq=0.0009, sent=False)]
+    assert attribute(records([miss(1, 10.0)], MISSES), records(late, STEPS), Spans(), 0.0005, 0.001).causes == [
+        Cause.CONTROLLER
+    ]
 
 
-def test_a_step_preempted_mid_compute_is_the_hosts_and_its_own_cpu_time_the_controllers():
-    # 4 ms of wall time for a step that used 0.3 ms of CPU: the host took the rest.
-    preempted = [SlowStep(step=1, t_rx=10.0001, compute_s=0.004, cpu_s=0.0003)]
-    assert attribute([miss(1, 10.0)], preempted, [], DEADLINE).causes == [Cause.HOST_STALL]
-    # 4 ms of wall and 4 ms of CPU: a slow law, not a stall.
-    busy = [SlowStep(step=1, t_rx=10.0001, compute_s=0.004, cpu_s=0.004)]
-    assert attribute([miss(1, 10.0)], busy, [], DEADLINE).causes == [Cause.CONTROLLER]
+def test_an_outside_controller_is_never_excused_by_this_host():
+    host = spans((9.0, 2.0))
+    assert causes([miss(1, 10.0, 0.006), miss(2, 10.01)], [], host, external=True) == [Cause.CONTROLLER] * 2
 
 
-def test_a_frame_that_waits_while_the_controller_finishes_its_last_step_is_the_controllers_backlog():
-    # A law slower than its period: the next frame queues behind the step still computing.
-    # That wait is the controller's own (backlog), not a stall of the host.
-    backlog = [SlowStep(step=1, t_rx=10.008, compute_s=0.0002, backlog_s=0.008, queued_s=0.0, cpu_s=0.0002)]
-    assert attribute([miss(1, 10.0)], backlog, [], DEADLINE).causes == [Cause.CONTROLLER]
+def test_a_miss_is_matched_to_the_record_of_its_own_step_nearest_in_time():
+    # Step 1 comes again 256 periods later; the record of the other step 1 is not this miss's.
+    other = took(1, 10.0 + 256 * PERIOD, 0.006, runq=0.006)
+    assert causes([miss(1, 10.0, 0.006)], [other, took(2, 10.0, 0.006, runq=0.006)]) == [Cause.TRANSPORT]
+    assert causes([miss(1, 10.0, 0.006)], [other, took(1, 10.0, 0.006)]) == [Cause.CONTROLLER]
 
 
-def test_a_frame_held_up_by_a_previous_step_the_host_preempted_is_the_hosts():
-    # Seen in a 60 s series here: a frame waited 8.2 ms behind the step before, which took
-    # 8.4 ms of wall time for 0.2 ms of CPU; this step computed in 0.2 ms.
-    held = [SlowStep(step=1, t_rx=10.008, compute_s=0.0002, backlog_s=0.0082, cpu_s=0.0002, backlog_host_s=0.0080)]
-    assert attribute([miss(1, 10.0)], held, [], DEADLINE).causes == [Cause.HOST_STALL]
+_span = st.tuples(st.floats(0.0, 10.0), st.floats(0.0, 0.5))
 
 
-def test_the_cpu_a_send_takes_is_not_the_laws_and_past_what_a_send_costs_is_the_hosts():
-    # 5.3 ms of CPU in a 6.8 ms step, 5 ms of it in sending the command: the law took 0.3 ms.
-    sending = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0068, cpu_s=0.0053, write_cpu_s=0.005)]
-    assert attribute([miss(1, 10.0)], sending, [], DEADLINE).causes == [Cause.HOST_STALL]  # 1.5 ms preempted too
-    # No preemption seen, but the write held the CPU 4 ms past what a write costs: a vCPU
-    # taken away mid-write, charged to the thread (series here: 1.2 to 4.9 ms, 10 misses).
-    held = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005, write_host_s=0.004)]
-    assert attribute([miss(1, 10.0)], held, [], DEADLINE).causes == [Cause.HOST_STALL]
-    # A report with no such measure (written before it was): the send's time stays the transport's.
-    sent_only = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.005)]
-    assert attribute([miss(1, 10.0)], sent_only, [], DEADLINE).causes == [Cause.TRANSPORT]
-    # The same step with the 5 ms in the law: the controller's.
-    law = [SlowStep(step=1, t_rx=10.0001, compute_s=0.0053, cpu_s=0.0053, write_cpu_s=0.0001)]
-    assert attribute([miss(1, 10.0)], law, [], DEADLINE).causes == [Cause.CONTROLLER]
+@settings(max_examples=300)
+@given(st.lists(_span, max_size=40), st.floats(0.0, 10.0), st.floats(0.0, 1.0))
+def test_the_spans_cover_a_window_as_a_fine_grid_of_it_shows(pairs, start, width):
+    grid = np.linspace(start, start + width, 2001)
+    inside = np.zeros_like(grid, dtype=bool)
+    for t, n in pairs:
+        inside |= (grid >= t) & (grid <= t + n)
+    expected = inside.mean() * width
+    assert float(spans(*pairs).covered(start, start + width)) == pytest.approx(expected, abs=width / 500 + 1e-9)
 
 
-def test_the_hosts_parts_of_one_step_add_up():
-    # Seen in a series: 0.94 ms queued in the socket and 0.94 ms of the write past its
-    # cost, neither over the 1 ms that makes a stall, together 1.88 ms of a 2.58 ms miss.
-    parts = [SlowStep(step=1, t_rx=10.0012, compute_s=0.0013, queued_s=0.00095, cpu_s=0.0013, write_cpu_s=0.00082)]
-    assert attribute([miss(1, 10.0)], parts, [], DEADLINE).causes == [Cause.TRANSPORT]
-    parts[0] = parts[0].model_copy(update={"write_host_s": 0.00094})
-    assert attribute([miss(1, 10.0)], parts, [], DEADLINE).causes == [Cause.HOST_STALL]
+def _run_dir(tmp_path, misses, steps, stalls: dict[int, list[tuple[float, float]]]):
+    m, s = event_file(tmp_path, "conductor", MISSES), event_file(tmp_path, "controller", STEPS)
+    assert m is not None and s is not None
+    for e in misses:
+        m.add(e)
+    for e in steps:
+        s.add(e)
+    m.close()
+    s.close()
+    for cpu, pairs in stalls.items():
+        f = EventFile(STALLS.path(tmp_path, f"sentinel-cpu{cpu}"), STALLS, tuple)
+        for p in pairs:
+            f.add(p)
+        f.close()
+
+
+def test_only_the_fifo_sentinel_on_the_controllers_cpu_up_to_its_drop_is_evidence(tmp_path):
+    _run_dir(tmp_path, [miss(1, 10.0, 0.006), miss(2, 20.0, 0.006)], [took(1, 10.0, 0.006), took(2, 20.0, 0.006)],
+             {0: [(10.001, 0.005), (20.001, 0.005)], 1: [(10.001, 0.005), (20.001, 0.005)]})  # fmt: skip
+    ctl = ControllerReport(outcome=Outcome.COMPLETED, cpu=1, slow_steps=2)
+
+    def judged(*sentinels: SentinelReport) -> list[Cause]:
+        ev = RunEvidence.read(tmp_path, "conductor", 2, ctl, list(sentinels))
+        return attribute(ev.misses, ev.steps, ev.host, DEADLINE, PERIOD).causes
+
+    assert judged(report(cpu=1, fifo=True)) == [Cause.HOST_STALL] * 2
+    # Dropped to SCHED_OTHER at 15 s: what it saw after that is no evidence.
+    assert judged(report(cpu=1, fifo=True, fifo_until=15.0)) == [Cause.HOST_STALL, Cause.CONTROLLER]
+    assert judged(report(cpu=1, fifo=False)) == [Cause.CONTROLLER] * 2, "never at FIFO"
+    assert judged(report(cpu=0, fifo=True)) == [Cause.CONTROLLER] * 2, "the platform's CPU, not the controller's"
+    unpinned = ctl.model_copy(update={"cpu": None})
+    ev = RunEvidence.read(tmp_path, "conductor", 2, unpinned, [report(cpu=1, fifo=True)])
+    assert len(ev.host) == 0, "a controller not pinned has no sentinel beside it"
+
+
+def test_evidence_that_is_missing_or_short_excuses_nothing(tmp_path):
+    _run_dir(tmp_path, [miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006, runq=0.006)], {})
+    ctl = ControllerReport(outcome=Outcome.COMPLETED, cpu=1, slow_steps=1)
+    with pytest.raises(EvidenceError, match=r"conductor\.misses\.bin: 1 misses records where the conductor counted 3"):
+        RunEvidence.read(tmp_path, "conductor", 3, ctl, [])
+    with pytest.raises(EvidenceError, match=r"controller\.steps\.bin: 1 steps records where the controller counted 2"):
+        RunEvidence.read(tmp_path, "conductor", 1, ctl.model_copy(update={"slow_steps": 2}), [])
+    with pytest.raises(EvidenceError, match="wrote no report"):
+        RunEvidence.read(tmp_path, "conductor", 1, ControllerReport(), [])
+    check = deadline_check(None, misses=3, limit=0, evidence_error="the files are short")
+    assert check.verdict is Verdict.FAIL and "none excused: the files are short" in check.detail
+    none = RunEvidence.read(tmp_path / "empty", "conductor", 0, ctl.model_copy(update={"slow_steps": 0}), [])
+    assert none.misses.size == 0, "a run that wrote no misses file has no misses"
+
+
+def _pinned(cpu: int) -> None:
+    os.sched_setaffinity(0, {cpu})
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 1, reason="Linux only")
+def test_the_run_queue_probe_counts_a_wait_for_the_cpu_and_not_a_sleep_nor_its_own_threads():
+    """Real kernels, real processes: a hog beside this thread on its CPU makes it wait; a sleep does not."""
+    cpu = sorted(os.sched_getaffinity(0))[-1]
+    before = os.sched_getaffinity(0)
+    probe_out: dict[str, float | None] = {}
+
+    def measure() -> None:
+        _pinned(cpu)
+        q = RunQueue()
+        a = q.mark()
+        time.sleep(0.2)
+        probe_out["sleep"] = RunQueue.waited(a, q.mark())
+        # Its own helper thread burning its CPU: the wait it causes is taken off.
+        stop = threading.Event()
+
+        def helper() -> None:
+            _pinned(cpu)
+            while not stop.is_set():
+                pass
+
+        h = threading.Thread(target=helper)
+        a = q.mark()
+        h.start()
+        end = time.perf_counter() + 0.3
+        while time.perf_counter() < end:
+            pass
+        stop.set()
+        h.join()
+        probe_out["own_thread"] = RunQueue.waited(a, q.mark())
+        # Another process burning the same CPU: the host's.
+        burn = f"import os; os.sched_setaffinity(0, {{{cpu}}}); print('on', flush=True)\nwhile True: pass"
+        hog = subprocess.Popen([sys.executable, "-c", burn], stdout=subprocess.PIPE)
+        try:
+            assert hog.stdout is not None and hog.stdout.readline(), "the hog is on the CPU"
+            a = q.mark()
+            end = time.perf_counter() + 0.3
+            while time.perf_counter() < end:
+                pass
+            probe_out["hog"] = RunQueue.waited(a, q.mark())
+        finally:
+            hog.kill()
+            hog.wait()
+        q.close()
+
+    t = threading.Thread(target=measure)
+    t.start()
+    t.join()
+    os.sched_setaffinity(0, before)
+    assert probe_out["sleep"] is not None and probe_out["sleep"] < 0.01, probe_out
+    assert probe_out["own_thread"] is not None and probe_out["own_thread"] < 0.05, probe_out
+    assert probe_out["hog"] is not None and probe_out["hog"] > 0.05, probe_out
 
 
 def _latch(silence_ms: float, t: float = 100.0, step: int = 12078) -> GuardChange:
@@ -188,11 +244,11 @@ def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts()
     # A 10-minute soak here: two stalls of 23.5 and 27.2 ms back to back left the sensors
     # silent 52 ms at the controller, past its 30 ms hold, and latched its failsafe.
     latch = _latch(52.2)
-    stalls = [Stall(t=100.0 - 0.050, late=0.0235), Stall(t=100.0 - 0.0265, late=0.0272)]
+    stalls = spans((100.0 - 0.050, 0.0235), (100.0 - 0.0265, 0.0272))
     never = lambda j: False  # noqa: E731 - no fault of the rig's own
     assert host_latch([latch], stalls, 0.03, never, 0.01) is latch
     # Without the stalls the platform really went silent: the latch stands, and is judged.
-    assert host_latch([latch], [], 0.03, never, 0.01) is None
+    assert host_latch([latch], Spans(), 0.03, never, 0.01) is None
     # Stalls that explain only part of it: less them, the silence is still past the hold.
     assert host_latch([_latch(90.0)], stalls, 0.03, never, 0.01) is None
     # A latch the rig's own injected loss caused is the fault's: three frames dropped up to
@@ -203,8 +259,8 @@ def test_a_failsafe_latched_on_a_silence_the_hosts_stalls_explain_is_the_hosts()
     assert host_latch([latch], stalls, 0.03, lambda j: 12077 <= j <= 12078, 0.01) is latch
     # No stall overlaps it: nothing of the host's explains it, however short the silence
     # it names (a CI run's said 2 ms: the trigger's, while the gyro's message had stopped).
-    assert host_latch([_latch(2.0)], [], 0.03, never, 0.01) is None
-    assert host_latch([_latch(2.0)], [Stall(t=100.5, late=0.05)], 0.03, never, 0.01) is None
+    assert host_latch([_latch(2.0)], Spans(), 0.03, never, 0.01) is None
+    assert host_latch([_latch(2.0)], spans((100.5, 0.05)), 0.03, never, 0.01) is None
 
 
 def test_a_fault_that_only_touches_a_silence_the_host_made_did_not_latch_it():
@@ -213,7 +269,7 @@ def test_a_fault_that_only_touches_a_silence_the_host_made_did_not_latch_it():
     # counter skip began at step 70. The guest stalled 0.9 s in between.
     latch = _latch(1050.0, t=200.0, step=70)
     faults = lambda j: j in (50, 51, 70)  # noqa: E731
-    stall = [Stall(t=199.05, late=0.9)]
+    stall = spans((199.05, 0.9))
     assert host_latch([latch], stall, 1.0, faults, 0.05) is latch
     # The run's long loss, 1.25 s of dropped frames up to the latch, is the fault's, stall or not.
     long_drop = lambda j: 50 <= j <= 75  # noqa: E731
@@ -269,35 +325,6 @@ def test_a_fault_seen_at_its_first_step_which_the_host_ran_late_is_not_judged_an
     assert fault_checks(sc, [seen(0.025, 0.025)])[0].verdict is Verdict.PASS
 
 
-def test_a_port_counts_the_cpu_its_writes_took_past_what_a_write_costs(monkeypatch):
-    """A vCPU taken away mid-write cannot be had on demand, and a real write's CPU time
-    varies with the host's stalls (a CI run read 3 ms for a 2 ms spin): the thread's CPU
-    clock is a stand-in here, advanced by the send, on python-can's virtual bus."""
-    cpu = [0.0]
-    monkeypatch.setattr(time, "thread_time", lambda: cpu[0])
-    port = Port(BusConfig(interface="virtual", channel="write-host"), Codec(), listens=())
-    try:
-        real_send = port.bus.send
-        took = [0.0]
-
-        def send(msg, timeout=None):
-            cpu[0] += took[0]
-            real_send(msg, timeout)
-
-        port.bus.send = send
-        took[0] = 0.8 * WRITE_CPU_S
-        port.send("ServoCommand", COMMAND)
-        port.transmit("ServoCommand", [port.codec.encode("ServoCommand", COMMAND)])
-        assert port.write_host_s == 0.0, "a write within its cost is the sender's, none of it the host's"
-        took[0] = WRITE_CPU_S + 0.002
-        port.send("ServoCommand", COMMAND)
-        assert port.write_host_s == pytest.approx(0.002)
-        port.transmit("ServoCommand", [port.codec.encode("ServoCommand", COMMAND)] * 2)
-        assert port.write_host_s == pytest.approx(0.006), "each frame written is judged on its own"
-    finally:
-        port.bus.shutdown()
-
-
 def test_a_sentinel_whose_own_cpu_share_passes_the_bound_is_told_so():
     # The clocks are given (a stand-in for the VM's emulation, which cannot be had here):
     # 1.3% of its CPU is what a 1 kHz sentinel takes on this host; 20% is over the bound.
@@ -305,18 +332,6 @@ def test_a_sentinel_whose_own_cpu_share_passes_the_bound_is_told_so():
     assert not watch.over(cpu=0.0065, wall=0.5) and watch.duty == pytest.approx(0.013)
     assert watch.over(cpu=0.0065 + 0.1, wall=1.0) and watch.duty == pytest.approx(0.2)
     assert not watch.over(cpu=0.2, wall=1.0), "no time passed: nothing to judge"
-
-
-def test_a_miss_that_the_hosts_part_alone_took_past_a_short_deadline_is_the_hosts():
-    # 500 Hz, a 1 ms deadline: the frame sat 0.85 ms in the controller's socket and was
-    # computed in 0.21 ms; the response took 1.14 ms. Under the 1 ms that makes a stall, but
-    # without it the response was 0.29 ms: the host's (a run here put 362 such to the transport).
-    step = [SlowStep(step=1, t_rx=10.00085, compute_s=0.00021, queued_s=0.00085, cpu_s=0.0002, write_cpu_s=0.0001)]
-    assert attribute([miss(1, 10.0, latency=0.00114)], step, [], 0.001).causes == [Cause.HOST_STALL]
-    # The same wait in a response of 2.25 ms: 1.4 ms that the host does not explain.
-    assert attribute([miss(1, 10.0, latency=0.00225)], step, [], 0.001).causes == [Cause.TRANSPORT]
-    # Never answered: no response to take the host's part from.
-    assert attribute([miss(1, 10.0)], step, [], 0.001).causes == [Cause.TRANSPORT]
 
 
 def report(**fields) -> SentinelReport:
@@ -332,7 +347,7 @@ def test_how_busy_the_cpus_were_is_taken_over_the_run_from_the_samples_that_brac
     assert cpu_busy(sentinels, 10.0, 12.0) == pytest.approx(460 / 600)
     assert cpu_busy(sentinels, 12.0, 12.0) is None, "one sample spans no time"
     assert cpu_busy([report()], 10.6, 11.4) is None, "a sentinel with no samples"
-    assert cpu_busy([], 10.6, 11.4) is None and stalls_seen([]) is None, "no sentinel"
+    assert cpu_busy([], 10.6, 11.4) is None, "no sentinel"
 
 
 def test_a_sentinel_samples_the_cpus_at_its_start_so_a_run_shorter_than_its_check_period_has_a_figure(tmp_path):
@@ -352,15 +367,6 @@ def test_a_sentinel_samples_the_cpus_at_its_start_so_a_run_shorter_than_its_chec
     assert len(sentinels) == 1 and len(sentinels[0].cpu_ticks) == 2, sentinels
     busy = cpu_busy(sentinels, started, started)
     assert busy is not None and 0.0 <= busy <= 1.0
-
-
-def test_the_deadline_check_says_how_busy_the_cpus_were_and_what_lightens_a_saturated_rig():
-    stalls = attribute([miss(1, 1.0, wake_late=0.01)], [], [], DEADLINE)
-    light = deadline_check(stalls, misses=1, limit=0, cpu_busy=0.38)
-    assert light.verdict is Verdict.INCONCLUSIVE and light.detail.endswith("the CPUs were 38% busy in the run")
-    heavy = deadline_check(stalls, misses=1, limit=0, cpu_busy=0.99)
-    assert "99% busy" in heavy.detail and "--no-monitor" in heavy.detail
-    assert "--no-monitor" not in deadline_check(None, misses=0, limit=0, cpu_busy=0.99).detail, "no misses, no advice"
 
 
 def test_a_fault_that_came_while_the_guard_was_already_holding_for_another_cause_is_not_judged():
@@ -388,10 +394,10 @@ def test_a_platform_failsafe_latched_on_a_command_silence_the_hosts_stalls_expla
     # The CI run: both sentinels saw the host stop 23.5 and 29.3 ms at once; the emulator's
     # steps had no command for 41 ms, past its 30 ms watchdog.
     latch = WatchdogLatch(step=1169, t=3753.02, silence_s=0.041)
-    stalls = [Stall(t=3752.9704, late=0.0235), Stall(t=3752.9681, late=0.0293)]
+    stalls = spans((3752.9704, 0.0235), (3752.9681, 0.0293))
     never = lambda j: False  # noqa: E731 - no fault of the rig's own
     assert host_watchdog_latch(latch, stalls, 0.03, never, 0.01) is latch
-    assert host_watchdog_latch(latch, [], 0.03, never, 0.01) is None  # the controller really went quiet
+    assert host_watchdog_latch(latch, Spans(), 0.03, never, 0.01) is None  # the controller really went quiet
     assert host_watchdog_latch(None, stalls, 0.03, never, 0.01) is None
     # The two sentinels saw one stop of the host: counted once. Of a 60 ms silence it took
     # 29.3 ms, not 52.8: the other 30.7 ms pass the hold, and the latch is judged.
@@ -414,37 +420,34 @@ def test_the_sentinel_starts_without_the_rigs_heavy_imports():
     assert out.strip() == "[]", out
 
 
-def test_a_step_the_controller_did_not_answer_being_late_is_judged_on_the_answer_it_would_have_sent():
-    # 1 kHz, a 0.5 ms deadline: the frame sat 0.9 ms in the controller's socket, was read
-    # 1.3 ms after it came, computed in 25 us, and no command went (superseded: the next
-    # sample was queued). Without the host's 0.9 ms its answer was in time: the host's.
-    def unsent(read_after: float, queued: float) -> SlowStep:
-        return SlowStep(step=1, t_rx=10.0 + read_after, compute_s=25e-6, queued_s=queued, sent=False)
-
-    deadline = 0.0005
-    assert attribute([miss(1, 10.0)], [unsent(0.0013, 0.0009)], [], deadline).causes == [Cause.HOST_STALL]
-    # Read 1.6 ms after it came, of which 0.9 ms in the socket: 0.7 ms on the way is the transport's.
-    assert attribute([miss(1, 10.0)], [unsent(0.0016, 0.0009)], [], deadline).causes == [Cause.TRANSPORT]
-    # Answered (its command lost on the way): no answer it would have sent to judge, the transport's.
-    sent = SlowStep(step=1, t_rx=10.0013, compute_s=25e-6, queued_s=0.0009)
-    assert attribute([miss(1, 10.0)], [sent], [], deadline).causes == [Cause.TRANSPORT]
-
-
-_times = st.floats(0.0, 10.0, allow_nan=False)
-_stalls = st.lists(st.builds(Stall, _times, st.one_of(st.floats(0.0, 0.05), st.floats(LONG_STALL_S, 5.0))), max_size=60)
+def test_tracking_failed_over_a_run_the_host_latched_is_judged_on_the_window_before_the_latch():
+    whole = Check("tracking", Verdict.FAIL, "RMS after 10 s 5.0000 deg, the true angle (limit 0.05)")
+    reason = "the platform's failsafe latched at 59.90 s on a command silence of 40 ms that the host's stalls explain"
+    # 5 deg, a hundred times the bound, before a latch at 59.9 s of a 60 s run: a failure, not an excuse.
+    failed = tracking_before_latch(whole, LatchWindow(at_s=59.9, rmse_deg=5.0, seconds=49.9, reason=reason), 0.05)
+    assert failed.verdict is Verdict.FAIL and "failed before it" in failed.detail, failed.detail
+    # Within the bound until the latch: what followed was the failsafe's, not judged.
+    held = tracking_before_latch(whole, LatchWindow(at_s=30.0, rmse_deg=0.02, seconds=20.0, reason=reason), 0.05)
+    assert held.verdict is Verdict.INCONCLUSIVE and "passes" in held.detail
+    # A latch before the window opens, or just after: nothing to judge.
+    for w in (LatchWindow(8.0, float("nan"), 0.0, reason), LatchWindow(10.5, 0.01, 0.49, reason)):
+        short = tracking_before_latch(whole, w, 0.05)
+        assert short.verdict is Verdict.INCONCLUSIVE and "too short to judge" in short.detail
 
 
-@settings(max_examples=300)
-@given(_stalls, _times, st.floats(0.0, 0.2))
-def test_the_stall_index_finds_exactly_the_stalls_a_scan_of_them_all_finds(stalls, start, width):
-    # The rule the index must keep: began before the window's end, ended after its start.
-    expected = sorted((s for s in stalls if s.t < start + width and s.t + s.late > start), key=lambda s: (s.t, s.late))
-    found = sorted(StallIndex(stalls).overlapping(start, start + width), key=lambda s: (s.t, s.late))
-    assert found == expected
+def test_a_wait_is_counted_only_from_the_step_windows_start_and_never_its_other_threads():
+    def mark(t: float, wait: float, others: float = 0.5, **read: float) -> Mark:
+        return Mark(t=t, wait_s=wait, others_cpu_s=others, **read)
 
-
-def test_a_long_stall_that_began_long_before_a_window_is_found_beside_short_ones():
-    index = StallIndex([Stall(0.0, 3.0), Stall(2.9, 0.002), Stall(2.5, 0.01), Stall(3.2, 0.001)])
-    found = sorted(index.overlapping(2.9005, 2.9010), key=lambda s: s.t)
-    assert found == [Stall(0.0, 3.0), Stall(2.9, 0.002)]
-    assert index.overlapping(3.1, 3.15) == []  # after the long one ended, before the next began
+    b = mark(10.010, 1.008)
+    assert RunQueue.waited(mark(10.0, 1.0), b) == pytest.approx(0.008)
+    # Blocked on its socket until the frame came at 10.003: nothing before it was a wait for a CPU.
+    assert RunQueue.waited(mark(10.0, 1.0), b, start=10.003) == pytest.approx(0.008)
+    # Its read's timeout ran out at 10.001: from there to the frame it may have waited, taken off.
+    assert RunQueue.waited(mark(10.0, 1.0, until=10.001), b, start=10.003) == pytest.approx(0.006)
+    # Its read returned at 10.0025, before the frame came: busy with another frame, it may have waited.
+    assert RunQueue.waited(mark(10.0, 1.0, returned=10.0025), b, start=10.003) == pytest.approx(0.0075)
+    assert RunQueue.waited(mark(10.0, 1.0, until=10.0), b, start=10.009) == 0.0
+    # Its own threads ran 6 ms meanwhile: their share of the wait is the controller's, not the host's.
+    assert RunQueue.waited(mark(10.0, 1.0), mark(10.010, 1.008, others=0.506)) == pytest.approx(0.002)
+    assert RunQueue.waited(None, b) is None, "no schedstat: no evidence"

@@ -24,16 +24,14 @@ from rrd import scalars
 from test_rig_processes import nodes, start_rig, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
-from hilrig.nodes.evidence import EVIDENCE_DIR
-from hilrig.nodes.reports import LATE_WAKES, PlantReport
-from hilrig.nodes.sentinel import STALLS
+from hilrig.nodes.reports import ControllerReport, PlantReport
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.steps import RunStart
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
-from hilrig.run.attribution import Stall, host_watchdog_latch, read_events
+from hilrig.run.attribution import host_watchdog_latch, read_sentinels, sentinel_spans
 from hilrig.scenario import load_scenario
 
 RIG_DBC = BINDING_DIR / "rig_example.dbc"
@@ -178,18 +176,6 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     assert m["timing"]["deadline_misses"] == ctl["tick_miss_count"]
 
 
-def _host_stalls(tmp_path) -> list[Stall]:
-    """The run's sentinels' stalls and the outside platform's own late steps, from their evidence files."""
-    files = [(f, STALLS, "t", "late") for f in (tmp_path / "run" / EVIDENCE_DIR).glob(f"sentinel*.{STALLS.kind}.bin")]
-    files.append((LATE_WAKES.path(tmp_path / "platform", "plant"), LATE_WAKES, "t", "late_s"))
-    stalls = []
-    for path, layout, t, late in files:
-        records = read_events(path, layout)
-        assert records is not None, path
-        stalls += [Stall(a, b) for a, b in zip(records[t].tolist(), records[late].tolist(), strict=True)]
-    return stalls
-
-
 def test_an_outside_platform_in_its_own_dbc_is_driven_and_its_trace_read_from_the_log(tmp_path, udp_bus):
     # The emulator, started on its own as the rig would be, speaking only the rig's DBC;
     # `hilrig run --plant external` drives it and rebuilds the platform's trace from the
@@ -246,7 +232,9 @@ def test_an_outside_platform_in_its_own_dbc_is_driven_and_its_trace_read_from_th
     latch = PlantReport.read(tmp_path / "platform" / "plant.json").first_watchdog_latch
     if latch is not None:
         watchdog = load_scenario(sc).timing.watchdog_s
-        assert host_watchdog_latch(latch, _host_stalls(tmp_path), watchdog, lambda j: False, 0.01) is latch, latch
+        run = tmp_path / "run"
+        host = sentinel_spans(run, read_sentinels(run), ControllerReport.read(run / "controller.json").cpu)
+        assert host_watchdog_latch(latch, host, watchdog, lambda j: False, 0.01) is latch, latch
         end = latch.step * 0.01
         if end < 1.5:
             pytest.skip(f"inconclusive: the host's stalls latched the platform's failsafe at {end:.2f} s, pulling in")

@@ -23,7 +23,16 @@ from hilrig.observe.frame_log import audit_frame_log
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import MessageId
-from hilrig.run.checks import BUS_SENSOR, Check, RunFacts, Verdict, conductor_checks, run_checks
+from hilrig.run.checks import (
+    BUS_SENSOR,
+    Check,
+    LatchWindow,
+    RunFacts,
+    Verdict,
+    conductor_checks,
+    platform_latch_reason,
+    run_checks,
+)
 from hilrig.run.metrics import error_figures
 from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.safety import WatchdogLatch
@@ -162,32 +171,35 @@ def test_a_port_keeps_deferred_frames_unread_in_order_and_counts_them_when_read(
         port.shutdown()
 
 
-def test_a_failsafe_latched_during_a_held_stall_makes_tracking_inconclusive_not_failed(finished):
-    # A 60 s series run here: one 38 ms stall of the live controller, held by the conductor;
+def test_a_failsafe_latched_after_a_held_silence_still_fails_tracking_when_no_stall_explains_the_latch(finished):
+    # A 60 s series run here: one 38 ms silence of the live controller, held by the conductor;
     # the platform's watchdog latched its failsafe, and the error after 10 s read 13.97 deg.
+    # A held silence and a latch, with no link in time between them, excuse nothing.
     sc = load_scenario("paper_fig4")
     truth = {"error_source": "truth", "rmse_after_10s_deg": 13.97}
     latched = PlantReport(outcome=Outcome.COMPLETED, watchdog_latches=1)
     stalled = replace(_facts(finished.model_copy(update={"controller_silences": 1}), truth), plant=latched)
-    tracking = {c.name: c for c in run_checks(sc, stalled)}["tracking"]
-    assert tracking.verdict is Verdict.INCONCLUSIVE and "held as host stalls" in tracking.detail
-    # The same error with no held silence is the controller's: it fails.
-    plain = replace(_facts(finished, truth), plant=latched)
-    assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL
+    assert {c.name: c for c in run_checks(sc, stalled)}["tracking"].verdict is Verdict.FAIL
 
 
-def test_a_platform_failsafe_the_hosts_stalls_latched_makes_tracking_inconclusive_not_failed(finished):
+def test_a_platform_failsafe_the_hosts_stalls_latched_is_judged_on_the_tracking_before_it(finished):
     # A CI run: the host stopped 29 ms, the emulator's 30 ms watchdog latched the servo at
-    # trim at run step 1169 with no controller silence the conductor held, and the error
-    # after 10 s read 1.95 deg.
+    # trim at run step 1169, and the error after 10 s read 1.95 deg.
     sc = load_scenario("paper_fig4")
     truth = {"error_source": "truth", "rmse_after_10s_deg": 1.95}
     latched = PlantReport(outcome=Outcome.COMPLETED, watchdog_latches=1)
     latch = WatchdogLatch(step=1169, t=3753.02, silence_s=0.041)
-    stalled = replace(_facts(finished, truth), plant=latched, platform_latch=latch)
-    tracking = {c.name: c for c in run_checks(sc, stalled)}["tracking"]
-    assert tracking.verdict is Verdict.INCONCLUSIVE, tracking
-    assert "the platform's failsafe latched at 11.69 s on a command silence of 41 ms" in tracking.detail
+    reason = platform_latch_reason(latch, sc.sample_time)
+
+    def tracking(rmse_before: float) -> Check:
+        window = LatchWindow(at_s=11.69, rmse_deg=rmse_before, seconds=1.68, reason=reason)
+        facts = replace(_facts(finished, truth), plant=latched, platform_latch=latch, before_latch=window)
+        return {c.name: c for c in run_checks(sc, facts)}["tracking"]
+
+    held = tracking(0.02)  # within the bound until the latch: what followed was the failsafe's
+    assert held.verdict is Verdict.INCONCLUSIVE, held
+    assert "the platform's failsafe latched at 11.69 s on a command silence of 41 ms" in held.detail
+    assert tracking(0.9).verdict is Verdict.FAIL, "a window that already fails stays a failure"
     # A latch the host's stalls do not explain is the controller's: it fails.
     plain = replace(_facts(finished, truth), plant=latched)
     assert {c.name: c for c in run_checks(sc, plain)}["tracking"].verdict is Verdict.FAIL

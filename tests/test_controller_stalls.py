@@ -1,18 +1,15 @@
-"""A controller the host keeps stopping: its misses are the host's, and the run is never failed for them.
+"""A controller stopped by a signal, again and again: its misses are its own, not the host's.
 
-The controller's process is stopped (SIGSTOP) for 3 to 15 ms, every 0.2 s on average, as a
-vCPU taken away stops it: these hosts stall a process 1 to 10 ms dozens of times a
-minute, and one CI run here had 65 deadline misses of the host's in 12 s. The stalls are
-real (the process does not run), made on purpose so that the verdict can be tested on any
-host, not only on a noisy one. The sentinels see none of them: the controller's own
-measures (its frame queued, its step preempted) must say where the time went.
+The controller's process is stopped (SIGSTOP) for 3 to 15 ms, every 0.2 s on average. A
+stopped process is not waiting for a CPU, and no sentinel sees it: nothing independent of
+the controller shows the host took its time, so the rule (docs/verdict.md) does not excuse
+it. A controller's own measures of where its time went are not evidence.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import random
 import signal
@@ -25,7 +22,6 @@ from helpers import short_scenario
 from test_rig_processes import node_pid, start, wait_for_frame
 
 CYCLES = 400  # 4 s at 100 Hz
-PERIOD_S = 0.01
 MISS_LIMIT = CYCLES // 100
 
 
@@ -67,9 +63,6 @@ class Staller:
     def stalls(self) -> int:
         return len(self.spans)
 
-    def cycles_touched(self, period_s: float) -> int:
-        """The cycles its stops could have made late: those each one overlaps, and the one after it."""
-        return sum(math.ceil(span / period_s) + 2 for span in self.spans)
 
 
 @dataclass(frozen=True)
@@ -95,15 +88,16 @@ def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> 
     return StalledRun(json.loads((out / "metrics.json").read_text()), staller)
 
 
-def test_a_controller_the_host_keeps_stopping_is_never_failed_for_it(tmp_path, udp_bus):
+def test_a_controller_stopped_by_a_signal_is_not_excused_as_a_host_stall(tmp_path, udp_bus):
     run = stalled_run(tmp_path, udp_bus)
     m = run.metrics
     assert run.staller.stalls >= 5, run.staller.spans
     by_cause = m["timing"]["misses_by_cause"]
-    # The stalls cost deadlines (a 15 ms stop is past a 4 ms one), and each is the host's.
-    assert by_cause["host_stall"] >= 1, by_cause
-    assert by_cause["controller"] + by_cause["transport"] <= MISS_LIMIT, by_cause
-    assert m["verdict"] in ("pass", "inconclusive"), m["checks"]
+    # The stops cost deadlines (a 15 ms stop is past a 4 ms one), and they are the controller's:
+    # only a miss that a real stall of the host explains (this host has them) may be the host's.
+    assert by_cause["controller"] >= 1, by_cause
+    assert by_cause["controller"] >= by_cause["host_stall"], (by_cause, m["timing"].get("misses_excused_by"))
+    assert sum(by_cause.values()) == m["timing"]["deadline_misses"], by_cause
     assert m["timing"]["cycles"] == CYCLES
 
 
@@ -117,10 +111,5 @@ def test_a_slow_controller_the_host_keeps_stopping_still_fails_on_its_own_misses
     assert m["verdict"] == "fail", m["checks"]
     by_cause = m["timing"]["misses_by_cause"]
     assert by_cause["transport"] == 0 and sum(by_cause.values()) == m["timing"]["deadline_misses"], by_cause
-    # The stalls excuse only the cycles they touch: this test's stops, and those the
-    # sentinels saw (at most 3 cycles each at this rate). It asked for 90 % of the cycles to
-    # be the controller's, and failed once at exactly 360 of 400 with 40 put on stalls, when
-    # the machine was loaded beside it: that figure was the host's, not the rule's.
-    excusable = run.staller.cycles_touched(PERIOD_S) + 3 * (m["timing"]["host_stalls"] or 0)
-    assert by_cause["host_stall"] <= excusable, (by_cause, run.staller.spans, m["timing"]["host_stalls"])
-    assert by_cause["controller"] >= CYCLES - excusable, (by_cause, excusable)
+    # Stopped or not, its law's 6 ms is its own: at least 90 % of its misses are the controller's.
+    assert by_cause["controller"] >= 0.9 * m["timing"]["deadline_misses"], (by_cause, m["timing"]["misses_excused_by"])

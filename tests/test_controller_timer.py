@@ -14,6 +14,7 @@ import math
 import time
 
 import can
+import numpy as np
 import pytest
 import yaml
 
@@ -22,13 +23,12 @@ from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
-from hilrig.nodes.controller import ControllerNode, LawRetimer
-from hilrig.nodes.port import WRITE_CPU_S
-from hilrig.nodes.reports import DeadlineMiss, Outcome, SlowStep
+from hilrig.nodes.controller import ControllerNode
+from hilrig.nodes.reports import MISSES, STEPS, DeadlineMiss, Outcome
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
-from hilrig.run.attribution import Cause, attribute
+from hilrig.run.attribution import Cause, Spans, attribute, read_events, records
 from hilrig.scenario import ARMED_MARGIN_S, build_controller, load_scenario
 
 
@@ -295,203 +295,85 @@ def test_a_tick_is_judged_to_its_command_not_to_the_telemetry_after_it(timer_nod
     assert node.report.tick_misses[0].latency_s > deadline
 
 
-@pytest.mark.parametrize("gap", ["preempted", "computing"])
-def test_time_between_a_frames_read_and_its_step_is_the_hosts_only_where_the_host_took_it(node, monkeypatch, gap):
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
-    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
-    # Between the read and the step, the node's bookkeeping: there the host takes the CPU
-    # away (a sleep is what that looks like to the thread: wall time, no CPU), or the thread
-    # itself spins (CPU time: the rig's own work, which is not excused).
-    real = node._superseded
-
-    def bookkeeping(arrived: float, t_read: float) -> bool:
-        if gap == "preempted":
-            time.sleep(1.5 * deadline)
-        else:
-            end = time.thread_time() + 1.5 * deadline
-            while time.thread_time() < end:
-                pass
-        return real(arrived, t_read)
-
-    monkeypatch.setattr(node, "_superseded", bookkeeping)
-    node.handle(frame(codec, "Sensor", Status=0, Step=0, YawAngle=5.0, YawRate=0.0))
-    assert node.report.commands == 1
-    (slow,) = node.report.slow_steps  # kept, though the step itself was quick
-    assert slow.compute_s < 0.5 * deadline
-    # The conductor saw the command 0.2 ms after the step's end.
-    latency = 1.5 * deadline + slow.compute_s + 2e-4
-    miss = DeadlineMiss(step=0, t_sent=slow.t_rx - slow.queued_s, latency_s=latency, wake_late_s=0.0)
-    causes = attribute([miss], node.report.slow_steps, [], deadline).causes
-    if gap == "preempted":
-        assert slow.read_host_s >= 1.4 * deadline
-        assert causes == [Cause.HOST_STALL]
-    else:
-        assert slow.read_host_s < 0.2 * deadline
-        assert causes == [Cause.TRANSPORT]
+@pytest.fixture
+def timed_node(monkeypatch, tmp_path):
+    """The controller with a run directory: its slow steps go to their evidence file."""
+    monkeypatch.setattr(controller_module, "realtime_setup", lambda cpu=None: "skipped in this test process")
+    sc = load_scenario("paper_fig4")
+    n = ControllerNode(sc, build_controller(sc, None), BusConfig(interface="virtual", channel="timed-test"), tmp_path)
+    yield n
+    n.close()
 
 
 def _warm_up(node, codec: Codec, steps: int) -> None:
-    """Armed, with a reference, and *steps* quick steps: the run's median law CPU to set an outlier against."""
+    """Armed, with a reference, and *steps* quick steps."""
     node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=1000))
     node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
     for k in range(steps):
         node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0))
 
 
-def _spin(seconds: float) -> None:
-    """CPU time on this thread's own clock: what a law's work, or the kernel's charged to it, looks like."""
-    end = time.thread_time() + seconds
-    while time.thread_time() < end:
-        pass
+def _steps(node) -> np.ndarray:
+    node.close()
+    got = read_events(STEPS.path(node.out, "controller"), STEPS)
+    assert got is not None and len(got) == node.report.slow_steps
+    return got
 
 
-@pytest.mark.parametrize("slow", ["charged", "law"])
-def test_a_steps_law_cpu_it_does_not_need_run_again_is_the_hosts(node, monkeypatch, slow):
-    """The kernel's interrupt work charged to the controller's thread cannot be had on demand: a
-    spin in the live step only stands in for it ("charged"). A law slow for that input ("law")
-    spins on every run of it, the re-timer's copy too, and stays the controller's."""
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    _warm_up(node, codec, 30)
+@pytest.mark.parametrize("how", ["burn", "block"])
+def test_a_law_slow_on_one_step_is_timed_once_and_its_miss_is_the_controllers(timed_node, monkeypatch, how):
+    """Slow on one input only, so that a second run would be quick: burned or blocked, the law's time is its own."""
+    node, codec, deadline = timed_node, Codec(), timed_node.sc.timing.deadline_s
+    _warm_up(node, codec, 5)
     law = node._law
 
-    def law_with_spin(guard, sample, ref):
-        if sample is not None and sample[0] == 7.0 and (slow == "law" or guard is node.guard):
-            _spin(1.5 * deadline)
-        return law(guard, sample, ref)
-
-    monkeypatch.setattr(node, "_law", law_with_spin)
-    node.handle(frame(codec, "Sensor", Status=0, Step=30, YawAngle=7.0, YawRate=0.0))
-    assert node.report.commands == 31 and node.retimer.retimed == 1
-    (step,) = [s for s in node.report.slow_steps if s.step == 30]  # a warm-up step the host held up may be slow too
-    assert step.law_rerun_cpu_s is not None and step.law_typical_cpu_s is not None
-    assert step.law_typical_cpu_s < 0.1 * deadline, "its median: the quick steps before it"
-    # The conductor saw the command 0.2 ms after the step's end.
-    miss = DeadlineMiss(step=30, t_sent=step.t_rx - step.queued_s, latency_s=step.compute_s + 2e-4, wake_late_s=0.0)
-    causes = attribute([miss], node.report.slow_steps, [], deadline).causes
-    if slow == "charged":
-        assert step.law_rerun_cpu_s < 0.1 * deadline
-        assert step.law_host_s >= 1.3 * deadline
-        assert causes == [Cause.HOST_STALL]
-    else:
-        assert step.law_rerun_cpu_s >= 1.5 * deadline
-        # What is excused is only what the kernel charged besides (on a busy host, some): the law's own cost stays.
-        assert step.cpu_s - step.write_cpu_s - step.law_host_s >= 1.5 * deadline
-        assert causes == [Cause.CONTROLLER]
-
-
-def test_the_kernels_charges_in_a_burst_are_each_run_again(node, monkeypatch):
-    """Charges come in bursts (two outliers 20 ms apart in a 100 Hz run here): consecutive steps charged
-    for the kernel's work (a spin in the live step only, as above) are each run again, and excused."""
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    _warm_up(node, codec, 30)
-    law = node._law
-
-    def charged(guard, sample, ref):
-        if guard is node.guard:
-            _spin(1.5 * deadline)
-        return law(guard, sample, ref)
-
-    monkeypatch.setattr(node, "_law", charged)
-    for k in range(30, 33):
-        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=5.0, YawRate=0.0))
-    steps = [s for s in node.report.slow_steps if s.step >= 30]
-    assert node.retimer.retimed == 3 and len(steps) == 3
-    assert all(s.law_host_s >= 1.3 * deadline for s in steps)
-
-
-def test_a_controller_slow_at_every_step_is_not_run_again(node):
-    """Its median is its slowness: no step is an outlier, and a slowed controller is not slowed threefold."""
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    node.slow_s = 0.6 * deadline
-    _warm_up(node, codec, 40)
-    assert len(node.report.slow_steps) == 40
-    assert node.retimer.retimed == 0
-    assert all(s.law_rerun_cpu_s is None and s.law_host_s == 0.0 for s in node.report.slow_steps)
-
-
-def test_a_law_slow_at_some_steps_is_run_again_within_its_budget(node, monkeypatch):
-    """Every third step's law is slow for its input (1.5 deadlines of CPU, in every run of it): the
-    first is run again, and the re-runs then stop within the re-timer's share of the run's time."""
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    _warm_up(node, codec, 30)
-    law = node._law
-
-    def law_slow_for_some_inputs(guard, sample, ref):
+    def slow_once(guard, sample, ref):
         if sample is not None and sample[0] == 7.0:
-            _spin(1.5 * deadline)
+            if how == "block":
+                time.sleep(1.5 * deadline)
+            else:
+                end = time.thread_time() + 1.5 * deadline
+                while time.thread_time() < end:
+                    pass
         return law(guard, sample, ref)
 
-    monkeypatch.setattr(node, "_law", law_slow_for_some_inputs)
-    t0 = time.monotonic()
-    for k in range(30, 90):
-        node.handle(frame(codec, "Sensor", Status=0, Step=k, YawAngle=7.0 if k % 3 == 0 else 5.0, YawRate=0.0))
-    elapsed = time.monotonic() - t0
-    rerun = [s for s in node.report.slow_steps if s.law_rerun_cpu_s is not None]
-    assert rerun and all(s.law_host_s < 0.5 * deadline for s in rerun), "slow again when run again: its own"
-    # Each re-run costs two runs of the slow law (3 deadlines); the budget's burst pays for one,
-    # and what it earns in the meantime (a share of the wall time) for no second.
-    spent = 3 * deadline * len(rerun)
-    assert spent <= LawRetimer.RETIME_BURST_S + LawRetimer.RETIME_SHARE * elapsed + 3 * deadline
+    monkeypatch.setattr(node, "_law", slow_once)
+    peer = can.Bus(interface="virtual", channel="timed-test")
+    try:  # through its port, as on a rig: read from the bus, with a run-queue mark before each read
+        peer.send(codec.encode("Sensor", {"Status": 0, "Step": 5, "YawAngle": 7.0, "YawRate": 0.0}))
+        f = node.port.recv(1.0)
+    finally:
+        peer.shutdown()
+    assert f is not None and node.port.mark_before(controller_module.now()) is not None
+    node.handle(f)
+    (step,) = [s for s in _steps(node) if s["step"] == 5]
+    assert step["arrived"] <= step["law_begin"] < step["law_end"] <= step["sent"]
+    assert step["law_end"] - step["law_begin"] >= 1.5 * deadline
+    # The conductor saw the command 0.2 ms after it went.
+    miss = DeadlineMiss(step=5, t_sent=step["arrived"], latency_s=step["sent"] - step["arrived"] + 2e-4, wake_late_s=0)
+    att = attribute(records([miss], MISSES), np.array([step]), Spans(), deadline, node.sc.sample_time)
+    assert step["runq_s"] < 0.2 * deadline, "the law's own time is no wait for the CPU"
+    assert att.causes == [Cause.CONTROLLER]
 
 
-def _three_frames_read_late(node, codec: Codec) -> tuple[SlowStep, DeadlineMiss]:
-    """Frames of steps 3, 4 and 5, a period apart, read back to back 30 ms after the last came (the host
-    did not run the process): the last one's step, and its miss as the conductor would have timed it."""
-    dt = node.sc.sample_time
+def test_frames_taken_back_to_back_after_they_waited_are_the_controllers_without_evidence_of_the_host(timed_node):
+    """Three frames a period apart, read back to back 30 ms after the last came: nothing shows that the
+    host held the process (there was no stall: the arrival times are made up), so the wait is the controller's."""
+    node, codec, dt = timed_node, Codec(), timed_node.sc.sample_time
+    deadline = node.sc.timing.deadline_s
+    _warm_up(node, codec, 3)
     t0 = controller_module.now() - 0.03 - 2 * dt
     for k in range(3):
         node.handle(
             frame(codec, "Sensor", t0 + k * dt, node.clock_offset, Status=0, Step=3 + k, YawAngle=5.0, YawRate=0.0)
         )
-    last, came = node.report.slow_steps[-1], t0 + 2 * dt
-    return last, DeadlineMiss(step=5, t_sent=came, latency_s=last.t_rx + last.compute_s - came, wake_late_s=0.0)
-
-
-def test_frames_a_stall_held_up_and_taken_back_to_back_are_not_the_controllers_backlog(node, monkeypatch):
-    """Three frames a period apart, all read 30 ms late (the host did not run the process): each
-    waits behind the step before it, whose work (0.35 of the deadline, spun as a law computes)
-    fits the period many times over. The third's response misses the deadline; the stall did it."""
-    codec, deadline = Codec(), node.sc.timing.deadline_s
-    _warm_up(node, codec, 3)
-    law = node._law
-
-    def working_law(guard, sample, ref):
-        _spin(0.35 * deadline)
-        return law(guard, sample, ref)
-
-    monkeypatch.setattr(node, "_law", working_law)
-    last, miss = _three_frames_read_late(node, codec)
-    assert last.step == 5 and last.backlog_s >= 0.35 * deadline, "it waited behind the step before"
-    assert last.backlog_own_s == 0.0, "behind the controller's own work alone, it would not have"
-    assert attribute([miss], node.report.slow_steps, [], deadline).causes == [Cause.HOST_STALL]
-
-
-@pytest.fixture
-def node_500hz(monkeypatch):
-    """The paper's scenario at 500 Hz, 1 ms deadline: three writes a step, each under WRITE_CPU_S, outlast a period."""
-    monkeypatch.setattr(controller_module, "realtime_setup", lambda cpu=None: "skipped in this test process")
-    sc = load_scenario("paper_fig4", {"sample_time": 0.002, "timing.deadline_s": 0.001, "timing.telemetry_every": 1})
-    n = ControllerNode(sc, build_controller(sc, None), BusConfig(interface="virtual", channel="timer-500"), None)
-    yield n
-    n.close()
-
-
-def test_a_steps_writes_are_not_the_controllers_own_work_that_later_frames_wait_behind(node_500hz, monkeypatch):
-    """Writes that outlast the period together (a command and two telemetry frames, each spun 0.9 ms
-    of CPU, under what one write may cost, as a udp bus's kernel delivering to every socket does on a
-    busy host) make the next frames wait: the transport's, as a step's own write is, not the controller's."""
-    node, codec = node_500hz, Codec()
-    deadline = node.sc.timing.deadline_s
-    _warm_up(node, codec, 3)
-    send = node.port.bus.send
-
-    def slow_send(msg, timeout=None):
-        _spin(0.9 * WRITE_CPU_S)
-        return send(msg, timeout)
-
-    monkeypatch.setattr(node.port.bus, "send", slow_send)
-    last, miss = _three_frames_read_late(node, codec)
-    assert last.step == 5 and last.backlog_s >= 2.5 * WRITE_CPU_S, "it waited behind the step before, its writes"
-    assert last.backlog_own_s == 0.0
-    assert attribute([miss], node.report.slow_steps, [], deadline).causes != [Cause.CONTROLLER]
+    steps = _steps(node)
+    late = steps[steps["step"] >= 3]
+    assert len(late) == 3 and all(late["arrived"] < late["law_begin"] - 0.03)
+    ends = np.where(np.isnan(late["sent"]), late["law_end"], late["sent"])
+    misses = [
+        DeadlineMiss(step=int(s["step"]), t_sent=float(s["arrived"]), latency_s=float(e - s["arrived"]), wake_late_s=0)
+        for s, e in zip(late, ends, strict=True)
+    ]
+    att = attribute(records(misses, MISSES), late, Spans(), deadline, dt)
+    assert att.causes == [Cause.CONTROLLER] * 3

@@ -18,6 +18,9 @@ from test_binding_rig import RIG_DBC
 
 from hilrig.observe.frame_log import read_frame_log
 
+#: A run the host's stalls left inconclusive is run again, up to twice, before it is skipped.
+RERUN = ("--rerun-inconclusive", "2")
+
 
 def test_input_faults_in_real_time_are_held_or_latch_as_the_rule_says(tmp_path, udp_bus):
     dt, watchdog = 0.01, 0.03
@@ -27,7 +30,7 @@ def test_input_faults_in_real_time_are_held_or_latch_as_the_rule_says(tmp_path, 
         timing={"watchdog_s": watchdog},
         faults=realtime_fault_mix(dt, watchdog),
     )
-    r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--duration", "8", "--no-monitor")
+    r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--duration", "8", "--no-monitor", *RERUN)
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert r.returncode in (0, 1, 5), r.stdout + r.stderr  # pass, fail (see judge_realtime_faults), inconclusive
     judge_realtime_faults(m)
@@ -61,17 +64,10 @@ def test_a_rigs_gyro_in_its_own_message_is_faulted_by_its_name_and_the_rule_hold
         ],
     )
     out = tmp_path / "run"
-    r = run_rig(sc, "realtime", udp_bus, out, "--duration", "5", "--binding", "rig_example", "--no-monitor")
+    r = run_rig(sc, "realtime", udp_bus, out, "--duration", "5", "--binding", "rig_example", "--no-monitor", *RERUN)
     m = json.loads((out / "metrics.json").read_text())
     assert r.returncode in (0, 1, 5), r.stdout + r.stderr
-    judge_realtime_faults(m)
-    # A fault check the host's stalls left unjudged (inconclusive) has no reaction to compare:
-    # in one CI run on a host that slowed for a minute, both faults read reaction "none" and
-    # their checks did not fail, which only an unjudged check allows. The rig's honest
-    # verdict, not a result: said, and skipped, as the vcan group's own test does.
-    unjudged = [c["detail"] for c in m["checks"] if c["name"].startswith("fault_") and c["verdict"] == "inconclusive"]
-    if unjudged:
-        pytest.skip(f"the host's stalls left fault checks unjudged: {unjudged[0]}")
+    judge_realtime_faults(m)  # a run the host left unjudged is run again, then skipped with why
     assert [(f["target"], f["reaction"]) for f in m["faults"]] == [("YawRateMsg", "hold"), ("YawRateMsg", "failsafe")]
     # The gyro's frames, not the angle's, went missing: 3 + 8 of them, in the log as on the wire.
     seen = Counter(msg.arbitration_id for msg in read_frame_log(out / "frames.log"))

@@ -220,9 +220,9 @@ def test_a_stalled_controller_that_comes_back_is_held_and_the_run_goes_on(tmp_pa
     assert cond["controller_silences"] >= 1 and cond["max_unanswered"] >= 5, cond
     assert any("controller silent at run step" in e for e in cond["events"]), cond["events"]
     assert m["plant"]["watchdog_latches"] >= 1, "the platform's failsafe latched on the silence"
-    # The unanswered steps are deadline misses, each put to its cause: the frames sat in the
-    # stopped controller's socket, so they are the host's (as a descheduled process's would
-    # be), though the sentinel, on the other vCPU, saw no stall.
+    # The unanswered steps are deadline misses, each put to its cause: a process stopped by a
+    # signal is not waiting for a CPU, and no sentinel sees it, so they are the controller's
+    # (docs/verdict.md): nothing independent of it shows the host took its time.
     by_cause = m["timing"]["misses_by_cause"]
     assert m["timing"]["deadline_misses"] >= 5 and sum(by_cause.values()) == m["timing"]["deadline_misses"]
-    assert by_cause["host_stall"] >= 5, by_cause
+    assert by_cause["controller"] >= 5, by_cause

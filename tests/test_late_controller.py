@@ -12,62 +12,13 @@ from __future__ import annotations
 
 import json
 import subprocess
-import threading
-import time
-from pathlib import Path
 
-from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
+from helpers import LateController, hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
-from hilrig.bus import load_bus_config, open_bus
-from hilrig.errors import EXIT_PEER_LOST, ProtocolError
-from hilrig.protocol import Codec
-from hilrig.protocol.vocabulary import ControllerHeartbeatState, MessageId, RunControlCommand
+from hilrig.errors import EXIT_PEER_LOST
 
 PERIODS = 5  # timing.peer_timeout_periods: a frame behind, it takes 4 more periods' delay to reach it
 STEPS = 200
-
-
-class LateController(threading.Thread):
-    """An outside controller ECU: alive and commanding, each command for the sensor frame before the last."""
-
-    def __init__(self, bus_yaml: Path, behind: int) -> None:
-        super().__init__(daemon=True)
-        self.bus = open_bus(
-            load_bus_config(bus_yaml), filters=frozenset({(MessageId.Sensor, False), (MessageId.RunControl, False)})
-        )
-        self.codec = Codec()
-        self.behind = behind
-        self.answered = 0
-        self.stop = threading.Event()
-
-    def run(self) -> None:
-        steps: list[int] = []
-        heartbeat = 0.0
-        while not self.stop.is_set():
-            msg = self.bus.recv(0.02)
-            if (t := time.monotonic()) - heartbeat >= 0.05:
-                heartbeat = t
-                state = {"State": ControllerHeartbeatState.OPERATIONAL}
-                self.bus.send(self.codec.encode("ControllerHeartbeat", state))
-            if msg is None:
-                continue
-            try:
-                f = self.codec.decode(msg)
-            except ProtocolError:
-                continue
-            if f.name == "RunControl" and int(f["Command"]) == RunControlCommand.STOP:
-                return
-            if f.name == "Sensor" and f.status.valid:
-                steps.append(int(f["Step"]))
-                if len(steps) > self.behind:
-                    step = steps[-1 - self.behind]
-                    self.bus.send(self.codec.encode("ServoCommand", {"Mode": 0, "Step": step, "Command": 0.0}))
-                    self.answered += 1
-
-    def close(self) -> None:
-        self.stop.set()
-        self.join(timeout=10)
-        self.bus.shutdown()
 
 
 def test_a_controller_answering_every_frame_a_period_late_is_not_lost(tmp_path):

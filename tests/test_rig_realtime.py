@@ -17,7 +17,8 @@ import json
 
 from helpers import arming_log, check_responses_against_log, run_rig, short_scenario
 
-from hilrig.run.attribution import Evidence
+from hilrig.nodes.reports import MISSES
+from hilrig.run.attribution import read_events
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100
@@ -43,10 +44,10 @@ def test_realtime_checks_pass(tmp_path, udp_bus):
     assert by_cause["controller"] + by_cause["transport"] <= MISS_LIMIT, by_cause
     assert sum(by_cause.values()) == m["timing"]["deadline_misses"], "every miss is attributed"
     assert m["timing"]["host_stalls"] is not None, "the sentinel reported"
-    # Judged from the nodes' evidence files, which hold every miss and every stall.
-    ev = Evidence.read(tmp_path / "run", "conductor")
-    assert ev is not None and len(ev.misses) == m["timing"]["deadline_misses"]
-    assert ev.sentinel_stalls == m["timing"]["host_stalls"]
+    # Judged from the nodes' evidence files, which hold every miss.
+    misses = read_events(MISSES.path(tmp_path / "run", "conductor"), MISSES)
+    assert misses is not None and len(misses) == m["timing"]["deadline_misses"]
+    assert not any("evidence is incomplete" in e for e in m["events"]), m["events"]
     assert 0.0 < m["timing"]["cpu_busy"] <= 1.0, "the sentinel sampled the machine's CPU time over the run"
     assert m["timing"]["cycles"] == CYCLES
     period = m["timing"]["period_us"]
@@ -82,10 +83,8 @@ def test_a_slowed_controller_fails_the_deadline_check(tmp_path, udp_bus):
     assert r.returncode == 1 and m["verdict"] == "fail"
     assert m["timing"]["deadline_misses"] > CYCLES * 0.9
     # ...and the misses are the controller's: its own compute took the time. None is the
-    # transport's, and a step is put to the host only where a stall of more than the 4 ms
-    # its compute overran by hid it (attribution's rule 1): in one CI run, 64 of 298 were
-    # so, and the controller's 234 still failed the run. So the check is that they are
-    # most of the run's cycles, far past its limit of 3, not that no stall came.
+    # transport's, and a step is put to the host only where its CPU was taken from it for
+    # more than the 4 ms its compute overran by (docs/verdict.md).
     by_cause = m["timing"]["misses_by_cause"]
     assert by_cause["transport"] == 0, by_cause
     assert by_cause["controller"] + by_cause["host_stall"] == m["timing"]["deadline_misses"], by_cause

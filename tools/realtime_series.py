@@ -82,6 +82,7 @@ def main() -> int:
                 "planned": t["cycles_planned"],
                 "misses": t["deadline_misses"],
                 "by_cause": t.get("misses_by_cause") or {},
+                "excused_by": t.get("misses_excused_by") or {},
                 "host_stalls": t.get("host_stalls"),
                 "latency_p99_us": t["latency_us"]["p99"],
                 "latency_max_us": t["latency_us"]["max"],
@@ -96,7 +97,8 @@ def main() -> int:
             rows.append(row)
             print(
                 f"run {i:2d}: {row['verdict']:12s} {row['conductor']:15s} {row['cycles']}/{row['planned']} cycles,"
-                f" {row['misses']} misses {row['by_cause']}, {row['host_stalls']} host stalls,"
+                f" {row['misses']} misses {row['by_cause']} (host's by {row['excused_by']}),"
+                f" {row['host_stalls']} host stalls,"
                 f" response p99 {_us(row['response_p99_us'])}, max {_us(row['response_max_us'])},"
                 f" platform latency p99 {_us(row['latency_p99_us'])}, max {_us(row['latency_max_us'])},"
                 f" {row['controller_silences']} silences held,"
@@ -124,13 +126,16 @@ def _median(values: list[float]) -> float | None:
 
 def _summary(rows: list[dict]) -> dict:
     causes: collections.Counter[str] = collections.Counter()
+    excused: collections.Counter[str] = collections.Counter()
     for r in rows:
         causes.update(r["by_cause"])
+        excused.update(r["excused_by"])
     return {
         "runs": len(rows),
         "pinned": sorted({r["pinned"] for r in rows}),
         "verdicts": dict(collections.Counter(r["verdict"] for r in rows)),
         "misses_by_cause": dict(causes),
+        "host_misses_by_evidence": dict(excused),
         "ended_early": sum(r["cycles"] < r["planned"] for r in rows),
         "host_stalls_median": _median([r["host_stalls"] for r in rows if r["host_stalls"] is not None]),
         "response_p99_us_median": _median([r["response_p99_us"] for r in rows if r["response_p99_us"] is not None]),

@@ -39,16 +39,31 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="real time: the controller computes and logs every command and sends none (DryRunCommand instead)",
     )
+    p.add_argument(
+        "--rerun-inconclusive",
+        type=int,
+        default=0,
+        metavar="N",
+        help="real time: run an inconclusive run again, up to N times, keeping each attempt's directory",
+    )
     add_viewer_args(p, default="auto")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from hilrig.cli.validate import steps_for
+    from hilrig.errors import ConfigError
     from hilrig.nodes.process import install_signal_handlers
+    from hilrig.run.attempts import run_attempts
     from hilrig.run.supervisor import Orchestrator, RunOptions
     from hilrig.scenario import load_scenario, resolve_scenario_path
 
+    if args.rerun_inconclusive < 0:
+        raise ConfigError(f"--rerun-inconclusive {args.rerun_inconclusive}: give a number of runs, 0 or more")
+    if args.rerun_inconclusive and args.mode != "realtime":
+        raise ConfigError("--rerun-inconclusive: only a real-time run can be inconclusive; add --mode realtime")
     install_signal_handlers()
     sc = load_scenario(args.scenario)
     name = sc.name
@@ -70,4 +85,6 @@ def run(args: argparse.Namespace) -> int:
         dry_run=args.dry_run,
         binding=Path(args.binding) if args.binding else None,
     )
-    return Orchestrator(opts).run()
+    return run_attempts(
+        lambda out: Orchestrator(dataclasses.replace(opts, out=out)).run(), opts.out, args.rerun_inconclusive
+    )

@@ -43,6 +43,7 @@ from hilrig.faults.spec import (
     MessageFault,
     Noise,
     OutOfRange,
+    Overrun,
     Owner,
     Reorder,
     Replay,
@@ -276,6 +277,28 @@ class DelayFaults:
             total += spec.delay_s + jitter
             self.book.hit(f.index, j)
         return total
+
+
+class OverrunFaults:
+    """How much longer the controller's law takes at run step j, and how (Overrun faults)."""
+
+    def __init__(self, book: FaultBook) -> None:
+        self.book = book
+
+    def extra(self, j: int) -> tuple[float, float]:
+        """(seconds to burn, seconds to block) added to step *j*'s law."""
+        burn = block = 0.0
+        for f in self.book.active(j, (Overrun,)):
+            spec = f.spec
+            assert isinstance(spec, Overrun)
+            if not spec.slow(j - f.first):
+                continue
+            if spec.how == "burn":
+                burn += spec.extra_ms / 1000
+            else:
+                block += spec.extra_ms / 1000
+            self.book.hit(f.index, j)
+        return burn, block
 
 
 class FrameFaults:

@@ -275,6 +275,31 @@ class ServoReversed(_ServoFault):
     about: float = 0.0
 
 
+class Overrun(_Fault):
+    """The controller's law slow on some steps: *burst* steps of every *every*, *extra_ms* longer each.
+
+    *how*: burn (CPU spun, as a slow branch computes) or block (a sleep, as a wait on a lock,
+    a write or a flush). What the run must show: the misses it causes are the controller's
+    (docs/verdict.md); the controller itself detects nothing.
+    """
+
+    kind: Literal["overrun"]
+    target: Literal["controller"] = "controller"
+    every: int = Field(default=1, ge=1, le=100_000, description="steps: one burst starts every this many")
+    burst: int = Field(default=1, ge=1, le=100_000, description="consecutive slow steps in each burst")
+    extra_ms: float = Field(gt=0.0, le=10_000.0, description="ms added to each slow step's law")
+    how: Literal["burn", "block"] = "burn"
+    expect: Expect = Expect(detected=False, reaction=Reaction.NONE)
+
+    @property
+    def owner(self) -> Owner:
+        return Owner.CONTROLLER
+
+    def slow(self, k: int) -> bool:
+        """Whether the fault's step *k* (from its first) is one of a burst."""
+        return k % self.every < self.burst
+
+
 class _BusFault(_Fault):
     target: Literal["bus"] = "bus"
 
@@ -342,6 +367,7 @@ FaultSpec = Annotated[
     | ServoSaturated
     | ServoSlowed
     | ServoReversed
+    | Overrun
     | ErrorFrames
     | Babble
     | BusLoad,

@@ -5,7 +5,6 @@ Light on purpose (the standard library only): the stall sentinel keeps its stall
 
 from __future__ import annotations
 
-import math
 from typing import TypeVar
 
 from hilrig.nodes.evidence import EventFile
@@ -31,12 +30,3 @@ def keep(events: list[_E], event: _E, limit: int | None = None, file: EventFile 
         return False
     events.append(event)
     return True
-
-
-def whole_until(times: list[float], limit: int | None = None) -> float:
-    """Until when a list keep() filled, given its events' times, holds every event: its last one once full.
-
-    Lists fill at their own pace (a 1 kHz run has many more slow steps than misses), so
-    what one explains past the point another stopped keeping cannot be told.
-    """
-    return times[-1] if len(times) >= (MAX_EVENTS if limit is None else limit) else math.inf

@@ -18,40 +18,47 @@ holds its servo in failsafe, as with no controller at all.
 from __future__ import annotations
 
 import contextlib
-import copy
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import can
 
 from firmware_model import Controller
-from firmware_model.config import StrictModel
 from firmware_model.failsafe import InputGuard, LossState
 from hilrig.bus import BusConfig, FrameKey
 from hilrig.errors import EXIT_ESTOP, EXIT_OK, EXIT_PEER_LOST, PeerLostError
-from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults
+from hilrig.faults.inject import DelayFaults, FaultBook, FrameFaults, OverrunFaults
 from hilrig.faults.spec import Owner
 from hilrig.nodes.bounded import keep
-from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, now, realtime_setup, run_node
+from hilrig.nodes.common import (
+    Heartbeat,
+    HeartbeatState,
+    ReportingNode,
+    bus_lost,
+    now,
+    pinned_cpu,
+    realtime_setup,
+    run_node,
+)
 from hilrig.nodes.evidence import event_file
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
-from hilrig.nodes.port import Port, write_host
+from hilrig.nodes.port import Port
 from hilrig.nodes.process import Interrupted
 from hilrig.nodes.reports import (
     MISSES,
-    SLOW_STEPS,
+    SLOW_SHARE,
+    STEPS,
     ControllerReport,
     DeadlineMiss,
     GuardChange,
     Outcome,
-    SlowStep,
     Stats,
+    StepTiming,
 )
 from hilrig.nodes.responses import clock_offset, host_time
+from hilrig.nodes.runqueue import Mark, RunQueue
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, FreshValues, frame_key, hilrig_binding
@@ -82,146 +89,6 @@ LISTENS = (
 def _finite(x: Any, default: float = 0.0) -> float:
     v = float(x)
     return v if math.isfinite(v) else default
-
-
-@dataclass(frozen=True, slots=True)
-class FrameRead:
-    """When this process read a Sensor frame: on the host's clock, and on its thread's CPU clock.
-
-    Between the read and the step lies only the node's bookkeeping (p50 90 us here), yet
-    the host preempts it there too: in three 20 s runs at 100 Hz, such a gap was once 1.9 ms
-    of wall time for 0.9 ms of CPU. Untimed, a miss it caused read as the transport's.
-    """
-
-    t: float
-    cpu: float
-
-    @classmethod
-    def now(cls) -> FrameRead:
-        return cls(now(), time.thread_time())
-
-    def preempted(self, t: float, cpu: float) -> float:
-        """From the read to wall time *t* and thread CPU time *cpu*: how long the thread did not run."""
-        return max((t - self.t) - (cpu - self.cpu), 0.0)
-
-
-#: A law (an input guard around its controller) stepped once: (guard, sample, reference) -> command.
-Law = Callable[[InputGuard, tuple[float, float] | None, tuple[float, float]], float]
-
-
-@dataclass(frozen=True, slots=True)
-class Retimed:
-    """A step's law run again, on a copy of its state with the same input, to see what its CPU time was made of."""
-
-    rerun_s: float  # the CPU the law took run again (the lesser of two runs)
-    typical_s: float  # the median CPU of the run's steps before this one, its own bookkeeping with it
-    host_s: float  # what the step's CPU had past both: not the law's work, the host's
-
-
-class LawRetimer:
-    """Tells a law that was slow from CPU time the kernel charged to the controller's thread.
-
-    This kernel counts no interrupt time apart (CONFIG_IRQ_TIME_ACCOUNTING is off): an
-    interrupt or softirq that runs while the thread runs is charged to it as its own CPU
-    time, and the thread's CPU clock cannot tell that from a slow law. In seven 20 s runs
-    at 100 Hz here, 22 of 30 steps whose law part burned 0.4 to 3.6 ms of CPU (p50 60 us)
-    had a probe on the same CPU, at SCHED_FIFO, running its fixed workload at 1.0 to 2.3
-    times its median meanwhile: the CPU was not slow, the time was charged to this thread.
-
-    The firmware is deterministic and has no I/O, so such a step can be run again on a
-    copy of its state with the same input: a law that is slow for that input is slow again
-    (it is still the controller's), one that was charged for the kernel's work is not. Done
-    after the step's command and telemetry, for an outlier only: its law's CPU more than
-    RETIME_EXCESS of the deadline past the run's median, after RETIME_AFTER steps (a
-    controller slow at every step is its own median), within a budget of CPU: RETIME_SHARE
-    of the run's time, up to RETIME_BURST_S saved (a copy and two runs of a quick law cost
-    about 100 us; a controller slow at some steps is not slowed threefold). The kernel's
-    charges come in bursts: a limit of one re-run every 0.5 s, then every 0.1 s, left
-    outliers 0.46 s and 20 ms after another unexamined (1.0 and 1.8 ms of law CPU, each
-    put to the controller; 500 Hz and 100 Hz runs here).
-    """
-
-    RETIME_EXCESS = 0.25
-    RETIME_AFTER = 20
-    RETIME_SHARE = 0.01
-    RETIME_BURST_S = 0.005
-
-    def __init__(self, deadline_s: float) -> None:
-        self.excess_s = self.RETIME_EXCESS * deadline_s
-        self.typical = Stats()
-        self._budget_s = self.RETIME_BURST_S  # CPU time it may still spend running laws again
-        self._t: float | None = None  # when the budget was last topped up
-        self.retimed = 0
-
-    def add(self, cpu_s: float) -> None:
-        """One step's law CPU (from its start to its command's write)."""
-        self.typical.add(cpu_s)
-
-    def outlier(self, cpu_s: float, t: float) -> bool:
-        """Whether a step's law CPU *cpu_s*, at host time *t*, is worth running again (and within the budget)."""
-        if self._t is not None:
-            self._budget_s = min(self._budget_s + (t - self._t) * self.RETIME_SHARE, self.RETIME_BURST_S)
-        self._t = t
-        if cpu_s < self.excess_s or self.typical.count < self.RETIME_AFTER or self._budget_s <= 0.0:
-            return False
-        return cpu_s > self.typical.quantile(0.5) + self.excess_s
-
-    def retime(
-        self,
-        law: Law,
-        guard: InputGuard,
-        sample: tuple[float, float] | None,
-        ref: tuple[float, float],
-        cpu_s: float,
-    ) -> Retimed:
-        """Run *law* again on a copy of *guard* (its state after the step) with the step's input; *cpu_s*: its CPU."""
-        self.retimed += 1
-        spent0 = time.thread_time()
-        # Its configs are frozen: shared, not copied (a copy of the whole guard costs 200 us, this 65).
-        memo: dict[int, Any] = {
-            id(v): v for obj in (guard, guard.ctl) for v in vars(obj).values() if isinstance(v, StrictModel)
-        }
-        twin = copy.deepcopy(guard, memo)
-        rerun = math.inf
-        for _ in range(2):
-            c0 = time.thread_time()
-            law(twin, sample, ref)
-            rerun = min(rerun, time.thread_time() - c0)
-        typical = self.typical.quantile(0.5)
-        self._budget_s -= time.thread_time() - spent0
-        return Retimed(rerun_s=rerun, typical_s=typical, host_s=max(cpu_s - typical - rerun, 0.0))
-
-
-class OwnBacklog:
-    """How long a frame would have waited behind the controller's own work alone: a queue with the host taken out.
-
-    A frame that comes while the last step still runs waits behind it (its backlog), and
-    only the part of that step's work the host did not take was counted the controller's.
-    After a stall, though, the frames queued in the meantime are taken back to back, and
-    each waits behind the ones before it: at 500 Hz here a step costs 0.3 to 0.9 ms with
-    its writes, and in four 10 s runs 1 to 41 misses a run were put to the controller so,
-    whose steps all fit in the 2 ms period. Here each frame starts when it came or when the
-    controller's own work on the frames before it would have ended, whichever is later
-    (Lindley's recursion): a controller whose steps fit in the period has no backlog of
-    its own, and one slower than the period builds it step by step. Frames come a period
-    apart at the earliest: a burst that a stall upstream sent is not the controller's to keep up with.
-    """
-
-    def __init__(self, period_s: float) -> None:
-        self.period_s = period_s
-        self._came = -math.inf  # when the last frame came, spaced a period from the one before
-        self._start = -math.inf  # when its step would have started
-        self._free = -math.inf  # when the controller's own work on it would have ended
-
-    def arrive(self, t: float) -> float:
-        """A frame that came at host time *t*: how long it would have waited behind the controller's own work."""
-        self._came = max(t, self._came + self.period_s)
-        self._start = max(self._came, self._free)
-        return self._start - self._came
-
-    def done(self, work_s: float) -> None:
-        """Its step's own work: the CPU of its bookkeeping and its law, less what the host took of it."""
-        self._free = self._start + work_s
 
 
 class ReferenceBook:
@@ -298,19 +165,20 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.command_message = "DryRunCommand" if dry_run else b.servo_command.message.name
         self.codec = Codec(binding=b)
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
-        # Every slow step and timer miss, past the report's first MAX_EVENTS too: attribution's
-        # evidence (hilrig.nodes.evidence). Made at the first: the mode comes with the run.
-        self.slow_file = event_file(out, "controller", SLOW_STEPS, lazy=True)
+        # Every slow step and timer miss: the verdict's evidence (hilrig.nodes.evidence). Made at
+        # the first: the mode comes with the run.
+        self.slow_file = event_file(out, "controller", STEPS, lazy=True)
         self.misses_file = event_file(out, "controller", MISSES, lazy=True)
         self.arming = Arming()
         self.guard = InputGuard(controller, scenario.guard)
-        #: Runs an outlier step's law again: the CPU the kernel charged to this thread is the host's.
-        self.retimer = LawRetimer(scenario.timing.deadline_s)
-        #: Each frame's backlog behind the controller's own work alone, the host's taken out.
-        self.own_backlog = OwnBacklog(scenario.sample_time)
+        #: This thread's run-queue wait: the host's evidence for a slow step (docs/verdict.md).
+        self.runq = RunQueue()
+        #: The CPU its loop is pinned to in real time (before it is pinned: then it sees one CPU).
+        self.cpu = pinned_cpu(1) if scenario.timing.pin_cpus else None
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
         self.frame_faults = FrameFaults(self.faults, self.codec)
         self.delays = DelayFaults(self.faults, "ServoCommand")
+        self.overruns = OverrunFaults(self.faults)
         self.run_steps = StepClock()  # the sensor stream's steps, unwrapped
         self.run_origin = 0  # the platform step of the run's step 0 (real time: from START)
         ref = b.reference
@@ -320,11 +188,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.mode = RunControlMode.NONE
         self.compute, self.interval = Stats(), Stats()
         self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
-        #: When its last step's work ran: from reading its frame to its telemetry sent.
-        self._busy = (0.0, 0.0)
-        #: Of that, the host's time: it did not run it (its wall time over its CPU time), or
-        #: its writes held the CPU past what a write costs.
-        self._busy_host = 0.0
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
         # A large receive buffer: on udp_multicast every frame reaches every socket, and a
         # babbling node (2000 frames/s) overflowed the default one while this process was
@@ -339,7 +202,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         ]
         #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
         self.switch = ArmSwitch(b.arm.max_age_s) if b.arm is not None else None
-        self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
+        self.port = Port(bus_cfg, self.codec, listens, large_buffer=True, probe=self.runq)
         self.report.frames, self.report.sent = self.port.health, self.port.sent
         self.hb = Heartbeat(self.port, "ControllerHeartbeat", scenario.timing.heartbeat_s)
         self.plant = SilenceWatch(scenario.timing.lockstep_timeout_s)
@@ -365,6 +228,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def close(self) -> None:
         self.hb.stop()
         self.port.shutdown()
+        self.runq.close()
         if self.trace is not None:
             self.trace.close()
         for f in (self.slow_file, self.misses_file):
@@ -372,6 +236,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 f.close()
         r = self.report
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
+        r.slow_steps = self.slow_file.count if self.slow_file is not None else 0
         r.missing_reference, r.stale_reference = self.refs.missing, self.refs.stale
         r.arming = list(self.arming.events)
         r.bad_samples = self.guard.bad_samples
@@ -472,9 +337,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         name = f.name
         if name in self.fresh.messages:
             if f.status.valid:
-                read = FrameRead.now()
-                t_read = read.t
+                t_read = now()
                 arrived = host_time(f, self.clock_offset, t_read)
+                mark = self.port.mark_before(arrived)
                 if not self.fresh.update(name, f.signals, arrived):
                     if self.timer and name == self.trigger:
                         self._stream_frame(f, arrived)
@@ -508,19 +373,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 if self.mode == RunControlMode.REALTIME and last is not None:
                     self._gap(last, raw, t_read)
                 self.sensors += 1
-                # How long the frame sat in this process's socket before it was read: while
-                # the controller was still busy with its previous step, its own backlog;
-                # after that, the host was not running it (a stall the bus did not cause).
-                busy_from, busy_until = self._busy
-                backlog = max(min(busy_until, t_read) - max(busy_from, arrived), 0.0)
-                queued = max(t_read - arrived - backlog, 0.0)
-                # Of the backlog, what the host took from that previous step is the host's.
-                backlog_host = min(backlog, self._busy_host)
-                backlog_own = min(self.own_backlog.arrive(arrived), backlog)
                 # The freshest valid values, each within its age (bound by the binding), or none.
                 values = self.fresh.sample(arrived).usable
                 send = not self._superseded(arrived, t_read)
-                self.sample(raw, values, queued, backlog, backlog_host, send=send, read=read, backlog_own=backlog_own)
+                self.sample(raw, values, send=send, arrived=arrived, mark=mark)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -666,6 +522,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if mode == RunControlMode.REALTIME:
             self.plant.timeout = self.sc.timing.peer_timeout_periods * self.sc.sample_time
             self.report.scheduling = realtime_setup(cpu=1 if self.sc.timing.pin_cpus else None)
+            self.report.cpu = self.cpu
         else:
             self.plant.timeout = self.sc.timing.lockstep_timeout_s
             self.port.pass_invalid = frozenset({self.trigger})
@@ -761,7 +618,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         # made 2.3 ms ticks of 2 ms deadlines, which the attribution put to the transport
         # (28 and 30 of two 20 s runs' misses; the tick had woken 2 to 760 us late).
         began = now()
-        sent_at = self.step(step, self.fresh.sample(t).usable, received=t, queued=late, late=late)
+        mark = self.port.mark_before(scheduled)
+        sent_at = self.step(step, self.fresh.sample(t).usable, received=t, late=late, arrived=scheduled, mark=mark)
         self._note_latch(latched_before, t)
         took = late + ((sent_at or began) - began)
         if took > deadline:
@@ -828,61 +686,39 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self,
         step: int,
         sample: tuple[float, float] | None,
-        queued: float = 0.0,
-        backlog: float = 0.0,
-        backlog_host: float = 0.0,
         send: bool = True,
-        read: FrameRead | None = None,
-        backlog_own: float | None = None,
+        arrived: float | None = None,
+        mark: Mark | None = None,
     ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
-        *queued*, *backlog*: how long the frame waited in the socket before this process
-        read it, when it was not running, and while it was still busy with its last step;
-        *backlog_own*: how long it would have waited behind the controller's own work alone (OwnBacklog).
         *send* False: a newer sample is already queued; the step sends no frame (_superseded).
-        *read*: when the frame was read (None: a step with no frame).
+        *arrived*: when its frame reached this socket; *mark*: the run-queue mark before that.
         """
         t_rx = now()
         self._heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(
-            step,
-            sample,
-            received=t_rx,
-            queued=queued,
-            backlog=backlog,
-            backlog_host=backlog_host,
-            send=send,
-            read=read,
-            backlog_own=backlog_own,
-        )
+        self.step(step, sample, received=t_rx, send=send, arrived=arrived, mark=mark)
 
     def step(
         self,
         step: int,
         sample: tuple[float, float] | None,
         received: float,
-        queued: float = 0.0,
-        backlog: float = 0.0,
-        backlog_host: float = 0.0,
         late: float = 0.0,
         send: bool = True,
-        read: FrameRead | None = None,
-        backlog_own: float | None = None,
+        arrived: float | None = None,
+        mark: Mark | None = None,
     ) -> float | None:
         """read → update → write for one sample period; when its command went out (None: it sent none).
 
         *late*: how long after it was due the step ran (real time: a sample given up on half
         a period after it was due, a tick that fired late; a frame's own step runs on it).
         *send* False: the law takes the sample, and its command and telemetry are not sent.
-        *read*: when its frame was read, before *received*: the time between, not the step's own
-        compute, is kept with it.
+        *arrived*, *mark*: when its frame (or tick) came, and the run-queue mark before that; a
+        step that has them is timed once, and recorded when slow (StepTiming).
         """
         t_rx = received
-        cpu0 = time.thread_time()  # its own CPU time: what a preemption mid-step does not add to
-        before = 0.0 if read is None else t_rx - read.t  # read to step: the node's bookkeeping
-        before_host = 0.0 if read is None else read.preempted(t_rx, cpu0)
         self._last_step = step
         k = self.run_steps.advance(step)  # the same k when a held step is taken up again
         lockstep = self.mode == RunControlMode.LOCKSTEP
@@ -901,62 +737,32 @@ class ControllerNode(ReportingNode[ControllerReport]):
         ref = self.refs.for_step(j + 1, t_rx) if origin is not None else self.refs.freshest
         if ref is None:
             return None  # no reference at all yet: nothing to track
+        law_begin = now()
         u = self._update(j, sample, ref, t_rx, late)
-        cpu_law = time.thread_time()
-        law_cpu = cpu_law - cpu0
+        law_end = now()
         if send:
             self._write(step, j, u)
             self.report.commands += 1
         else:
             self.report.superseded += 1
         sent_at = now()
+        sent_mark = self.runq.mark() if arrived is not None else None
         compute = sent_at - t_rx
         if send:
             self._commanded_at = sent_at
-        cpu_end = time.thread_time()
-        cpu = min(cpu_end - cpu0, compute)
-        write_cpu = min(cpu_end - cpu_law, cpu)  # the command's encoding and send (and its faults)
         self.compute.add(compute)
-        telemetry0 = self.port.write_host_s
         self._telemetry(step, j, compute, send)
-        law_host = 0.0
-        if compute + queued + backlog + before > 0.5 * self.sc.timing.deadline_s:
-            # Off the command's path: an outlier's law is run again once its frames are out.
-            retimed = (
-                self.retimer.retime(self._law, self.guard, sample, ref, law_cpu)
-                if self.retimer.outlier(law_cpu, t_rx)
-                else None
-            )
-            law_host = retimed.host_s if retimed is not None else 0.0
-            slow = SlowStep(
+        if arrived is not None and (sent_at if send else law_end) - arrived > SLOW_SHARE * self.sc.timing.deadline_s:
+            timing = StepTiming(
                 step=step,
-                t_rx=t_rx,
-                compute_s=compute,
-                queued_s=queued,
-                backlog_s=backlog,
-                cpu_s=cpu,
-                write_cpu_s=write_cpu,
-                backlog_host_s=backlog_host,
-                backlog_own_s=backlog_own,
-                write_host_s=write_host(write_cpu),
-                read_host_s=before_host,
-                law_rerun_cpu_s=retimed.rerun_s if retimed is not None else None,
-                law_typical_cpu_s=retimed.typical_s if retimed is not None else None,
-                law_host_s=law_host,
-                sent=send,
+                arrived=arrived,
+                law_begin=law_begin,
+                law_end=law_end,
+                sent=sent_at if send else None,
+                runq_s=RunQueue.waited(mark, sent_mark, start=arrived),
             )
-            keep(self.report.slow_steps, slow, file=self.slow_file)
-        self.retimer.add(law_cpu)
-        end = now()
-        self._busy = (t_rx - before, end)  # from its frame's read
-        preempted = max((end - t_rx) - (time.thread_time() - cpu0), 0.0) + before_host
-        self._busy_host = preempted + write_host(write_cpu) + self.port.write_host_s - telemetry0 + law_host
-        if read is not None:
-            # The work the next frames wait behind that is the controller's own: its bookkeeping's
-            # CPU and its law's, less what the re-timer found the host's. Its frames' writes are
-            # the transport's, as in a step's own compute: at 500 Hz here one step's three writes
-            # took 0.5 to 1.2 ms of CPU after a 55 ms stall, and its own backlog grew to 4.8 ms.
-            self.own_backlog.done(before - before_host + law_cpu - law_host)
+            if self.slow_file is not None:
+                self.slow_file.add(timing)
         return sent_at if send else None
 
     def _update(
@@ -965,6 +771,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """The law behind its input guard; a change of the guard's state is logged with run step *j*."""
         guard = self.guard
         changes = guard.changes
+        if self.faults:
+            _overrun(*self.overruns.extra(j))
         u = self._law(guard, sample, ref)
         e = guard.last_event if guard.changes > changes else None
         if e is not None and e.cause is not None and guard.state is LossState.LATCHED:
@@ -986,16 +794,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         return u
 
     def _law(self, guard: InputGuard, sample: tuple[float, float] | None, ref: tuple[float, float]) -> float:
-        """The law behind its input guard, one period: the step's whole compute, run again as is by LawRetimer."""
+        """The law behind its input guard, one period: the step's whole compute."""
         if self.slow_s:
-            # Fault injection: an artificially slow controller, spinning as a slow law
-            # computes (a sleep would be no compute at all, and read as the host's stall).
-            # On its own CPU clock: a law costs its CPU time however often it is preempted.
-            # Spun to the wall clock, a step preempted 10 ms got 0.9 ms of CPU, and read as
-            # the host's stall (a clean CI run here put 107 of a slowed controller's 296 misses so).
-            spin_end = time.thread_time() + self.slow_s
-            while time.thread_time() < spin_end:
-                pass
+            _overrun(self.slow_s, 0.0)  # --slow-ms: every step slow alike
         return guard.step(sample, ref)
 
     def _write(self, step: int, j: int, u: float) -> None:
@@ -1045,6 +846,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 "Step": step,
             },
         )
+
+
+def _overrun(burn_s: float, block_s: float) -> None:
+    """Fault injection: a law slower by *burn_s* of its own CPU, spun, and *block_s* asleep."""
+    if burn_s:
+        end = time.thread_time() + burn_s  # its CPU, however often the host preempts it
+        while time.thread_time() < end:
+            pass
+    if block_s:
+        time.sleep(block_s)
 
 
 def run_controller(node: ControllerNode) -> int:

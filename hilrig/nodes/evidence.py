@@ -1,20 +1,11 @@
 """Every event a verdict is judged on, streamed to a file of fixed-size records as it happens.
 
-A report keeps the first MAX_EVENTS of each of its lists (hilrig.nodes.bounded.keep), so
-that a node's memory stays flat; past them, a long run's misses lost their evidence: the
-hour at 1 kHz attributed 4 804 of its 487 267 misses. So each node also writes every
-event of the lists attribution reads (the conductor's misses, the controller's slow
-steps and timer misses, the emulator's late wakes, each sentinel's stalls) to a file of
-its own under the run's `evidence/`, and hilrig.run.attribution sweeps them all.
-
-Fixed-size binary records (struct, little-endian, int64 and float64 fields; None as NaN),
-behind a first line that names the kind and its fields (a reader of another layout says
-so), rather than JSON lines: a slow step is 120 bytes against 352 as JSON, and a 1 kHz run
-here had one in three steps slow (3389 of 10 000), so an hour of them is about 145 MB
-rather than 420. A file cut short (the node killed -9) is read up to its last whole
-record: what is lost is what was still in its buffer (BUFFER_BYTES, about 540 slow steps).
-
-The standard library only: the sentinel writes its stalls through it.
+A report keeps the first MAX_EVENTS of each list, so memory stays flat; the files under the
+run's `evidence/` keep every one (the conductor's misses, the controller's slow steps and
+timer misses, the emulator's late wakes, each sentinel's stalls), read by
+hilrig.run.attribution. Binary records (little-endian int64/float64, None as NaN) behind a
+line naming the kind and fields; a file cut short by a kill is read to its last whole
+record. The standard library only: the sentinel writes through it.
 """
 
 from __future__ import annotations

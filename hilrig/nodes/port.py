@@ -17,39 +17,35 @@ import can
 
 from hilrig.bus import BusConfig, FrameKey, enlarge_receive_buffer, open_bus
 from hilrig.errors import ProtocolError
+from hilrig.nodes.runqueue import Mark, RunQueue
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
 
-#: The most CPU writing one frame takes this thread on the rig's buses here: the codec's
-#: encoding with its E2E counter and CRC, and the send, in which the kernel delivers a udp
-#: frame to every socket. tools/bench/send_cpu.py, 10000 writes to 5 listening processes
-#: on udp_loopback, two runs: p50 124-141 us, p99.9 534-724 us, max 1.7 and 2.8 ms (p99.9
-#: 384-671 us under a babbling node at 2000 frames/s). Past the bound, the time is the
-#: host's: these VMs charge a vCPU the hypervisor took away to the thread that was
-#: running, as CPU time (108 us of work read 2.0 to 4.4 ms of it, 3 times in 30 s), and
-#: writes of 1.2 to 4.9 ms of "CPU" were in 12 of the 35 misses of four 10-run series
-#: that nothing else put to the host. A send that blocks on a full queue uses no CPU.
-WRITE_CPU_S = 0.001
-
-
-def write_host(cpu_s: float) -> float:
-    """Of the CPU one frame's write took, what was the host's (past WRITE_CPU_S)."""
-    return max(cpu_s - WRITE_CPU_S, 0.0)
+#: Run-queue marks kept (Port.mark_before): one before each read, several reads a period.
+MARKS = 64
 
 
 class Port:
     def __init__(
-        self, bus_cfg: BusConfig, codec: Codec, listens: Collection[int | FrameKey], large_buffer: bool = False
+        self,
+        bus_cfg: BusConfig,
+        codec: Codec,
+        listens: Collection[int | FrameKey],
+        large_buffer: bool = False,
+        probe: RunQueue | None = None,
     ) -> None:
-        """*listens*: the frames it reads, as (ID, extended), or a bare ID for an 11-bit one."""
+        """*listens*: the frames it reads, as (ID, extended), or a bare ID for an 11-bit one.
+
+        *probe*: marked before each read from the bus; mark_before() finds the one before a frame came.
+        """
         self.codec = codec
         self.accept: frozenset[FrameKey] = frozenset(
             (int(i), False) if isinstance(i, int) else (int(i[0]), bool(i[1])) for i in listens
         )
         self.health = FrameHealth()
         self.sent: dict[str, int] = {}
-        #: The CPU its writes took past WRITE_CPU_S each, summed: the host's, not the sender's.
-        self.write_host_s = 0.0
+        self.probe = probe
+        self._marks: deque[Mark] = deque(maxlen=MARKS)
         #: Messages whose frames are returned even when their E2E check fails (status not
         #: valid): lockstep must step past a cycle whose frame came but cannot be used.
         self.pass_invalid: frozenset[str] = frozenset()
@@ -70,15 +66,13 @@ class Port:
     def transmit(self, name: str, frames: Sequence[can.Message]) -> None:
         """Send frames of message *name* already encoded (and perhaps broken by a fault)."""
         for m in frames:
-            self._send(m)
+            self.bus.send(m)
         self.sent[name] = self.sent.get(name, 0) + len(frames)
 
-    def _send(self, msg: can.Message) -> None:
-        # The send alone is timed, for frames from send and transmit alike: an encoding with its
-        # E2E (18 us here) is well inside WRITE_CPU_S, and the controller's frames come encoded.
-        cpu = time.thread_time()
-        self.bus.send(msg)
-        self.write_host_s += write_host(time.thread_time() - cpu)
+    def mark_before(self, t: float) -> Mark | None:
+        """The last run-queue mark taken at or before host time *t* (else the oldest kept); None without a probe."""
+        before = [m for m in self._marks if m.t <= t]
+        return before[-1] if before else (self._marks[0] if self._marks else None)
 
     def recv(self, timeout: float) -> Frame | None:
         """The next frame whose data may be used, within *timeout*; every frame read is counted.
@@ -107,7 +101,14 @@ class Port:
     def _read(self, timeout: float) -> Frame | None:
         deadline = time.perf_counter() + max(timeout, 0.0)
         while True:
-            msg = self.bus.recv(max(deadline - time.perf_counter(), 0.0))
+            mark = self.probe.mark() if self.probe is not None else None
+            wait = max(deadline - time.perf_counter(), 0.0)
+            if mark is not None:
+                mark.until = mark.t + wait
+                self._marks.append(mark)
+            msg = self.bus.recv(wait)
+            if mark is not None:
+                mark.returned = time.perf_counter()
             if msg is None:
                 return None
             if msg.is_error_frame:

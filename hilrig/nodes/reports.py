@@ -130,48 +130,25 @@ class DeadlineMiss(BaseModel):
     wake_late_s: float  # how late the emulator's own loop woke for this step
 
 
-class SlowStep(BaseModel):
-    """One step whose compute, or wait to be read, took a large share of the deadline, as the controller measured it."""
+#: A step whose own span (its frame's arrival to its command's send) took more than this share
+#: of the deadline is recorded (StepTiming); a miss whose step took less is not the controller's.
+SLOW_SHARE = 0.5
+
+
+class StepTiming(BaseModel):
+    """One step the controller took long over, timed once: arrival, law begin and end, send.
+
+    Written when its span passed SLOW_SHARE of the deadline. *runq_s* is the kernel's count
+    of the time its thread waited, runnable, for a CPU, from the read that returned its
+    frame to its send (hilrig.nodes.runqueue); None where the kernel does not count it.
+    """
 
     step: int  # 8-bit, as the frame carried it
-    t_rx: float  # host monotonic clock, when its Sensor frame was read
-    compute_s: float
-    #: How long the Sensor frame sat in the controller's socket before it was read (its
-    #: receive timestamp to the read), after its last step was done: the process was not
-    #: running, a stall of the host.
-    queued_s: float = 0.0
-    #: How long it sat there while the controller was still busy with its previous step:
-    #: the controller's own backlog, which counts as its compute.
-    backlog_s: float = 0.0
-    #: The CPU time the step itself used (time.thread_time): compute_s less what the host
-    #: took while it preempted the step. None in reports written before it was measured.
-    cpu_s: float | None = None
-    #: Of cpu_s, what sending the command took (encoding and the send's syscall, where a
-    #: udp bus's kernel delivers the frame to every socket): the transport's, not the law's.
-    write_cpu_s: float | None = None
-    #: Of backlog_s, what the host took from the previous step: it preempted it, or its
-    #: writes held the CPU past what a write costs.
-    backlog_host_s: float = 0.0
-    #: Of backlog_s, how long it would have waited behind the controller's own work alone
-    #: (hilrig.nodes.controller.OwnBacklog): frames taken back to back after a stall wait
-    #: behind each other, and only a controller slower than the period builds this up.
-    #: None in reports written before it was measured (then backlog_s less backlog_host_s).
-    backlog_own_s: float | None = None
-    #: Of write_cpu_s, what the write took past what one costs (hilrig.nodes.port.WRITE_CPU_S): the host's.
-    write_host_s: float = 0.0
-    #: Between the frame's read and the step's start (the node's bookkeeping), the wall time
-    #: this thread did not run: preempted, the host's. Its CPU there is in none of the fields.
-    read_host_s: float = 0.0
-    #: Its law run again after the step, on a copy of its state with the same input
-    #: (hilrig.nodes.controller.LawRetimer): the CPU that took, and the run's median law CPU
-    #: before it. None when it was not run again (not an outlier, or the re-runs' CPU budget was spent).
-    law_rerun_cpu_s: float | None = None
-    law_typical_cpu_s: float | None = None
-    #: Of the step's law CPU, what it had past both: the kernel's work charged to the thread, the host's.
-    law_host_s: float = 0.0
-    #: False: its command was not sent, the step being late with the next sample already
-    #: queued (hilrig.nodes.controller.ControllerNode._superseded).
-    sent: bool = True
+    arrived: float  # host monotonic clock: its frame in the controller's socket, or its tick when due
+    law_begin: float
+    law_end: float
+    sent: float | None  # None: its command was not sent (superseded: the next sample was queued)
+    runq_s: float | None
 
 
 class GuardChange(BaseModel):
@@ -223,7 +200,7 @@ def layout_of(model: type[BaseModel], kind: str) -> Layout:
 
 #: The evidence files' records of the events attribution reads (hilrig.run.attribution).
 MISSES = layout_of(DeadlineMiss, "misses")
-SLOW_STEPS = layout_of(SlowStep, "slow_steps")
+STEPS = layout_of(StepTiming, "steps")
 LATE_WAKES = layout_of(LateWake, "late_wakes")
 
 
@@ -258,7 +235,10 @@ class ControllerReport(NodeReport):
     missing_reference: int = 0
     #: A rig's reference with no step: steps that took one older than its max age (held).
     stale_reference: int = 0
-    slow_steps: list[SlowStep] = Field(default_factory=list)
+    #: The CPU its real-time loop was pinned to (None: not pinned), where a stall sentinel watched it.
+    cpu: int | None = None
+    #: Steps it recorded as slow (StepTiming, all in its evidence file).
+    slow_steps: int = 0
     #: Every change of its arming state: `{"t": ..., "state": "estopped", "source": "operator"}`.
     arming: list[ArmEvent] = Field(default_factory=list)
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.

@@ -1,25 +1,14 @@
 """The stall sentinel: a process of its own that only sleeps to 1 kHz ticks and notes when it wakes late.
 
-These hosts stall: an idle loop like this one woke more than 2 ms late 56 times a minute
-here. When the sentinel saw a stall at the moment a deadline was missed, the host, not
-the controller, is to blame. It is a process and not a thread, because a thread would
-share the GIL with a spinning node loop and see stalls that are only the GIL.
-Steal time in /proc/stat reads 0 under TCG emulation, so it cannot be the only signal;
-the sentinel records it beside its own lateness where the kernel has it, and how busy the
-machine's CPUs were, every half second: a rig that takes all the CPUs there are stalls its
-own loops, and no sentinel at SCHED_FIFO sees that.
+Pinned beside a real-time loop at SCHED_FIFO (`--cpu N`, sentinel-cpuN.json), it preempts
+that loop whenever it wakes, so the loop's own work never delays it: a late wake is the
+host's (a vCPU taken away, a higher-priority task), and is evidence the verdict may take
+for that loop's CPU (docs/verdict.md). A process, not a thread: a thread would share the
+GIL with the loop. One that takes over MAX_FIFO_DUTY of its CPU (under emulation) drops
+to SCHED_OTHER, and its report says when: from then on it evidences nothing. It also
+samples how busy the machine's CPUs were, every half second (/proc/stat).
 
-It writes sentinel.json at SIGTERM or SIGINT: every wake-up later than STALL_S, with its
-time on the host's monotonic clock (the same clock the nodes stamp their events with).
-
-**One per pinned CPU** (`--cpu N`, sentinel-cpuN.json), where the real-time loops are
-pinned. On these VMs the hypervisor takes one vCPU away at a time, and the guest charges
-that time to the thread that was running: 108 us of work read 2.0 to 4.4 ms of both wall
-and CPU time (3 times in 30 s here), so the controller's own CPU time cannot tell a slow
-law from a stolen vCPU. A sentinel on the other vCPU does not see it either. One pinned
-beside the loop, at SCHED_FIFO, is stopped with it when its vCPU is taken, and preempts
-the loop when it wakes: the loop's own compute never delays it, so it cannot excuse a
-slow controller. Without the privilege for SCHED_FIFO it runs SCHED_OTHER and says so.
+It writes sentinel.json at SIGTERM or SIGINT, and every stall to its evidence file.
 """
 
 from __future__ import annotations
@@ -62,6 +51,10 @@ class SentinelReport:
     #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
     stalls: list[tuple[float, float]] = field(default_factory=list)
     steal_ticks: int | None = None
+    #: Whether it ran at SCHED_FIFO, and until when (host monotonic clock; None: to its end).
+    #: Only a FIFO sentinel's stalls are the host's evidence (docs/verdict.md), and only before its drop.
+    fifo: bool = False
+    fifo_until: float | None = None
     #: (when, busy ticks, total ticks): the machine's CPU time since boot, at its start,
     #: every half second and at its end.
     cpu_ticks: list[tuple[float, int, int]] = field(default_factory=list)
@@ -145,7 +138,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
     stalls: list[tuple[float, float]] = []
     stall_file = EventFile(STALLS.path(out, node_name(cpu)), STALLS, tuple)  # (tick, late) tuples already
     scheduling = "unpinned, SCHED_OTHER" if cpu is None else _pin(cpu)
-    fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
+    fifo = was_fifo = scheduling.endswith(f"SCHED_FIFO {FIFO_PRIORITY}")
+    fifo_until: float | None = None
     start = t0 = time.perf_counter()
     ticks0 = cpu_ticks()
     # The machine's CPU time, at its start and every parent check: how busy its CPUs were
@@ -168,7 +162,7 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
                 if os.getppid() != parent:
                     break  # `hilrig run` was killed: the sentinel, on no bus, would never hear a STOP
                 if duty.over(time.process_time(), time.perf_counter()) and fifo:
-                    fifo = False
+                    fifo, fifo_until = False, tick - PARENT_CHECK_S  # its share passed over the period before
                     scheduling += (
                         f"; took {duty.duty:.0%} of its CPU at FIFO (over {MAX_FIFO_DUTY:.0%}: emulated?)"
                         f" and dropped to {_demote()} after {tick - start:.1f} s"
@@ -198,6 +192,8 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             stalls=stalls,
             steal_ticks=None if ticks0 is None or ticks1 is None else ticks1.steal - ticks0.steal,
             cpu_ticks=busy,
+            fifo=was_fifo,
+            fifo_until=fifo_until,
         )
         path = out / f"{node_name(cpu)}.json"
         tmp = path.with_suffix(".json.tmp")

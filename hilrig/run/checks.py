@@ -59,6 +59,16 @@ class Check:
 
 
 @dataclass(frozen=True)
+class LatchWindow:
+    """The tracking figure of the run before a latch the host's stalls explain (what follows is the failsafe's)."""
+
+    at_s: float  # run time of the latch
+    rmse_deg: float  # RMS error after 10 s and before the latch (NaN: no sample there)
+    seconds: float  # how long that window is
+    reason: str  # host_latch_reason or platform_latch_reason
+
+
+@dataclass(frozen=True)
 class RunFacts:
     """What the checks judge: the nodes' typed reports, the frame totals and the tracking figures."""
 
@@ -74,6 +84,14 @@ class RunFacts:
     host_latch: GuardChange | None = None
     #: Real time: the platform's failsafe latched on a command silence the host's stalls explain.
     platform_latch: WatchdogLatch | None = None
+    #: Real time: why the run's evidence could not be read (hilrig.run.attribution.RunEvidence): no miss is excused.
+    evidence_error: str | None = None
+    #: Real time: tracking on the window before the first of those latches, where one came.
+    before_latch: LatchWindow | None = None
+
+
+#: A window before a latch shorter than this is too short to judge tracking on.
+MIN_WINDOW_S = 1.0
 
 
 def platform_latch_reason(w: WatchdogLatch, dt: float) -> str:
@@ -102,30 +120,35 @@ SATURATION_FIX = (
 )
 
 
-def deadline_check(att: Attribution | None, misses: int, limit: int, cpu_busy: float | None = None) -> Check:
-    """Only the controller's and the transport's misses count against the limit.
+def deadline_check(
+    att: Attribution | None,
+    misses: int,
+    limit: int,
+    cpu_busy: float | None = None,
+    evidence_error: str | None = None,
+) -> Check:
+    """Only the controller's and the transport's misses count against the limit (docs/verdict.md).
 
     When they are within it but all the misses are not, the host's stalls decided the
-    outcome: the check is inconclusive. *cpu_busy*: how busy the machine's CPUs were in the
-    run (0 to 1), said with the misses: a rig that takes them all stalls its own loops.
+    outcome: the check is inconclusive. Evidence that could not be read excuses nothing:
+    every miss then counts. *cpu_busy*: how busy the machine's CPUs were (0 to 1).
     """
     busy = "" if cpu_busy is None else f"; the CPUs were {cpu_busy:.0%} busy in the run"
     if cpu_busy is not None and cpu_busy >= SATURATED and misses > limit:
         busy += f" ({SATURATION_FIX})"
+    if evidence_error is not None:
+        detail = f"{misses} misses (limit {limit}), none excused: {evidence_error}"
+        return Check.of("deadline_misses", misses <= limit, detail + busy)
     if att is None or not att.causes:
         return Check.of("deadline_misses", misses <= limit, f"{misses} misses (limit {limit}){busy}")
     counts = ", ".join(f"{att.count(c)} {c.value.replace('_', ' ')}" for c in Cause)
     detail = f"{att.judged} misses of the controller or the transport (limit {limit}); all {misses}: {counts}"
-    if misses > len(att.causes):
-        # Judged on the reports' lists alone (no evidence files: hilrig.nodes.evidence), their
-        # first MAX_EVENTS (hilrig.nodes.bounded.keep): the rest of a long bad run are
-        # counted, not attributed, so they cannot pass it, nor fail it alone.
-        detail += f", and {misses - len(att.causes)} past the first {len(att.causes)} not attributed"
     if att.judged > limit:
         return Check("deadline_misses", Verdict.FAIL, detail + busy)
     if misses <= limit:
         return Check("deadline_misses", Verdict.PASS, detail + busy)  # within the limit even with the host's
-    detail += ": the host stalled, so those cycles were not judged"
+    evidence = ", ".join(f"{n} by {k.replace('_', ' ')}" for k, n in att.excused_by.items() if n)
+    detail += f": the host stalled ({evidence}), so those cycles were not judged"
     return Check("deadline_misses", Verdict.INCONCLUSIVE, detail + busy)
 
 
@@ -191,6 +214,20 @@ def conductor_checks(sc: Scenario, cond: ConductorReport, dry_run: bool = False)
     return checks
 
 
+def tracking_before_latch(whole: Check, w: LatchWindow, limit: float | None) -> Check:
+    """Tracking that failed over a run whose failsafe the host latched, judged on the window before the latch.
+
+    That window failing is a failure; passing, or too short to judge, the run is inconclusive.
+    """
+    if w.seconds < MIN_WINDOW_S or not math.isfinite(w.rmse_deg) or limit is None:
+        detail = f"{whole.detail}; {w.reason}, and the {w.seconds:.1f} s after 10 s before it are too short to judge"
+        return Check("tracking", Verdict.INCONCLUSIVE, detail)
+    before = f"RMS {w.rmse_deg:.4f} deg from 10 s to the latch at {w.at_s:.2f} s"
+    if w.rmse_deg > limit:
+        return Check("tracking", Verdict.FAIL, f"{whole.detail}; {before} (limit {limit:g}): failed before it")
+    return Check("tracking", Verdict.INCONCLUSIVE, f"{whole.detail}; {before} passes, and {w.reason}")
+
+
 def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
     tm = sc.timing
     cond, plant, ctl, frames = facts.conductor, facts.plant, facts.controller, facts.frames
@@ -201,7 +238,13 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
         # Real time: the conductor's own figure, now put to its causes with the host's stall record.
-        deadline_check(facts.attribution, facts.timing.deadline_misses, tm.max_deadline_misses, facts.timing.cpu_busy),
+        deadline_check(
+            facts.attribution,
+            facts.timing.deadline_misses,
+            tm.max_deadline_misses,
+            facts.timing.cpu_busy,
+            facts.evidence_error,
+        ),
         Check.of("frames_lost", frames.lost <= tm.max_lost_frames, f"{frames.lost} lost (limit {tm.max_lost_frames})"),
         Check.of(
             "crc_errors",
@@ -257,34 +300,8 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         tracking = Check.of("tracking", False, "no tracking figure: the run produced no trace")
     else:
         tracking = tracking_check(limit, tr.get("rmse_after_10s_deg"), "the angle sensor, from the log", facts.dry_run)
-    if (
-        tracking is not None
-        and tracking.verdict is Verdict.FAIL
-        and cond.controller_silences
-        and plant.watchdog_latches
-    ):
-        # The live controller fell silent, held as a stall of the host, and the platform's
-        # watchdog latched its failsafe meanwhile: from there on the error is the failsafe's,
-        # not the controller's (a 60 s series run here: 13.97 deg after one 38 ms stall).
-        # The deadline check still judges whose that silence was.
-        tracking = Check(
-            "tracking",
-            Verdict.INCONCLUSIVE,
-            f"{tracking.detail}; the platform's failsafe latched after {cond.controller_silences} silence(s) of"
-            " the live controller held as host stalls (timing.peer_stall_s): the error since is not the controller's",
-        )
-    if tracking is not None and tracking.verdict is Verdict.FAIL and facts.host_latch is not None:
-        tracking = Check(
-            "tracking",
-            Verdict.INCONCLUSIVE,
-            f"{tracking.detail}; {host_latch_reason(facts.host_latch, sc.sample_time)}",
-        )
-    if tracking is not None and tracking.verdict is Verdict.FAIL and facts.platform_latch is not None:
-        tracking = Check(
-            "tracking",
-            Verdict.INCONCLUSIVE,
-            f"{tracking.detail}; {platform_latch_reason(facts.platform_latch, sc.sample_time)}",
-        )
+    if tracking is not None and tracking.verdict is Verdict.FAIL and facts.before_latch is not None:
+        tracking = tracking_before_latch(tracking, facts.before_latch, limit)
     if tracking is not None:
         checks.append(tracking)
     return checks

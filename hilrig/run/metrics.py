@@ -26,15 +26,25 @@ def error_figures(t: np.ndarray, err: np.ndarray) -> dict[str, float]:
     }
 
 
-def tracking_metrics(trace: Trace) -> dict[str, Any]:
-    """RMS and peak yaw error (true angle - phi_d), over the run and after 10 s.
-
-    On an outside platform the truth is unknown (NaN): the error is then the encoder's.
-    """
-    t = trace["t"]
+def tracking_error(trace: Trace) -> tuple[np.ndarray, str]:
+    """The yaw error (true angle - phi_d) and its source; on an outside platform the truth is unknown: the encoder's."""
     truth = trace["true_angle"]
     source = "truth" if len(truth) == 0 or np.isfinite(truth).any() else "sensor"
-    err = (truth if source == "truth" else trace["angle"]) - trace["ref_angle"]
+    return (truth if source == "truth" else trace["angle"]) - trace["ref_angle"], source
+
+
+def rmse_after_10s_before(trace: Trace, end_s: float) -> tuple[float, float]:
+    """The RMS error after 10 s and before *end_s*, and how many seconds of the run that is (NaN: none)."""
+    t = trace["t"]
+    err, _ = tracking_error(trace)
+    window = (t > AFTER_S) & (t < end_s)
+    return rms(err[window]), float(t[window][-1] - t[window][0]) if window.any() else 0.0
+
+
+def tracking_metrics(trace: Trace) -> dict[str, Any]:
+    """RMS and peak yaw error (tracking_error), over the run and after 10 s."""
+    t = trace["t"]
+    err, source = tracking_error(trace)
     finite = bool(np.all(np.isfinite(err)))
     du = np.diff(trace["command"])
     return {

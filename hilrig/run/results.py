@@ -51,6 +51,8 @@ class TimingSummary(BaseModel):
     max_unanswered: int
     #: Real time: each deadline miss put to its cause (controller, transport, host_stall).
     misses_by_cause: dict[str, int] = Field(default_factory=dict)
+    #: Real time: of the host's misses, how many each evidence showed (run_queue, sentinel: docs/verdict.md).
+    misses_excused_by: dict[str, int] = Field(default_factory=dict)
     #: Real time: the sentinel's count of host stalls (wake-ups more than 1 ms late), None if it wrote none.
     host_stalls: int | None = None
     #: Real time: how busy the machine's CPUs were during the run, 0 to 1 (/proc/stat, from the sentinel).
@@ -165,4 +167,6 @@ class RunMetrics(BaseModel):
     #: pass, fail or inconclusive (the host stalled where the run was to be judged).
     verdict: str = "fail"
     verdict_reasons: list[str] = Field(default_factory=list)
+    #: `--rerun-inconclusive`: every attempt's run directory, this one last.
+    attempts: list[str] = Field(default_factory=list)
     passed: bool = False

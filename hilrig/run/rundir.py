@@ -42,7 +42,10 @@ def write_config(d: Path, config: dict[str, Any]) -> None:
 
 
 def write_metrics(d: Path, metrics: dict[str, Any]) -> None:
-    (d / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=2) + "\n")
+    """Written to a temporary file and renamed: a reader never sees half of it."""
+    tmp = d / "metrics.json.tmp"
+    tmp.write_text(json.dumps(_json_safe(metrics), indent=2) + "\n")
+    tmp.replace(d / "metrics.json")
 
 
 def read_metrics(d: str | Path) -> dict[str, Any]:

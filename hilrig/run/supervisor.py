@@ -34,7 +34,7 @@ from hilrig.errors import (
 from hilrig.faults.inject import faulted_steps
 from hilrig.faults.spec import check_targets
 from hilrig.nodes.common import PEER_DIED_SIGNALS, pinned_cpu
-from hilrig.nodes.reports import ConductorReport, ControllerReport, Outcome, PlantReport
+from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
 from hilrig.nodes.sentinel import node_name
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
@@ -44,20 +44,18 @@ from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.run import rundir
 from hilrig.run.attribution import (
-    Evidence,
-    Stall,
-    StallIndex,
+    RunEvidence,
+    Spans,
     attribute,
-    attribute_evidence,
     cpu_busy,
-    evidence_until,
     host_latch,
     host_watchdog_latch,
+    platform_spans,
     read_sentinels,
-    stalls_seen,
 )
 from hilrig.run.checks import (
     Check,
+    LatchWindow,
     RunFacts,
     Verdict,
     host_latch_reason,
@@ -66,9 +64,10 @@ from hilrig.run.checks import (
     run_verdict,
 )
 from hilrig.run.faults import fault_checks, fault_records
-from hilrig.run.metrics import tracking_metrics
+from hilrig.run.metrics import rmse_after_10s_before, tracking_metrics
 from hilrig.run.provenance import provenance
 from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, RunPhases, TimingSummary
+from hilrig.safety import WatchdogLatch
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 
 EXTERNAL = Outcome.EXTERNAL
@@ -478,7 +477,6 @@ class Orchestrator:
         # on its own timer (whose commands answer no frame), as its ticks did.
         timer = o.mode == "realtime" and cond.controller_timer
         miss_count = ctl.tick_miss_count if timer else cond.responses.deadline_misses
-        misses = ctl.tick_misses if timer else cond.responses.misses
         metrics = RunMetrics(
             scenario=sc.name,
             mode=o.mode,
@@ -520,51 +518,59 @@ class Orchestrator:
             events=self.events,
             crash_to_end_s=None if self.crashed_at is None else self.ended_at - self.crashed_at,
         )
-        attribution = host = platform = None
+        attribution = host = platform = before_latch = None
+        evidence_error: str | None = None
         if o.mode == "realtime":
             sentinels = read_sentinels(self.out)
-            # Every miss, slow step and stall, from the nodes' evidence files; a run without
-            # them (it never started) has its reports' first MAX_EVENTS of each. The
-            # platform's own late steps are stalls too: a stopped emulator sends nothing,
-            # and the sentinel, still running, sees no stall of its own; one held up in its
-            # send has delivered its Sensor frame to the conductor and not yet to the controller.
-            # (An outside platform has none: the sentinel's and the controller's own remain.)
+            external = o.controller_node == "external"
             try:
-                evidence = Evidence.read(self.out, "controller" if timer else "conductor")
+                evidence = RunEvidence.read(
+                    self.out, "controller" if timer else "conductor", miss_count, None if external else ctl, sentinels
+                )
             except EvidenceError as exc:
-                metrics.events.append(f"{exc}; judged on the reports' lists")
-                evidence = None
+                evidence_error, evidence = str(exc), None
+                metrics.events.append(evidence_error)
             if evidence is not None:
-                held_up: StallIndex = evidence.stalls
-                attribution = attribute_evidence(evidence, sc.timing.deadline_s)
-                metrics.timing.host_stalls = evidence.sentinel_stalls
-            else:
-                stalls = stalls_seen(sentinels)
-                held_up = StallIndex((stalls or []) + [Stall(w.t, w.late_s) for w in plant.late_wakes])
-                until = evidence_until(ctl.slow_steps, plant.late_wakes, sentinels)
-                attribution = attribute(misses, ctl.slow_steps, held_up, sc.timing.deadline_s, until)
-                metrics.timing.host_stalls = None if stalls is None else len(stalls)
-            metrics.timing.misses_by_cause = attribution.as_dict()
+                attribution = attribute(
+                    evidence.misses, evidence.steps, evidence.host, sc.timing.deadline_s, sc.sample_time, external
+                )
+                metrics.timing.misses_by_cause = attribution.as_dict()
+                metrics.timing.misses_excused_by = attribution.excused_by
+            metrics.timing.host_stalls = sum(len(r.stalls) for r in sentinels) if sentinels else None
             if cond.started_at is not None:
                 metrics.timing.cpu_busy = cpu_busy(sentinels, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
-            host = host_latch(ctl.guard, held_up, sc.guard.hold_s, sensor_faulted, sc.sample_time)
+            host = host_latch(
+                ctl.guard, platform_spans(self.out, sentinels), sc.guard.hold_s, sensor_faulted, sc.sample_time
+            )
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
             command_faulted = faulted_steps(sc.faults, sc.sample_time, "ServoCommand")
             platform = host_watchdog_latch(
                 plant.first_watchdog_latch,
-                held_up,
+                evidence.host if evidence is not None else Spans(),
                 sc.timing.watchdog_s,
                 lambda j: sensor_faulted(j) or command_faulted(j),  # no sensor frame, no command
                 sc.sample_time,
             )
             if platform is not None:
                 metrics.events.append(platform_latch_reason(platform, sc.sample_time))
+            before_latch = _before_latch(trace, host, platform, sc.sample_time)
         checks = run_checks(
             sc,
             RunFacts(
-                cond, plant, ctl, metrics.frames, metrics.timing, tracking, attribution, o.dry_run, host, platform
+                cond,
+                plant,
+                ctl,
+                metrics.frames,
+                metrics.timing,
+                tracking,
+                attribution,
+                o.dry_run,
+                host,
+                platform,
+                evidence_error,
+                before_latch,
             ),
         )
         if sc.faults:
@@ -587,6 +593,19 @@ class Orchestrator:
             write_junit(o.junit, f"hilrig.{sc.name}.{o.mode}", checks, elapsed)
         print_summary(metrics, checks, self.out)
         return {Verdict.PASS: EXIT_OK, Verdict.INCONCLUSIVE: EXIT_INCONCLUSIVE}.get(verdict, EXIT_FAILED)
+
+
+def _before_latch(
+    trace: Trace, host: GuardChange | None, platform: WatchdogLatch | None, dt: float
+) -> LatchWindow | None:
+    """Tracking before the first latch the host's stalls explain (the controller's or the platform's), if any."""
+    latches = [(g.step * dt, host_latch_reason(g, dt)) for g in (host,) if g is not None]
+    latches += [(w.step * dt, platform_latch_reason(w, dt)) for w in (platform,) if w is not None]
+    if not latches or not len(trace):
+        return None
+    at, reason = min(latches)
+    rmse, seconds = rmse_after_10s_before(trace, at)
+    return LatchWindow(at_s=at, rmse_deg=rmse, seconds=seconds, reason=reason)
 
 
 @dataclass(frozen=True)

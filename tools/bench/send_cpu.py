@@ -32,11 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus
-from hilrig.nodes.port import WRITE_CPU_S, Port
+from hilrig.nodes.port import Port
 from hilrig.paths import PROJECT_DIR
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import hilrig_binding
 
+#: A write past this much CPU is counted as slow.
+WRITE_CPU_S = 0.001
 PACE_S = 0.0005
 FLOOD_HZ = 2000.0
 #: The controller's command, as it sends it.
