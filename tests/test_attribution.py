@@ -1,22 +1,27 @@
 """Each deadline miss is put to its cause by the one rule of docs/verdict.md."""
 
+import dataclasses
+import json
 import os
 import signal
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hilrig.errors import EvidenceError
+from hilrig.errors import ConfigError, EvidenceError
 from hilrig.nodes.evidence import EventFile, event_file
 from hilrig.nodes.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, GuardChange, Outcome, StepTiming
 from hilrig.nodes.runqueue import Mark, RunQueue
 from hilrig.nodes.sentinel import MAX_FIFO_DUTY, STALLS, DutyWatch, SentinelReport, cpu_ticks
+from hilrig.observe.trace import COLUMNS, Trace
+from hilrig.run.attempts import run_attempts
 from hilrig.run.attribution import (
     Cause,
     RunEvidence,
@@ -31,6 +36,7 @@ from hilrig.run.attribution import (
 from hilrig.run.checks import Check, LatchWindow, Verdict, deadline_check, tracking_before_latch
 from hilrig.run.faults import fault_checks
 from hilrig.run.results import FaultRecord
+from hilrig.run.supervisor import _before_latch
 from hilrig.safety import WatchdogLatch
 from hilrig.scenario import load_scenario
 
@@ -150,6 +156,7 @@ def test_only_the_fifo_sentinel_on_the_controllers_cpu_up_to_its_drop_is_evidenc
     ctl = ControllerReport(outcome=Outcome.COMPLETED, cpu=1, slow_steps=2)
 
     def judged(*sentinels: SentinelReport) -> list[Cause]:
+        sentinels = tuple(dataclasses.replace(r, stall_count=2, seconds=60.0) for r in sentinels)
         ev = RunEvidence.read(tmp_path, "conductor", 2, ctl, list(sentinels))
         return attribute(ev.misses, ev.steps, ev.host, DEADLINE, PERIOD).causes
 
@@ -451,3 +458,86 @@ def test_a_wait_is_counted_only_from_the_step_windows_start_and_never_its_other_
     # Its own threads ran 6 ms meanwhile: their share of the wait is the controller's, not the host's.
     assert RunQueue.waited(mark(10.0, 1.0), mark(10.010, 1.008, others=0.506)) == pytest.approx(0.002)
     assert RunQueue.waited(None, b) is None, "no schedstat: no evidence"
+
+
+def test_a_controller_with_processes_of_its_own_or_above_the_sentinel_has_no_host_evidence(tmp_path):
+    # What its own processes ran on its CPU, or what it ran above the sentinel's priority,
+    # cannot be told from the host's: the same stall and run-queue wait excuse nothing then.
+    above = took(2, 20.0, 0.006, runq=0.0).model_copy(update={"sched_other": False})
+    _run_dir(tmp_path, [miss(1, 10.0, 0.006), miss(2, 20.0, 0.006)], [took(1, 10.0, 0.006, runq=0.005), above],
+             {1: [(20.001, 0.005)]})  # fmt: skip
+    sentinel = report(cpu=1, fifo=True, stall_count=1, seconds=60.0)
+    ctl = ControllerReport(outcome=Outcome.COMPLETED, cpu=1, slow_steps=2)
+
+    def judged(c: ControllerReport) -> list[Cause]:
+        ev = RunEvidence.read(tmp_path, "conductor", 2, c, [sentinel])
+        return attribute(ev.misses, ev.steps, ev.host, DEADLINE, PERIOD).causes
+
+    assert judged(ctl) == [Cause.HOST_STALL, Cause.CONTROLLER], "step 2 ran above the sentinel"
+    assert judged(ctl.model_copy(update={"own_processes": True})) == [Cause.CONTROLLER] * 2
+
+
+def test_a_sentinel_file_that_is_not_the_one_its_report_counts_excuses_nothing(tmp_path):
+    # A stall file left by an earlier run, or broken: its records are not the ones the report counts.
+    _run_dir(tmp_path, [miss(1, 10.0, 0.006)], [took(1, 10.0, 0.006)], {1: [(10.001, 0.005)]})
+    ctl = ControllerReport(outcome=Outcome.COMPLETED, cpu=1, slow_steps=1)
+
+    def judged(sentinel: SentinelReport) -> list[Cause]:
+        ev = RunEvidence.read(tmp_path, "conductor", 1, ctl, [sentinel])
+        return attribute(ev.misses, ev.steps, ev.host, DEADLINE, PERIOD).causes
+
+    assert judged(report(cpu=1, fifo=True, stall_count=1, seconds=60.0)) == [Cause.HOST_STALL]
+    assert judged(report(cpu=1, fifo=True, stall_count=0, seconds=60.0)) == [Cause.CONTROLLER]
+    assert judged(report(cpu=1, fifo=True, stall_count=1, seconds=0.001)) == [Cause.CONTROLLER], "longer than it ran"
+    (tmp_path / "evidence" / "controller.steps.bin").unlink()
+    (tmp_path / "evidence" / "controller.steps.bin").mkdir()
+    with pytest.raises(EvidenceError, match="cannot be read"):
+        RunEvidence.read(tmp_path, "conductor", 1, ctl, [])
+
+
+def test_a_process_of_its_own_is_seen_while_it_runs_and_after_it_is_reaped():
+    # Once reaped, a child is seen by the CPU it used (in clock ticks): one that used none did no harm.
+    burn = "import time; end = time.process_time() + 0.1\nwhile time.process_time() < end: pass"
+    probe = (
+        "import subprocess, sys; from hilrig.nodes.runqueue import own_processes; print(own_processes());"
+        f" p = subprocess.Popen([sys.executable, '-c', {burn!r}]); print(own_processes()); p.wait();"
+        " print(own_processes())"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "True", "True"], out
+
+
+def test_an_inconclusive_run_is_run_again_every_attempt_kept_and_none_overwritten(tmp_path):
+    """The attempts' loop alone: each run is played by writing what `hilrig run` writes, its exit code given."""
+    codes = iter([5, 5, 0])
+    (tmp_path / "run.attempt-1").mkdir()
+    (tmp_path / "run.attempt-1" / "precious").write_text("an earlier invocation's")
+
+    def run_once(out):
+        out.mkdir()
+        (out / "metrics.json").write_text(json.dumps({"verdict_reasons": [], "attempts": []}))
+        return next(codes)
+
+    assert run_attempts(run_once, tmp_path / "run", 3) == 0
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["attempts"] == [str(tmp_path / f"run.attempt-{k}") for k in (2, 3)] + [str(tmp_path / "run")]
+    assert (tmp_path / "run.attempt-1" / "precious").exists(), "an existing directory is never overwritten"
+    codes = iter([5, 5])
+    assert run_attempts(run_once, tmp_path / "again", 1) == 5
+    m = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert "still inconclusive after 2 attempts: the host was too noisy to judge" in m["verdict_reasons"][-1]
+    with pytest.raises(ConfigError, match="a run directory of its own"):
+        run_attempts(run_once, Path.cwd(), 1)
+
+
+def test_the_window_before_a_latch_is_the_runs_own_time_from_10_s_to_the_latch():
+    t = np.arange(0.0, 30.0, 0.01)
+    err = np.where(t < 20.0, 0.01, 3.0)  # tracking fine until the failsafe took over at 20 s
+    cols = {c: np.zeros_like(t) for c in COLUMNS}
+    cols.update(t=t, true_angle=err, ref_angle=np.zeros_like(t))
+    trace = Trace(cols)
+    latch = WatchdogLatch(step=2000, t=12345.0, silence_s=0.04)  # t: the host's clock, not the run's
+    w = _before_latch(trace, None, latch, 0.01)
+    assert w is not None and w.at_s == pytest.approx(20.0)
+    assert w.rmse_deg == pytest.approx(0.01) and w.seconds == pytest.approx(10.0, abs=0.02)
+    assert _before_latch(trace, None, None, 0.01) is None

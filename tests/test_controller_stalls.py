@@ -14,14 +14,20 @@ import os
 import random
 import signal
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
+import numpy as np
 from helpers import short_scenario
 from test_rig_processes import node_pid, start, wait_for_frame
 
+from hilrig.nodes.reports import ControllerReport
+from hilrig.run.attribution import Cause, RunEvidence, attribute, read_sentinels
+
 CYCLES = 400  # 4 s at 100 Hz
+PERIOD_S, DEADLINE_S = 0.01, 0.004
 MISS_LIMIT = CYCLES // 100
 
 
@@ -32,6 +38,7 @@ class Staller:
         self.pid = pid
         self.mean_gap_s, self.span_s = mean_gap_s, span_s
         self.spans: list[float] = []  # each stop it made, how long
+        self.stops: list[tuple[float, float]] = []  # each stop's start and end, host monotonic clock
         self._rng = random.Random(1)
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -51,6 +58,7 @@ class Staller:
                 os.kill(self.pid, signal.SIGSTOP)
             except ProcessLookupError:
                 return  # the run is over
+            t0 = time.perf_counter()
             span = self._rng.uniform(*self.span_s)
             try:
                 self._done.wait(span)
@@ -58,6 +66,7 @@ class Staller:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(self.pid, signal.SIGCONT)
             self.spans.append(span)
+            self.stops.append((t0, time.perf_counter()))
 
     @property
     def stalls(self) -> int:
@@ -75,7 +84,7 @@ def stalled_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: float) -> 
     """A 4 s real-time run with its controller stalled from the run's start."""
     sc = short_scenario(
         tmp_path,
-        timing={"deadline_s": 0.004, "max_deadline_misses": MISS_LIMIT, **timing},
+        timing={"deadline_s": DEADLINE_S, "max_deadline_misses": MISS_LIMIT, **timing},
         acceptance={"max_rmse_after_10s_deg": None},
     )
     out = tmp_path / "run"
@@ -94,9 +103,21 @@ def test_a_controller_stopped_by_a_signal_is_not_excused_as_a_host_stall(tmp_pat
     assert run.staller.stalls >= 5, run.staller.spans
     by_cause = m["timing"]["misses_by_cause"]
     # The stops cost deadlines (a 15 ms stop is past a 4 ms one), and they are the controller's:
-    # only a miss that a real stall of the host explains (this host has them) may be the host's.
+    # only a miss that a real stall of the host explains (this host has them: the sentinel on
+    # the controller's CPU saw each) may be the host's.
     assert by_cause["controller"] >= 1, by_cause
-    assert by_cause["controller"] >= by_cause["host_stall"], (by_cause, m["timing"].get("misses_excused_by"))
+    # Each miss whose frame came while the controller was stopped, and too late in the stop to be
+    # answered in time after it: the controller's, but where a real stall of the host coincided.
+    out = tmp_path / "run"
+    ctl = ControllerReport.read(out / "controller.json")
+    ev = RunEvidence.read(out, "conductor", m["timing"]["deadline_misses"], ctl, read_sentinels(out))
+    causes = np.array(attribute(ev.misses, ev.steps, ev.host, DEADLINE_S, PERIOD_S).causes)
+    sent = ev.misses["t_sent"]
+    stopped = np.zeros(len(sent), dtype=bool)
+    for t0, t1 in run.staller.stops:
+        stopped |= (sent >= t0) & (sent < t1 - DEADLINE_S)
+    assert stopped.sum() >= 1, (run.staller.stops, sent)
+    assert (causes[stopped] == Cause.CONTROLLER).mean() >= 0.9, list(zip(sent[stopped], causes[stopped], strict=True))
     assert sum(by_cause.values()) == m["timing"]["deadline_misses"], by_cause
     assert m["timing"]["cycles"] == CYCLES
 

@@ -175,12 +175,13 @@ def test_on_its_own_timer_a_step_runs_at_the_tick_with_the_freshest_values(timer
     node._tick(t0 + 2.5 * dt)
     assert node._last_step == 3 and node.report.ticks == 3
     assert node.report.tick_miss_count == 0
-    # A tick that fires three periods late (the host stalled): a deadline miss, put down to
-    # how late it woke, and the grid starts again from now rather than running three in a burst.
+    # A tick that fires three periods late (the host stalled, or the law overran): a deadline
+    # miss, put down to how late it woke, and the grid starts again from now rather than running
+    # three in a burst. The two ticks it passed over sent nothing: misses too.
     late = t0 + 6.5 * dt
     node._tick(late)
-    assert node.report.tick_miss_count == 1
-    assert node.report.tick_misses[0].wake_late_s == pytest.approx(3 * dt, abs=1e-6)
+    assert node.report.tick_miss_count == 3
+    assert [m.wake_late_s for m in node.report.tick_misses] == pytest.approx([2 * dt, dt, 3 * dt], abs=1e-6)
     assert node._expected == pytest.approx(late + dt)
     # The values are past their age by then (2.5 periods): the step ran with no sample.
     assert node.guard.bad_samples == 1
@@ -377,3 +378,45 @@ def test_frames_taken_back_to_back_after_they_waited_are_the_controllers_without
     ]
     att = attribute(records(misses, MISSES), late, Spans(), deadline, dt)
     assert att.causes == [Cause.CONTROLLER] * 3
+
+
+def test_on_its_own_timer_the_ticks_a_late_tick_passed_over_are_misses_and_its_own(tmp_path, monkeypatch):
+    """A tick 2.7 periods late restarts the grid: the two ticks it passed over sent nothing, and
+    are misses as the late one is, each recorded and, with no evidence of the host's, the controller's."""
+    monkeypatch.setattr(controller_module, "realtime_setup", lambda cpu=None: "skipped in this test process")
+    data = yaml.safe_load((BINDING_DIR / "hilrig.yaml").read_text())
+    data["trigger"], data["dbc"] = "timer", str(HILRIG_DBC)
+    (tmp_path / "timer.yaml").write_text(yaml.safe_dump(data))
+    sc = load_scenario("paper_fig4")
+    bus = BusConfig(interface="virtual", channel="timer-skip-test")
+    node = ControllerNode(sc, build_controller(sc, None), bus, tmp_path, binding=load_binding(tmp_path / "timer.yaml"))
+    codec, dt = Codec(), sc.sample_time
+    node.handle(frame(codec, "RunControl", Command=RunControlCommand.ARM, Mode=RunControlMode.REALTIME, Arg=100))
+    node.handle(frame(codec, "Reference", Status=0, Step=1, RefAngle=10.0, RefRate=0.0))
+    t0 = controller_module.now() - 0.5
+    node.handle(frame(codec, "Sensor", t0, node.clock_offset, Status=0, Step=0, YawAngle=5.0, YawRate=0.0))
+    node._tick(t0 + 0.5 * dt)
+    node._tick(t0 + 4.2 * dt)  # due at 1.5 periods: the ticks due at 2.5 and 3.5 are passed over
+    assert node.report.tick_miss_count == 3 and node.report.tick_regrids == 1
+    assert [m.latency_s is None for m in node.report.tick_misses] == [True, True, False]
+    steps = _steps(node)
+    misses = records(node.report.tick_misses, MISSES)
+    att = attribute(misses, steps, Spans(), sc.timing.deadline_s, dt, timer=True)
+    assert att.causes == [Cause.CONTROLLER] * 3
+    # On its timer no bus carries its ticks: a miss it kept no record of is its own, not the transport's.
+    none = attribute(misses, steps[:0], Spans(), sc.timing.deadline_s, dt, timer=True)
+    assert none.causes == [Cause.CONTROLLER] * 3
+
+
+def test_a_frame_queued_for_over_a_second_is_timed_from_its_arrival(timed_node):
+    """A law that blocked for seconds (a flush, a lock): the frames queued meanwhile are timed from
+    when they came, by their kernel stamps, not from their reads, and so are the controller's."""
+    node, codec, deadline = timed_node, Codec(), timed_node.sc.timing.deadline_s
+    _warm_up(node, codec, 3)
+    came = controller_module.now() - 1.2
+    node.handle(frame(codec, "Sensor", came, node.clock_offset, Status=0, Step=3, YawAngle=5.0, YawRate=0.0))
+    (step,) = [s for s in _steps(node) if s["step"] == 3]
+    assert step["arrived"] == pytest.approx(came, abs=1e-3)
+    miss = DeadlineMiss(step=3, t_sent=came, latency_s=float(step["sent"] - came), wake_late_s=0.0)
+    att = attribute(records([miss], MISSES), np.array([step]), Spans(), deadline, node.sc.sample_time)
+    assert att.causes == [Cause.CONTROLLER]

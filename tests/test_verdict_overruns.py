@@ -165,6 +165,11 @@ def test_a_real_stall_of_the_controllers_cpu_is_still_the_hosts(tmp_path, udp_bu
     by = m["timing"]["misses_excused_by"]
     if evidence == "run_queue":  # no sentinel beside it: the kernel's count alone showed each
         assert by["sentinel"] == 0 and by["run_queue"] >= inside.sum(), by
+    else:  # the sentinel's late wakes alone show each, without the run-queue count
+        steps = np.array(ev.steps)
+        steps["runq_s"] = np.nan
+        alone = np.array(attribute(ev.misses, steps, ev.host, DEADLINE_S, 0.01).causes)
+        assert set(alone[inside]) == {Cause.HOST_STALL}, list(zip(sent[inside], alone[inside], strict=True))
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or len(os.sched_getaffinity(0)) < 2, reason="needs root and two CPUs")

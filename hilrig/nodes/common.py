@@ -145,7 +145,7 @@ def realtime_setup(cpu: int | None = None) -> str:
     gc.collect()
     gc.freeze()
     gc.disable()
-    got = "SCHED_OTHER, gc off"
+    got = f"{_policy()}, gc off"
     if cpu is not None and not hasattr(os, "sched_setaffinity"):
         return f"{got}; {NOT_LINUX}"  # macOS and Windows: the loop runs where the OS puts it
     where = pinned_cpu(cpu) if cpu is not None else None
@@ -153,6 +153,16 @@ def realtime_setup(cpu: int | None = None) -> str:
         os.sched_setaffinity(0, {where})
         got += f", pinned to CPU {where}"
     return got
+
+
+def _policy() -> str:
+    """This process's scheduling policy, as the kernel has it (inherited: `chrt` may have set another)."""
+    if not hasattr(os, "sched_getscheduler"):
+        return "SCHED_OTHER"
+    policy = os.sched_getscheduler(0)
+    names = {getattr(os, n): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR", "SCHED_BATCH", "SCHED_IDLE")}
+    realtime = policy in (os.SCHED_FIFO, os.SCHED_RR)
+    return names.get(policy, f"policy {policy}") + (f" {os.sched_getparam(0).sched_priority}" if realtime else "")
 
 
 def pinned_cpu(index: int) -> int | None:

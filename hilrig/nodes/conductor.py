@@ -50,7 +50,7 @@ from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, Report
 from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome
-from hilrig.nodes.responses import ResponseWatch, clock_offset, host_time
+from hilrig.nodes.responses import MAX_QUEUED_S, ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
@@ -459,7 +459,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 its_step = self.steps.near(int(f[step])) if step else self.steps.current
                 # The newest step answered: a command held up behind a newer one answers nothing new.
                 self.last_answered = max(self.last_answered, its_step)
-                responses.command(its_step, host_time(f, self.clock_offset, t))
+                responses.command(its_step, host_time(f, self.clock_offset, t, MAX_QUEUED_S))
             elif f.name == self.sensor:
                 if self.stream.counted and host_time(f, self.clock_offset, t) < self._start_sent:
                     # On the bus before START, read after it: the other nodes count from the
@@ -472,7 +472,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 if j >= self.n:
                     break
                 if j >= 0:
-                    responses.sensor(k, host_time(f, self.clock_offset, t))
+                    responses.sensor(k, host_time(f, self.clock_offset, t, MAX_QUEUED_S))
                     self._record_angle(j)
                 self._send_reference(k + self.lead)
                 self._record(j)

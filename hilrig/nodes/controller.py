@@ -57,8 +57,8 @@ from hilrig.nodes.reports import (
     Stats,
     StepTiming,
 )
-from hilrig.nodes.responses import clock_offset, host_time
-from hilrig.nodes.runqueue import Mark, RunQueue
+from hilrig.nodes.responses import MAX_QUEUED_S, clock_offset, host_time
+from hilrig.nodes.runqueue import Mark, RunQueue, own_processes, sched_other
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, FreshValues, frame_key, hilrig_binding
@@ -75,6 +75,8 @@ from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchActio
 from hilrig.scenario import ARMED_MARGIN_S, Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
+#: How often it looks for processes of its own (hilrig.nodes.runqueue.own_processes).
+CHILD_CHECK_S = 0.1
 #: Who armed it, in its arming log, when the rig's own switch did.
 SWITCH = "rig's arm switch"
 #: What it listens to besides the binding's sensor and reference messages and the E-stop (where the binding puts it).
@@ -173,6 +175,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.guard = InputGuard(controller, scenario.guard)
         #: This thread's run-queue wait: the host's evidence for a slow step (docs/verdict.md).
         self.runq = RunQueue()
+        self._children_checked = -math.inf
         #: The CPU its loop is pinned to in real time (before it is pinned: then it sees one CPU).
         self.cpu = pinned_cpu(1) if scenario.timing.pin_cpus else None
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
@@ -237,6 +240,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         r = self.report
         r.compute_us, r.sensor_interval_us = self.compute.summary(1e6), self.interval.summary(1e6)
         r.slow_steps = self.slow_file.count if self.slow_file is not None else 0
+        r.own_processes = r.own_processes or own_processes()
         r.missing_reference, r.stale_reference = self.refs.missing, self.refs.stale
         r.arming = list(self.arming.events)
         r.bad_samples = self.guard.bad_samples
@@ -275,6 +279,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         while True:
             t = now()
             self.hb.poll(t)
+            if t >= self._children_checked + CHILD_CHECK_S and not self.report.own_processes:
+                self._children_checked = t
+                self.report.own_processes = own_processes()
             if self._armed_too_long(t):
                 self._time_up(f"max run time ({self.max_armed_s:g} s armed)")
             timeout = min(tm.heartbeat_s, self.plant.timeout / 12)
@@ -339,7 +346,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
             if f.status.valid:
                 t_read = now()
                 arrived = host_time(f, self.clock_offset, t_read)
-                mark = self.port.mark_before(arrived)
+                # Its step is timed from its arrival however long it sat queued (a law blocked for
+                # seconds): from its read only where the stamp is not the host's, and then recorded.
+                came = host_time(f, self.clock_offset, t_read, max_age_s=MAX_QUEUED_S)
+                mark = self.port.mark_before(came)
                 if not self.fresh.update(name, f.signals, arrived):
                     if self.timer and name == self.trigger:
                         self._stream_frame(f, arrived)
@@ -376,7 +386,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 # The freshest valid values, each within its age (bound by the binding), or none.
                 values = self.fresh.sample(arrived).usable
                 send = not self._superseded(arrived, t_read)
-                self.sample(raw, values, send=send, arrived=arrived, mark=mark)
+                self.sample(raw, values, send=send, arrived=came, mark=mark, unstamped=came == t_read)
         elif name == "LockstepSkip":
             # Lockstep: the platform broke its Sensor frame of this step on purpose (a fault);
             # the step is run as one with no sample, as a real-time ECU's timer would.
@@ -600,6 +610,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if late >= dt:
             self.report.tick_regrid_s += late  # periods the stall took from the grid: their ticks are not run
             self.report.tick_regrids += 1
+            self._skipped_ticks(scheduled, t)
         latest, last = self._freshest, self._last_step
         if last is None and latest is None:
             return
@@ -626,6 +637,26 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self.report.tick_miss_count += 1
             miss = DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
             keep(self.report.tick_misses, miss, file=self.misses_file)
+
+    def _skipped_ticks(self, scheduled: float, t: float) -> None:
+        """Timer: the ticks after *scheduled* that the grid's restart at *t* passed over, each a miss.
+
+        None of them sent a command; each is judged on when the loop came back (docs/verdict.md).
+        """
+        dt, step = self.sc.sample_time, self._last_step or 0
+        back = self.runq.mark()
+        for due in (scheduled + i * dt for i in range(1, math.floor((t - scheduled) / dt) + 1)):
+            self.report.tick_miss_count += 1
+            keep(self.report.tick_misses, DeadlineMiss(step=step, t_sent=due, latency_s=None, wake_late_s=t - due),
+                 file=self.misses_file)  # fmt: skip
+            self._record(StepTiming(step=step, arrived=due, law_begin=t, law_end=t, sent=None,
+                                    runq_s=RunQueue.waited(self.port.mark_before(due), back, start=due)))  # fmt: skip
+
+    def _record(self, timing: StepTiming) -> None:
+        """A slow step, to its evidence file, with whether its thread ran at SCHED_OTHER (below the sentinel)."""
+        timing.sched_other = sched_other()
+        if self.slow_file is not None:
+            self.slow_file.add(timing)
 
     def _silence(self, t: float) -> float:
         """How long the step's inputs have been silent at *t*: the trigger's stream, or the stalest value it needs."""
@@ -689,16 +720,18 @@ class ControllerNode(ReportingNode[ControllerReport]):
         send: bool = True,
         arrived: float | None = None,
         mark: Mark | None = None,
+        unstamped: bool = False,
     ) -> None:
         """A sensor frame (or, in lockstep, word that it was broken) for platform step *step* (8-bit).
 
         *send* False: a newer sample is already queued; the step sends no frame (_superseded).
-        *arrived*: when its frame reached this socket; *mark*: the run-queue mark before that.
+        *arrived*: when its frame reached this socket; *mark*: the run-queue mark before that;
+        *unstamped*: *arrived* is its read, its arrival unknown (the step is then recorded).
         """
         t_rx = now()
         self._heard(t_rx)
         self._expected = t_rx + self.sc.sample_time
-        self.step(step, sample, received=t_rx, send=send, arrived=arrived, mark=mark)
+        self.step(step, sample, received=t_rx, send=send, arrived=arrived, mark=mark, unstamped=unstamped)
 
     def step(
         self,
@@ -709,6 +742,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         send: bool = True,
         arrived: float | None = None,
         mark: Mark | None = None,
+        unstamped: bool = False,
     ) -> float | None:
         """read → update → write for one sample period; when its command went out (None: it sent none).
 
@@ -752,7 +786,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self._commanded_at = sent_at
         self.compute.add(compute)
         self._telemetry(step, j, compute, send)
-        if arrived is not None and (sent_at if send else law_end) - arrived > SLOW_SHARE * self.sc.timing.deadline_s:
+        took = (sent_at if send else law_end) - arrived if arrived is not None else 0.0
+        if arrived is not None and (unstamped or took > SLOW_SHARE * self.sc.timing.deadline_s):
             timing = StepTiming(
                 step=step,
                 arrived=arrived,
@@ -761,8 +796,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 sent=sent_at if send else None,
                 runq_s=RunQueue.waited(mark, sent_mark, start=arrived),
             )
-            if self.slow_file is not None:
-                self.slow_file.add(timing)
+            self._record(timing)
         return sent_at if send else None
 
     def _update(

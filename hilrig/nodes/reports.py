@@ -149,6 +149,9 @@ class StepTiming(BaseModel):
     law_end: float
     sent: float | None  # None: its command was not sent (superseded: the next sample was queued)
     runq_s: float | None
+    #: Its thread ran at SCHED_OTHER when it was recorded: below the sentinel, whose late wakes
+    #: are then not of its making. A controller at a real-time priority gets no sentinel evidence.
+    sched_other: bool = True
 
 
 class GuardChange(BaseModel):
@@ -239,6 +242,9 @@ class ControllerReport(NodeReport):
     cpu: int | None = None
     #: Steps it recorded as slow (StepTiming, all in its evidence file).
     slow_steps: int = 0
+    #: It started a process of its own (the law's helper, a flush): what that ran on its CPU
+    #: cannot be told from the host's, so no host evidence excuses any of its misses.
+    own_processes: bool = False
     #: Every change of its arming state: `{"t": ..., "state": "estopped", "source": "operator"}`.
     arming: list[ArmEvent] = Field(default_factory=list)
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.

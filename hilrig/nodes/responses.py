@@ -39,15 +39,20 @@ from hilrig.safety import DeadlinePolicy
 SETTLE_STEPS = 2
 
 
-def host_time(f: Frame, offset: float, read_at: float) -> float:
+#: A frame's kernel stamp is when it came, for timing a deadline, however long it sat queued
+#: up to this: a controller or a conductor the host did not run for seconds still times it.
+MAX_QUEUED_S = 3600.0
+
+
+def host_time(f: Frame, offset: float, read_at: float, max_age_s: float = 1.0) -> float:
     """When *f* arrived, on the host's monotonic clock (time.perf_counter).
 
     *offset* is time.time() - time.perf_counter(), taken once; a frame without a
-    timestamp, or one from a clock that is not the host's (beyond a second from when it
-    was read), counts from when it was read.
+    timestamp, or one from a clock that is not the host's (beyond *max_age_s* before, or a
+    second after, when it was read), counts from when it was read.
     """
     t = f.timestamp - offset
-    return t if f.timestamp > 0.0 and abs(read_at - t) < 1.0 else read_at
+    return t if f.timestamp > 0.0 and -1.0 < read_at - t < max_age_s else read_at
 
 
 #: Readings of the two clocks that clock_offset brackets, keeping the tightest.

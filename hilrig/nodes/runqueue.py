@@ -13,6 +13,7 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 
 @dataclass(slots=True)
@@ -33,6 +34,26 @@ class Mark:
         """
         blocked_to = min(t, self.returned)
         return max(blocked_to - self.until, 0.0) + max(t - self.returned, 0.0)
+
+
+def sched_other() -> bool:
+    """Whether this thread runs at SCHED_OTHER (True where the platform cannot say: no evidence depends on it then)."""
+    if not hasattr(os, "sched_getscheduler"):
+        return True
+    return os.sched_getscheduler(0) == os.SCHED_OTHER
+
+
+def own_processes() -> bool:
+    """Whether this process has, or has had, a child: its CPU is the controller's, and no count here takes it off."""
+    if not hasattr(os, "times"):
+        return False
+    t = os.times()
+    if t.children_user or t.children_system:
+        return True
+    try:
+        return any(p.read_text().strip() for p in Path("/proc/self/task").glob("*/children"))
+    except OSError:
+        return False
 
 
 class RunQueue:

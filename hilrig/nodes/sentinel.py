@@ -50,6 +50,7 @@ class SentinelReport:
     duty: float = 0.0  # its own CPU share over its last check period
     #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
     stalls: list[tuple[float, float]] = field(default_factory=list)
+    stall_count: int = 0  # every one, in its evidence file: the list keeps the first MAX_STALLS
     steal_ticks: int | None = None
     #: Whether it ran at SCHED_FIFO, and until when (host monotonic clock; None: to its end).
     #: Only a FIFO sentinel's stalls are the host's evidence (docs/verdict.md), and only before its drop.
@@ -190,6 +191,7 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
             seconds=time.perf_counter() - start,
             duty=duty.duty,
             stalls=stalls,
+            stall_count=stall_file.count,
             steal_ticks=None if ticks0 is None or ticks1 is None else ticks1.steal - ticks0.steal,
             cpu_ticks=busy,
             fifo=was_fifo,

@@ -96,12 +96,20 @@ class Attribution:
 
 
 def attribute(
-    misses: np.ndarray, steps: np.ndarray, host: Spans, deadline_s: float, period_s: float, external: bool = False
+    misses: np.ndarray,
+    steps: np.ndarray,
+    host: Spans,
+    deadline_s: float,
+    period_s: float,
+    external: bool = False,
+    timer: bool = False,
 ) -> Attribution:
     """Every miss's cause, from the records of the evidence files (dtype_of MISSES and STEPS).
 
-    *host*: the FIFO sentinel's stalls on the controller's CPU. *external*: an outside
-    controller, whose every miss is its own.
+    *host*: the FIFO sentinel's stalls on the controller's CPU, evidence only for a step its
+    thread ran below it (SCHED_OTHER). *external*: an outside controller, whose every miss is
+    its own. *timer*: the controller's own ticks, which no bus carries: a miss with no record
+    is its own too.
     """
     n = len(misses)
     if external:
@@ -113,11 +121,11 @@ def attribute(
     latency = misses["latency_s"]
     response = np.where(np.isnan(latency), end - misses["t_sent"], latency)
     runq = np.nan_to_num(s["runq_s"], nan=0.0)
-    seen = host.covered(s["arrived"], end)
+    seen = np.where(s["sched_other"] != 0, host.covered(s["arrived"], end), 0.0)
     taken = np.maximum(runq, seen)
     excused = has & (taken > 0.0) & (response - taken <= deadline_s)
     # No record: its step took under SLOW_SHARE of the deadline, and the bus the rest.
-    causes = np.where(excused, 2, np.where(has, 0, 1))
+    causes = np.where(excused, 2, np.where(has | timer, 0, 1))
     by = {Evidence.RUN_QUEUE.value: int((excused & (runq >= seen)).sum())}
     by[Evidence.SENTINEL.value] = int(excused.sum()) - by[Evidence.RUN_QUEUE.value]
     order = (Cause.CONTROLLER, Cause.TRANSPORT, Cause.HOST_STALL)
@@ -197,6 +205,8 @@ def read_events(path: Path, layout: Layout) -> np.ndarray | None:
         size = path.stat().st_size
     except FileNotFoundError:
         return None
+    except OSError as exc:
+        raise EvidenceError(f"{path}: cannot be read ({exc.strerror}); run it again") from None
     if head != header[: len(head)]:
         raise EvidenceError(
             f"{path}: not a file of {layout.kind} as this hilrig writes them (its first line: {head[:120]!r});"
@@ -228,10 +238,14 @@ def _sentinel_stalls(run_dir: Path, sentinels: list[SentinelReport], cpu: int | 
     for r in sentinels:
         if not r.fifo or r.cpu is None or (cpu is not None and r.cpu != cpu):
             continue
-        stalls = read_events(STALLS.path(run_dir, node_name(r.cpu)), STALLS)
-        if stalls is None or not len(stalls):
-            continue
-        t, late = np.asarray(stalls["t"]), np.asarray(stalls["late"])
+        try:
+            stalls = read_events(STALLS.path(run_dir, node_name(r.cpu)), STALLS)
+        except EvidenceError:
+            continue  # evidence that cannot be read excuses nothing
+        t = np.zeros(0) if stalls is None else np.asarray(stalls["t"])
+        late = np.zeros(0) if stalls is None else np.asarray(stalls["late"])
+        if len(t) != r.stall_count or not np.all((late > 0.0) & (late <= r.seconds) & np.isfinite(t)):
+            continue  # not the stalls its report counts: a file of another run, or broken
         if r.fifo_until is not None:
             keep = t < r.fifo_until
             t, late = t[keep], np.minimum(late[keep], r.fifo_until - t[keep])
@@ -263,6 +277,11 @@ class RunEvidence:
         if controller.outcome is Outcome.MISSING and counted:
             raise EvidenceError(f"{run_dir}/controller.json: the controller wrote no report, so no miss is excused")
         steps = _whole(STEPS.path(run_dir, "controller"), STEPS, controller.slow_steps, "controller")
+        if controller.own_processes:
+            # What its own processes ran on its CPU cannot be told from the host's: no evidence.
+            steps = np.array(steps)
+            steps["runq_s"] = np.nan
+            return cls(misses, steps, Spans())
         return cls(misses, steps, sentinel_spans(run_dir, sentinels, controller.cpu))
 
 

@@ -237,8 +237,14 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         own.get("run_completed") or completion_check(cond),
         Check.of("plant_completed", _finished(plant), f"plant {plant.outcome.value}"),
         Check.of("controller_completed", _finished(ctl), f"controller {ctl.outcome.value}"),
-        # Real time: the conductor's own figure, now put to its causes with the host's stall record.
-        deadline_check(
+        # Real time: the conductor's own figure, now put to its causes (docs/verdict.md).
+        Check(
+            "deadline_misses",
+            Verdict.NOT_APPLICABLE,
+            "not judged: an outside controller on its own timer answers no frame, and its ticks are not on the bus",
+        )
+        if cond.mode == "realtime" and cond.controller_timer and ctl.outcome is Outcome.EXTERNAL
+        else deadline_check(
             facts.attribution,
             facts.timing.deadline_misses,
             tm.max_deadline_misses,

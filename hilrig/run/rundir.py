@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -23,9 +24,22 @@ def _json_safe(obj: Any) -> Any:
     return obj
 
 
-def prepare(out: str | Path) -> Path:
+#: What a run's nodes write into its directory that a verdict is judged on: an earlier run's
+#: copy must not stand in for this run's (a node that dies writes none).
+RUN_OUTPUTS = ("evidence", "metrics.json", "conductor.json", "controller.json", "plant.json", "sentinel*.json")
+
+
+def prepare(out: str | Path, fresh: bool = False) -> Path:
+    """The run directory, made; *fresh*: with what an earlier run's nodes wrote there removed."""
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
+    if fresh:
+        for pattern in RUN_OUTPUTS:
+            for p in d.glob(pattern):
+                if p.is_dir():
+                    shutil.rmtree(p)
+                else:
+                    p.unlink()
     return d
 
 

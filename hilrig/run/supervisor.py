@@ -195,7 +195,7 @@ class Orchestrator:
         if opts.binding is not None:
             Codec(binding=self.binding)  # a clash with hilrig's own DBC is found here, before any node starts
         check_targets(self.sc.faults, self.binding, opts.mode, f"scenario {self.sc.name!r}")
-        self.out = rundir.prepare(opts.out)
+        self.out = rundir.prepare(opts.out, fresh=True)
         self.nodes: list[ChildProcess] = []
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
         self.t0 = time.monotonic()
@@ -532,7 +532,13 @@ class Orchestrator:
                 metrics.events.append(evidence_error)
             if evidence is not None:
                 attribution = attribute(
-                    evidence.misses, evidence.steps, evidence.host, sc.timing.deadline_s, sc.sample_time, external
+                    evidence.misses,
+                    evidence.steps,
+                    evidence.host,
+                    sc.timing.deadline_s,
+                    sc.sample_time,
+                    external=external,
+                    timer=timer,
                 )
                 metrics.timing.misses_by_cause = attribution.as_dict()
                 metrics.timing.misses_excused_by = attribution.excused_by
@@ -540,9 +546,12 @@ class Orchestrator:
             if cond.started_at is not None:
                 metrics.timing.cpu_busy = cpu_busy(sentinels, cond.started_at, cond.ended_at or cond.started_at)
             sensor_faulted = faulted_steps(sc.faults, sc.sample_time, "Sensor")
-            host = host_latch(
-                ctl.guard, platform_spans(self.out, sentinels), sc.guard.hold_s, sensor_faulted, sc.sample_time
-            )
+            try:
+                platform_side = platform_spans(self.out, sentinels)
+            except EvidenceError as exc:
+                metrics.events.append(f"{exc}: no latch is excused")
+                platform_side = Spans()
+            host = host_latch(ctl.guard, platform_side, sc.guard.hold_s, sensor_faulted, sc.sample_time)
             if host is not None:
                 metrics.events.append(host_latch_reason(host, sc.sample_time))  # metrics holds its own copy
             command_faulted = faulted_steps(sc.faults, sc.sample_time, "ServoCommand")
