@@ -18,10 +18,11 @@ holds its servo in failsafe, as with no controller at all.
 from __future__ import annotations
 
 import contextlib
+import enum
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import can
 
@@ -86,6 +87,17 @@ LISTENS = (
     MessageId.RunControl,
     MessageId.OperatorControl,
 )
+
+
+_E = TypeVar("_E", bound=enum.IntEnum)
+
+
+def _member(kind: type[_E], raw: int) -> _E | None:
+    """*raw* as a member of *kind*, or None: a frame may carry a value its DBC's table does not have."""
+    try:
+        return kind(raw)
+    except ValueError:
+        return None
 
 
 def _finite(x: Any, default: float = 0.0) -> float:
@@ -406,7 +418,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
         elif name == "RunControl":
             cmd = int(f["Command"])
             if cmd == RunControlCommand.ARM:
-                self.arm("conductor", RunControlMode(int(f["Mode"])))
+                if (mode := self._known(f, RunControlMode, "Mode")) is None:
+                    return None
+                self.arm("conductor", mode)
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
                 # The run's own length (a --duration past the scenario's), not the scenario's.
                 self.max_armed_s = self.sc.armed_limit_s(int(f["Arg"]))
@@ -433,18 +447,31 @@ class ControllerNode(ReportingNode[ControllerReport]):
         elif name == "OperatorControl":
             cmd = int(f["Command"])
             if cmd == OperatorControlCommand.ARM:
-                self.arm("operator", RunControlMode(int(f["Mode"])), by_hand=True)
+                if (mode := self._known(f, RunControlMode, "Mode")) is None:
+                    return None
+                self.arm("operator", mode, by_hand=True)
             elif cmd == OperatorControlCommand.DISARM:
                 self.disarm("operator")
         elif self.binding.arm is not None and name == self.binding.arm.message.name:
             self._switch(self.binding.arm.at_arm(f.signals))
         elif name == "EmergencyStop":
-            source = EmergencyStopSource(int(f["Source"])).name.lower()
+            # It latches whatever its Source says: a value outside the table is logged as it came.
+            raw = int(f["Source"])
+            known = _member(EmergencyStopSource, raw)
+            source = known.name.lower() if known is not None else f"source {raw} (not in the DBC's table)"
             self.arming.estop(now(), source)
             self.hb.state = HeartbeatState.STOPPED
             self.outcome = Outcome.EMERGENCY_STOP
             return EXIT_ESTOP
         return None
+
+    def _known(self, f: Frame, kind: type[_E], signal: str) -> _E | None:
+        """Signal *signal* of control frame *f* as a member of *kind*; None (the frame counted, ignored) if not."""
+        member = _member(kind, int(f[signal]))
+        if member is None:
+            ignored = self.report.ignored_control
+            ignored[f.name] = ignored.get(f.name, 0) + 1
+        return member
 
     def _superseded(self, arrived: float, t_read: float) -> bool:
         """Real time, catching up: this sample's answer would be late, the next sample is already

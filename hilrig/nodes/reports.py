@@ -245,6 +245,8 @@ class ControllerReport(NodeReport):
     #: It started a process of its own (the law's helper, a flush): what that ran on its CPU
     #: cannot be told from the host's, so no host evidence excuses any of its misses.
     own_processes: bool = False
+    #: Control frames (RunControl, OperatorControl) ignored for a value outside their DBC table, by message.
+    ignored_control: dict[str, int] = Field(default_factory=dict)
     #: Every change of its arming state: `{"t": ..., "state": "estopped", "source": "operator"}`.
     arming: list[ArmEvent] = Field(default_factory=list)
     #: Samples the guard did not feed to the law: missing, stale, corrupt or implausible.
