@@ -39,6 +39,11 @@ from hilrig.udp_filter import attach
 DEFAULT_GROUP = "239.74.163.2"
 LOOPBACK = "127.0.0.1"
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+#: Linux's IP_MULTICAST_ALL (Python's socket module has no name for it). At its default, 1, a
+#: socket bound to the group's address hears the group's datagrams from every interface some
+#: other socket of this host joined it on (eth0, by a stock udp_multicast bus): 0 keeps it to
+#: the memberships of its own, loopback's.
+IP_MULTICAST_ALL = getattr(socket, "IP_MULTICAST_ALL", 49)
 
 
 class _LoopbackGroup(GeneralPurposeUdpMulticastBus):
@@ -50,6 +55,8 @@ class _LoopbackGroup(GeneralPurposeUdpMulticastBus):
             sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
             sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
             sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton(LOOPBACK))
+            if sys.platform.startswith("linux"):
+                sock.setsockopt(socket.IPPROTO_IP, IP_MULTICAST_ALL, 0)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             if hasattr(socket, "SO_REUSEPORT"):
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)

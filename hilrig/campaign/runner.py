@@ -59,6 +59,10 @@ class Job:
     engine: str = "offline"  # or "rig": over CAN in lockstep (hilrig run)
 
 
+#: The local Dask cluster's dashboard: on loopback only, on a free port (":0" is every interface).
+DASHBOARD = "127.0.0.1:0"
+
+
 def fingerprint(c: Campaign) -> str:
     """The code and the configs a campaign's results depend on: a case key includes it."""
     scenario = resolve_scenario_path(_resolve(c.scenario, c.base_dir))
@@ -289,7 +293,7 @@ def _execute_dask(
     cluster = None
     try:
         if scheduler == "local":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=DASHBOARD)
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout="10s")

@@ -21,6 +21,8 @@ from hilrig.nodes.runqueue import Mark, RunQueue
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.health import FrameHealth
 
+#: What every node acts on before anything queued with it.
+URGENT = frozenset({"EmergencyStop"})
 #: Run-queue marks kept (Port.mark_before): one before each read, several reads a period.
 MARKS = 64
 
@@ -46,6 +48,8 @@ class Port:
         self.sent: dict[str, int] = {}
         self.probe = probe
         self._marks: deque[Mark] = deque(maxlen=MARKS)
+        #: Messages recv returns before any frame queued with them.
+        self.urgent: frozenset[str] = URGENT
         #: Messages whose frames are returned even when their E2E check fails (status not
         #: valid): lockstep must step past a cycle whose frame came but cannot be used.
         self.pass_invalid: frozenset[str] = frozenset()
@@ -77,9 +81,19 @@ class Port:
     def recv(self, timeout: float) -> Frame | None:
         """The next frame whose data may be used, within *timeout*; every frame read is counted.
 
-        Frames not listened to are dropped unread. Undecodable frames and frames that fail
-        their E2E check are counted and skipped: a flood of them does not stop the node.
+        An urgent frame (an EmergencyStop, hilrig's or the rig's own) comes before any frame
+        queued with it: the socket is drained and scanned first. One socket, not a second for
+        the E-stop: it works on every python-can interface, and a real adapter's channel often
+        cannot be opened twice. Frames not listened to are dropped unread; undecodable frames
+        and frames that fail their E2E check are counted and skipped.
         """
+        if self.urgent:
+            while (f := self._read(0.0, mark=False)) is not None:
+                self._ahead.append(f)
+            for i, f in enumerate(self._ahead):
+                if f.name in self.urgent:
+                    del self._ahead[i]
+                    return f
         if self._ahead:
             return self._ahead.popleft()
         return self._read(timeout)
@@ -98,17 +112,19 @@ class Port:
                 return True
         return False
 
-    def _read(self, timeout: float) -> Frame | None:
+    def _read(self, timeout: float, mark: bool = True) -> Frame | None:
+        """*mark* False: a drain's look, which waits for nothing (Port.mark_before needs no mark of it)."""
         deadline = time.perf_counter() + max(timeout, 0.0)
+        probe = self.probe if mark else None
         while True:
-            mark = self.probe.mark() if self.probe is not None else None
+            look = probe.mark() if probe is not None else None
             wait = max(deadline - time.perf_counter(), 0.0)
-            if mark is not None:
-                mark.until = mark.t + wait
-                self._marks.append(mark)
+            if look is not None:
+                look.until = look.t + wait
+                self._marks.append(look)
             msg = self.bus.recv(wait)
-            if mark is not None:
-                mark.returned = time.perf_counter()
+            if look is not None:
+                look.returned = time.perf_counter()
             if msg is None:
                 return None
             if msg.is_error_frame:

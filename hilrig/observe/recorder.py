@@ -42,23 +42,24 @@ def _rerun_cli() -> str:
     return found
 
 
-def start_web_viewer(grpc_port: int, web_port: int, recording: Path | None = None) -> subprocess.Popen[bytes]:
-    """A gRPC server plus the web viewer, on loopback only (the CLI binds 0.0.0.0 unless told).
+def viewer_command(kind: str, grpc_port: int, web_port: int, recording: Path | None = None) -> list[str]:
+    """The rerun CLI's command line for a viewer on loopback only (it binds 0.0.0.0 unless told).
 
-    It runs in a session of its own, so that stop_web_viewer() ends it and every process the
-    rerun launcher starts, and nothing outlives hilrig.
+    *kind*: "web" (a gRPC server and the web viewer) or "spawn" (the native viewer; rr.spawn
+    in rerun-sdk 0.41 takes no bind address, so hilrig starts it itself).
     """
-    cmd = [
-        _rerun_cli(),
-        "--serve-web",
-        "--bind",
-        "127.0.0.1",
-        "--port",
-        str(grpc_port),
-        "--web-viewer-port",
-        str(web_port),
-    ]
-    cmd += [str(recording)] if recording is not None else ["--expect-data-soon"]
+    cmd = [_rerun_cli(), "--bind", "127.0.0.1", "--port", str(grpc_port)]
+    if kind == "web":
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
+    return cmd + ([str(recording)] if recording is not None else ["--expect-data-soon"])
+
+
+def start_web_viewer(
+    grpc_port: int, web_port: int, recording: Path | None = None, kind: str = "web"
+) -> subprocess.Popen[bytes]:
+    """A viewer on loopback (viewer_command), in a session of its own: stop_web_viewer() ends
+    it and every process the rerun launcher starts, and nothing outlives hilrig."""
+    cmd = viewer_command(kind, grpc_port, web_port, recording)
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
@@ -122,7 +123,9 @@ class Recorder:
     def _open(self) -> None:
         v = self.viewer
         if v.kind == "spawn":
-            rr.spawn(port=v.grpc_port, connect=False, recording=self.rec)
+            # The native viewer stays open after the run, as rr.spawn's does; on loopback only.
+            cmd = viewer_command("spawn", v.grpc_port, v.web_port)
+            subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         elif v.kind == "web":
             self._web = start_web_viewer(v.grpc_port, v.web_port)
             print(f"hilrig: web viewer at {web_url(v)}", file=sys.stderr, flush=True)
