@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import errno
+import importlib
+import inspect
 import os
 import socket
 import sys
@@ -15,7 +17,7 @@ import can
 from pydantic import Field
 
 from firmware_model.config import StrictModel, load_yaml, validate
-from hilrig.errors import BusError
+from hilrig.errors import BusError, ConfigError
 
 UDP_DEFAULT_GROUP = "239.74.163.2"
 UDP_DEFAULT_PORT = 43113
@@ -38,7 +40,43 @@ class BusChoice:
 
 
 def load_bus_config(path: str | Path) -> BusConfig:
-    return validate(BusConfig, load_yaml(path), path)
+    """A bus config, its options checked against the interface's (check_options); warnings to stderr."""
+    cfg = validate(BusConfig, load_yaml(path), path)
+    for warning in check_options(cfg, str(path)):
+        print(f"hilrig: {warning}", file=sys.stderr)
+    return cfg
+
+
+#: Interfaces whose keyword arguments past their own reach only python-can's BusABC, which
+#: ignores them: an option of theirs that is not theirs is a typo, an error. Others pass what
+#: they do not name to their drivers: an unknown one is a warning.
+STRICT_OPTIONS = frozenset({"virtual", "socketcan", "udp_multicast", "udp_loopback"})
+#: Set by hilrig itself (a node that heard its own frames back would count them), never by a config's options.
+OWN_OPTIONS = frozenset({"receive_own_messages"})
+
+
+def check_options(cfg: BusConfig, where: str) -> list[str]:
+    """*cfg*'s options against those its python-can interface names; a ConfigError, or warnings, for the others."""
+    if not cfg.options:
+        return []
+    if own := sorted(OWN_OPTIONS & set(cfg.options)):
+        raise ConfigError(f"{where}: options: {', '.join(map(repr, own))} is set by hilrig itself; remove it")
+    try:
+        module, name = can.interfaces.BACKENDS[cfg.interface]
+        cls = getattr(importlib.import_module(module), name)
+    except (KeyError, ImportError, AttributeError):
+        return [f"{where}: options: interface {cfg.interface!r} could not be loaded to check them against"]
+    params = inspect.signature(cls.__init__).parameters.values()
+    named = {p.name for p in params if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)} | {"can_filters"}
+    known = sorted(named - OWN_OPTIONS - {"self", "channel"})
+    unknown = sorted(set(cfg.options) - set(known))
+    if not unknown:
+        return []
+    keys = ", ".join(map(repr, unknown))
+    said = f"{where}: options: {keys} not an option of {cfg.interface} (its own: {', '.join(known)})"
+    if cfg.interface in STRICT_OPTIONS:
+        raise ConfigError(f"{said}; fix the key, or remove it")
+    return [f"{said}; passed on to its driver, which may ignore it"]
 
 
 def has_socketcan() -> bool:

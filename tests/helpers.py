@@ -198,7 +198,10 @@ def check_responses_against_log(run_dir: Path, m: dict) -> None:
     rt = m["timing"]["response_us"]
     assert rt["count"] == len(logged) > 0, (rt, len(logged))
     assert rt["max"] == pytest.approx(logged.max(), abs=1.0), (rt, logged.max())
-    assert rt["p50"] == pytest.approx(np.median(logged), rel=0.005, abs=1.0), (rt, np.median(logged))
+    # The same rank as the histogram's median (Stats.quantile: the lower middle of an even count),
+    # not numpy's mean of the two middle ones: they differed by 2.2 us of 342 in a CI run.
+    middle = float(np.sort(logged)[int(0.5 * (len(logged) - 1))])
+    assert rt["p50"] == pytest.approx(middle, rel=0.005, abs=1.0), (rt, middle)
 
 
 class LateController(threading.Thread):

@@ -1,9 +1,13 @@
 """Bad configuration gets one clear message naming the file, the key and what is allowed."""
 
+import subprocess
+import sys
+
 import pytest
+import yaml
 
 from firmware_model import ConfigError, load_controller
-from hilrig.bus import load_bus_config
+from hilrig.bus import check_options, load_bus_config
 from hilrig.campaign.spec import load_campaign
 from hilrig.campaign.tune import load_tuning
 from hilrig.paths import CONFIG_DIR
@@ -97,3 +101,23 @@ def test_every_bundled_config_loads(path):
     }
     assert kind in loaders, f"no loader for configs/{kind}/: add one here"
     loaders[kind](path)
+
+
+def test_a_bus_option_that_is_not_its_interfaces_is_named_with_the_known_ones(tmp_path):
+    # udp_loopback names every option it takes: a typo is an error, through the command line as a user meets it.
+    bad = tmp_path / "bus.yaml"
+    bad.write_text(yaml.safe_dump({"interface": "udp_loopback", "channel": "239.74.163.9", "options": {"prot": 43200}}))
+    r = subprocess.run(
+        [sys.executable, "-m", "hilrig", "doctor", "--bus", str(bad)], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "'prot' not an option of udp_loopback" in r.stderr and "port" in r.stderr, r.stderr
+    # Set by hilrig itself, on any interface.
+    own = {"interface": "pcan", "channel": "PCAN_USBBUS1", "options": {"receive_own_messages": True}}
+    bad.write_text(yaml.safe_dump(own))
+    with pytest.raises(ConfigError, match="'receive_own_messages' is set by hilrig itself"):
+        load_bus_config(bad)
+    # A vendor driver takes keywords it does not name: a warning that names the known ones.
+    bad.write_text(yaml.safe_dump({"interface": "pcan", "channel": "PCAN_USBBUS1", "options": {"stat": "x"}}))
+    (warning,) = check_options(load_bus_config(bad), "bus.yaml")
+    assert "'stat' not an option of pcan" in warning and "state" in warning, warning

@@ -7,6 +7,7 @@ this process on python-can's virtual bus, fed frames through the real codec.
 
 from __future__ import annotations
 
+import can
 import pytest
 
 import hilrig.nodes.controller as controller_module
@@ -14,7 +15,7 @@ from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_ESTOP
 from hilrig.nodes.controller import ControllerNode
 from hilrig.protocol import Codec, Frame
-from hilrig.protocol.vocabulary import OperatorControlCommand, RunControlCommand, RunControlMode
+from hilrig.protocol.vocabulary import MessageId, OperatorControlCommand, RunControlCommand, RunControlMode
 from hilrig.safety import ArmState
 from hilrig.scenario import build_controller, load_scenario
 
@@ -51,3 +52,30 @@ def test_an_arm_with_a_mode_outside_its_table_is_ignored_and_counted(node, name)
     # A frame in its table after it is taken as ever.
     node.handle(_frame(name, Command=command, Mode=RunControlMode.REALTIME, **extra))
     assert node.arming.armed
+
+
+def test_a_flood_of_unusable_frames_holds_a_read_no_longer_than_its_timeout():
+    """10 000 Sensor frames with a wrong CRC queued on a listened ID: a read gives up at its timeout,
+    having read at most a drain's worth, so the node's loss checks run (before, it read them all)."""
+    from hilrig.nodes.port import DRAIN_MAX, Port
+
+    codec = Codec()
+    good = codec.encode("Sensor", {"Status": 0, "Step": 1, "YawAngle": 5.0, "YawRate": 0.0})
+    broken = bytes([good.data[0] ^ 0xFF, *good.data[1:]])  # its CRC
+    bad = can.Message(arbitration_id=good.arbitration_id, data=broken, is_extended_id=False)
+    listens = [MessageId.Sensor, MessageId.EmergencyStop]
+    port = Port(BusConfig(interface="virtual", channel="flood-test"), codec, listens)
+    sender = can.Bus(interface="virtual", channel="flood-test")
+    try:
+        for _ in range(10_000):
+            sender.send(bad)
+        assert port.recv(0.0) is None
+        assert 1 <= port.health.crc_errors <= DRAIN_MAX + 1, port.health.crc_errors
+        sender.send(codec.encode("EmergencyStop", {"Source": 1, "Reason": 0}))
+        reads = 0
+        while (f := port.recv(0.0)) is None and reads < 100:
+            reads += 1  # each read drains up to DRAIN_MAX more: the E-stop behind the flood is reached
+        assert f is not None and f.name == "EmergencyStop", reads
+    finally:
+        sender.shutdown()
+        port.shutdown()

@@ -76,6 +76,8 @@ from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchActio
 from hilrig.scenario import ARMED_MARGIN_S, Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
+#: How often, at least, it checks its inputs' silences while frames keep coming.
+LOSS_CHECK_S = 0.002
 #: How often it looks for processes of its own (hilrig.nodes.runqueue.own_processes).
 CHILD_CHECK_S = 0.1
 #: Who armed it, in its arming log, when the rig's own switch did.
@@ -187,7 +189,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.guard = InputGuard(controller, scenario.guard)
         #: This thread's run-queue wait: the host's evidence for a slow step (docs/verdict.md).
         self.runq = RunQueue()
-        self._children_checked = -math.inf
+        self._children_checked = self._losses_checked = -math.inf
         #: The CPU its loop is pinned to in real time (before it is pinned: then it sees one CPU).
         self.cpu = pinned_cpu(1) if scenario.timing.pin_cpus else None
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
@@ -314,30 +316,36 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     # about 1.4 ms late here (the tick's deadline misses, 20 s at 100 Hz: 24).
                     timeout = 0.0 if self.timer else min(timeout, max(due - t, 0.0))
             f = self.port.recv(timeout)
+            t = now()
+            inputs = self.fresh.messages
+            due = t >= self._losses_checked + LOSS_CHECK_S
+            if f is None or (due and f.name not in inputs and not self.port.waiting(inputs)):
+                # When nothing usable came, and while frames keep coming (a flood of bad CRCs on
+                # the sensor's ID, a stream on another): not while a sensor frame waits unread,
+                # for after a stall of this process the frames queued meanwhile are read first.
+                self._losses_checked = t
+                self._check_losses(t, expected, start)
             if f is None:
-                # Checked only when nothing is queued: if this process stalled, the frames
-                # that arrived meanwhile are read first and the plant is not blamed.
-                t = now()
-                if self.switch is not None:
-                    self._switch_silent(t)
-                if self.mode == RunControlMode.REALTIME:
-                    if (
-                        not self.timer
-                        and expected is not None
-                        and self.arming.armed
-                        and t >= expected + 0.5 * self.sc.sample_time
-                    ):
-                        self._missed_realtime(t)
-                elif self.arming.armed and self._expects_sensors() and self.plant.lost(t):
-                    self.outcome = Outcome.PLANT_LOST
-                    raise PeerLostError(f"plant lost: no sensor frame for {self.plant.silence(t) * 1000:.0f} ms")
-                if self.arming.armed and self.plant.last is None and t - start > tm.startup_timeout_s:
-                    self.outcome = Outcome.PLANT_LOST
-                    raise PeerLostError("armed, but no sensor frame arrived")
                 continue
             code = self.handle(f)
             if code is not None:
                 return code
+
+    def _check_losses(self, t: float, expected: float | None, start: float) -> None:
+        """The silences the controller acts on: the arm switch's, a period with no sample, the plant's."""
+        tm = self.sc.timing
+        if self.switch is not None:
+            self._switch_silent(t)
+        if self.mode == RunControlMode.REALTIME:
+            due = expected is not None and t >= expected + 0.5 * self.sc.sample_time
+            if not self.timer and self.arming.armed and due:
+                self._missed_realtime(t)
+        elif self.arming.armed and self._expects_sensors() and self.plant.lost(t):
+            self.outcome = Outcome.PLANT_LOST
+            raise PeerLostError(f"plant lost: no sensor frame for {self.plant.silence(t) * 1000:.0f} ms")
+        if self.arming.armed and self.plant.last is None and t - start > tm.startup_timeout_s:
+            self.outcome = Outcome.PLANT_LOST
+            raise PeerLostError("armed, but no sensor frame arrived")
 
     def _newer(self, raw: int) -> bool:
         """Whether platform step *raw* comes after the last sample taken (mod 256)."""
@@ -672,7 +680,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """
         dt, step = self.sc.sample_time, self._last_step or 0
         back = self.runq.mark()
-        for due in (scheduled + i * dt for i in range(1, math.floor((t - scheduled) / dt) + 1)):
+        passed = math.ceil((t - scheduled) / dt - 1e-3) - 1  # the ticks between the two (one due at t is t's)
+        for due in (scheduled + i * dt for i in range(1, passed + 1)):
             self.report.tick_miss_count += 1
             keep(self.report.tick_misses, DeadlineMiss(step=step, t_sent=due, latency_s=None, wake_late_s=t - due),
                  file=self.misses_file)  # fmt: skip

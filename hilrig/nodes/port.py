@@ -23,6 +23,9 @@ from hilrig.protocol.health import FrameHealth
 
 #: What every node acts on before anything queued with it.
 URGENT = frozenset({"EmergencyStop"})
+#: Frames one drain reads at most (a few ms here): a flood cannot hold a node there, and an
+#: E-stop behind more is found by the next recv's.
+DRAIN_MAX = 256
 #: Run-queue marks kept (Port.mark_before): one before each read, several reads a period.
 MARKS = 64
 
@@ -88,8 +91,7 @@ class Port:
         and frames that fail their E2E check are counted and skipped.
         """
         if self.urgent:
-            while (f := self._read(0.0, mark=False)) is not None:
-                self._ahead.append(f)
+            self._drain()
             for i, f in enumerate(self._ahead):
                 if f.name in self.urgent:
                     del self._ahead[i]
@@ -98,26 +100,28 @@ class Port:
             return self._ahead.popleft()
         return self._read(timeout)
 
+    def waiting(self, names: Collection[str]) -> bool:
+        """Whether a frame of one of *names* was read and waits for recv (no look at the socket)."""
+        return any(f.name in names for f in self._ahead)
+
     def queued(self, name: str) -> bool:
         """Whether a frame of message *name* whose data may be used is already waiting, unread.
 
         Looks without waiting. What it reads to see is kept, and recv returns it, in the
         order it came, before anything read after it: a look changes no frame's turn.
         """
-        if any(f.name == name for f in self._ahead):
-            return True
-        while (f := self._read(0.0)) is not None:
-            self._ahead.append(f)
-            if f.name == name:
-                return True
-        return False
+        self._drain()
+        return any(f.name == name for f in self._ahead)
 
-    def _read(self, timeout: float, mark: bool = True) -> Frame | None:
-        """*mark* False: a drain's look, which waits for nothing (Port.mark_before needs no mark of it)."""
+    def _read(self, timeout: float) -> Frame | None:
+        """The next usable frame within *timeout*; None at the timeout, even while unusable frames keep coming.
+
+        A flood of frames that fail their check (bad CRCs on a listened ID) must not hold the
+        node in here past its timeout: its loss checks run when this returns.
+        """
         deadline = time.perf_counter() + max(timeout, 0.0)
-        probe = self.probe if mark else None
         while True:
-            look = probe.mark() if probe is not None else None
+            look = self.probe.mark() if self.probe is not None else None
             wait = max(deadline - time.perf_counter(), 0.0)
             if look is not None:
                 look.until = look.t + wait
@@ -127,18 +131,44 @@ class Port:
                 look.returned = time.perf_counter()
             if msg is None:
                 return None
-            if msg.is_error_frame:
-                self.health.error_frames += 1
-                continue
-            key = (msg.arbitration_id, msg.is_extended_id)
-            if key not in self.accept:
-                continue
-            if key in self.defer:
-                self._deferred.append(msg)
-                continue
-            f = self._decode(msg)
-            if f is not None and (f.status.valid or f.name in self.pass_invalid):
+            if (f := self._accept(msg)) is not None:
                 return f
+            if time.perf_counter() >= deadline:
+                return None
+
+    def _drain(self) -> None:
+        """Everything the socket holds, read into the frames ahead (at most DRAIN_MAX: a flood ends it).
+
+        One run-queue mark before it: it waits for nothing, so no wait of it passes for a blocked one.
+        """
+        look = self.probe.mark() if self.probe is not None else None
+        if look is not None:
+            look.until = look.t
+            self._marks.append(look)
+        try:
+            for _ in range(DRAIN_MAX):
+                msg = self.bus.recv(0.0)
+                if msg is None:
+                    return
+                if (f := self._accept(msg)) is not None:
+                    self._ahead.append(f)
+        finally:
+            if look is not None:
+                look.returned = time.perf_counter()
+
+    def _accept(self, msg: can.Message) -> Frame | None:
+        """*msg*, counted, as a frame this node may use; None if it is not one."""
+        if msg.is_error_frame:
+            self.health.error_frames += 1
+            return None
+        key = (msg.arbitration_id, msg.is_extended_id)
+        if key not in self.accept:
+            return None
+        if key in self.defer:
+            self._deferred.append(msg)
+            return None
+        f = self._decode(msg)
+        return f if f is not None and (f.status.valid or f.name in self.pass_invalid) else None
 
     def _decode(self, msg: can.Message) -> Frame | None:
         """*msg* decoded and counted; None (counted as undecodable) if it does not fit the DBC."""

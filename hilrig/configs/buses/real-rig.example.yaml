@@ -11,16 +11,15 @@
 interface: socketcan
 channel: can0
 bitrate: 500000
-options:
+options: {}  # what your adapter needs, as below
   # CAN FD only: `fd: true` and the data-phase bitrate. hilrig's own DBC is classic CAN
   # (8-byte frames); FD matters when a rig's own DBC has longer frames.
   # fd: true
   # data_bitrate: 2000000
   #
-  # receive_own_messages: keep it false (the default). A node that heard its own commands
-  # back would count them in the probe's "servo free" check, and a logger on the same
-  # handle would log them twice.
-  receive_own_messages: false
+  # receive_own_messages is hilrig's to set (false): a node that heard its own commands
+  # back would count them in the probe's "servo free" check. An options key that is not the
+  # interface's is an error (SocketCAN, udp) or a warning (vendor drivers), naming the known ones.
   #
   # Hardware filters: hilrig's nodes set python-can `can_filters` to the IDs they listen to
   # on SocketCAN and udp_loopback (the kernel drops the rest). On other interfaces they filter in user space,
