@@ -51,8 +51,12 @@ def load_bus_config(path: str | Path) -> BusConfig:
 #: ignores them: an option of theirs that is not theirs is a typo, an error. Others pass what
 #: they do not name to their drivers: an unknown one is a warning.
 STRICT_OPTIONS = frozenset({"virtual", "socketcan", "udp_multicast", "udp_loopback"})
-#: Set by hilrig itself (a node that heard its own frames back would count them), never by a config's options.
-OWN_OPTIONS = frozenset({"receive_own_messages"})
+#: Set by hilrig itself, never by a config's options: a node that heard its own frames back
+#: would count them; its filters are the IDs it listens to (in user space a filtered frame
+#: ends python-can's recv(0), and a node's drain for an E-stop with it).
+OWN_OPTIONS = frozenset({"receive_own_messages", "can_filters"})
+#: What python-can's own configuration takes for any interface (bit timing), beside its constructor's.
+GENERIC_OPTIONS = frozenset({"fd", "data_bitrate", "timing", "auto_reset"})
 
 
 def check_options(cfg: BusConfig, where: str) -> list[str]:
@@ -60,14 +64,16 @@ def check_options(cfg: BusConfig, where: str) -> list[str]:
     if not cfg.options:
         return []
     if own := sorted(OWN_OPTIONS & set(cfg.options)):
-        raise ConfigError(f"{where}: options: {', '.join(map(repr, own))} is set by hilrig itself; remove it")
+        raise ConfigError(f"{where}: options: {', '.join(map(repr, own))}: hilrig sets it itself; remove it")
     try:
         module, name = can.interfaces.BACKENDS[cfg.interface]
         cls = getattr(importlib.import_module(module), name)
     except (KeyError, ImportError, AttributeError):
         return [f"{where}: options: interface {cfg.interface!r} could not be loaded to check them against"]
     params = inspect.signature(cls.__init__).parameters.values()
-    named = {p.name for p in params if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)} | {"can_filters"}
+    named = {p.name for p in params if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+    if cfg.interface not in STRICT_OPTIONS:
+        named |= GENERIC_OPTIONS
     known = sorted(named - OWN_OPTIONS - {"self", "channel"})
     unknown = sorted(set(cfg.options) - set(known))
     if not unknown:

@@ -115,7 +115,7 @@ def test_a_bus_option_that_is_not_its_interfaces_is_named_with_the_known_ones(tm
     # Set by hilrig itself, on any interface.
     own = {"interface": "pcan", "channel": "PCAN_USBBUS1", "options": {"receive_own_messages": True}}
     bad.write_text(yaml.safe_dump(own))
-    with pytest.raises(ConfigError, match="'receive_own_messages' is set by hilrig itself"):
+    with pytest.raises(ConfigError, match="'receive_own_messages': hilrig sets it itself"):
         load_bus_config(bad)
     # A vendor driver takes keywords it does not name: a warning that names the known ones.
     bad.write_text(yaml.safe_dump({"interface": "pcan", "channel": "PCAN_USBBUS1", "options": {"stat": "x"}}))

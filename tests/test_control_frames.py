@@ -48,7 +48,11 @@ def test_an_arm_with_a_mode_outside_its_table_is_ignored_and_counted(node, name)
     command = RunControlCommand.ARM if name == "RunControl" else OperatorControlCommand.ARM
     extra = {"Arg": 100} if name == "RunControl" else {"Session": 1}
     assert node.handle(_frame(name, Command=command, Mode=9, **extra)) is None
-    assert not node.arming.armed and node.report.ignored_control == {name: 1}
+    # NONE is in the table, but names no mode to run in: nothing is armed in it.
+    assert node.handle(_frame(name, Command=command, Mode=RunControlMode.NONE, **extra)) is None
+    # A command outside the table is no command.
+    assert node.handle(_frame(name, Command=13, Mode=RunControlMode.REALTIME, **extra)) is None
+    assert not node.arming.armed and node.report.ignored_control == {name: 3}
     # A frame in its table after it is taken as ever.
     node.handle(_frame(name, Command=command, Mode=RunControlMode.REALTIME, **extra))
     assert node.arming.armed
@@ -71,6 +75,9 @@ def test_a_flood_of_unusable_frames_holds_a_read_no_longer_than_its_timeout():
             sender.send(bad)
         assert port.recv(0.0) is None
         assert 1 <= port.health.crc_errors <= DRAIN_MAX + 1, port.health.crc_errors
+        # Behind more usable frames than a drain reads: the E-stop still comes before every one of them.
+        for k in range(DRAIN_MAX + 50):
+            sender.send(codec.encode("Sensor", {"Status": 0, "Step": k & 0xFF, "YawAngle": 5.0, "YawRate": 0.0}))
         sender.send(codec.encode("EmergencyStop", {"Source": 1, "Reason": 0}))
         reads = 0
         while (f := port.recv(0.0)) is None and reads < 100:

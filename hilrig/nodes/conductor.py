@@ -414,16 +414,23 @@ class ConductorNode(ReportingNode[ConductorReport]):
         """The platform step (unwrapped) of a frame of the sensor stream: its number, or its place in the count."""
         return self.steps.advance(self.stream.raw(f.signals, f.lost))
 
-    def _freshest_sensor(self) -> int:
-        """The step of the newest sensor frame queued: the run is scheduled from where the platform is now."""
+    def _freshest_sensor(self) -> tuple[int, Frame | None]:
+        """The step of the newest sensor frame queued: the run is scheduled from where the platform is now.
+
+        And an EmergencyStop, if one came meanwhile: nothing is armed then.
+        """
         while (g := self.port.recv(0.0)) is not None:
             if g.name == self.sensor:
                 self._sensor_step(g)
-        return self.steps.current
+            elif g.name == "EmergencyStop":
+                return self.steps.current, g
+        return self.steps.current, None
 
     def _run_realtime(self) -> int:
         r = self.report
-        k = self._freshest_sensor()
+        k, estop = self._freshest_sensor()
+        if estop is not None:
+            return self._estop(estop)
         lead = max(REALTIME_LEAD, math.ceil(ARM_SETTLE_S / self.sc.sample_time))
         self.s0 = k + lead
         self.sent_upto = k

@@ -21,6 +21,7 @@ import contextlib
 import enum
 import math
 import time
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -76,6 +77,8 @@ from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchActio
 from hilrig.scenario import ARMED_MARGIN_S, Scenario
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
+#: The modes an ARM may name: NONE arms nothing.
+ARM_MODES = (RunControlMode.LOCKSTEP, RunControlMode.REALTIME)
 #: How often, at least, it checks its inputs' silences while frames keep coming.
 LOSS_CHECK_S = 0.002
 #: How often it looks for processes of its own (hilrig.nodes.runqueue.own_processes).
@@ -190,6 +193,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: This thread's run-queue wait: the host's evidence for a slow step (docs/verdict.md).
         self.runq = RunQueue()
         self._children_checked = self._losses_checked = -math.inf
+        self._loss_check_s = min(LOSS_CHECK_S, 0.5 * scenario.sample_time)
         #: The CPU its loop is pinned to in real time (before it is pinned: then it sees one CPU).
         self.cpu = pinned_cpu(1) if scenario.timing.pin_cpus else None
         self.faults = FaultBook(Owner.CONTROLLER, scenario.faults)
@@ -318,8 +322,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
             f = self.port.recv(timeout)
             t = now()
             inputs = self.fresh.messages
-            due = t >= self._losses_checked + LOSS_CHECK_S
-            if f is None or (due and f.name not in inputs and not self.port.waiting(inputs)):
+            since = t - self._losses_checked
+            input_waits = f.name in inputs or self.port.waiting(inputs) if f is not None else False
+            # Put off for a sensor frame unread, but never past a period: stale frames may keep coming.
+            if f is None or (since >= self._loss_check_s and (not input_waits or since >= self.sc.sample_time)):
                 # When nothing usable came, and while frames keep coming (a flood of bad CRCs on
                 # the sensor's ID, a stream on another): not while a sensor frame waits unread,
                 # for after a stall of this process the frames queued meanwhile are read first.
@@ -424,9 +430,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self._pending = None
                 self.step(*pending, received=self._pending_at)
         elif name == "RunControl":
-            cmd = int(f["Command"])
+            cmd = self._known(f, RunControlCommand, "Command")
             if cmd == RunControlCommand.ARM:
-                if (mode := self._known(f, RunControlMode, "Mode")) is None:
+                if (mode := self._known(f, RunControlMode, "Mode", ARM_MODES)) is None:
                     return None
                 self.arm("conductor", mode)
                 self.steps_armed = int(f["Arg"]) if self.mode == RunControlMode.LOCKSTEP else None
@@ -453,12 +459,12 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 self.outcome = Outcome.COMPLETED
                 return EXIT_OK
         elif name == "OperatorControl":
-            cmd = int(f["Command"])
-            if cmd == OperatorControlCommand.ARM:
-                if (mode := self._known(f, RunControlMode, "Mode")) is None:
+            op = self._known(f, OperatorControlCommand, "Command")
+            if op == OperatorControlCommand.ARM:
+                if (mode := self._known(f, RunControlMode, "Mode", ARM_MODES)) is None:
                     return None
                 self.arm("operator", mode, by_hand=True)
-            elif cmd == OperatorControlCommand.DISARM:
+            elif op == OperatorControlCommand.DISARM:
                 self.disarm("operator")
         elif self.binding.arm is not None and name == self.binding.arm.message.name:
             self._switch(self.binding.arm.at_arm(f.signals))
@@ -473,9 +479,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
             return EXIT_ESTOP
         return None
 
-    def _known(self, f: Frame, kind: type[_E], signal: str) -> _E | None:
-        """Signal *signal* of control frame *f* as a member of *kind*; None (the frame counted, ignored) if not."""
+    def _known(self, f: Frame, kind: type[_E], signal: str, allowed: Collection[_E] | None = None) -> _E | None:
+        """Signal *signal* of frame *f* as a member of *kind* (and of *allowed*); None, counted as ignored, if not."""
         member = _member(kind, int(f[signal]))
+        if member is not None and allowed is not None and member not in allowed:
+            member = None
         if member is None:
             ignored = self.report.ignored_control
             ignored[f.name] = ignored.get(f.name, 0) + 1

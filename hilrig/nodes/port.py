@@ -10,7 +10,7 @@ Every node talks through one Port, so three rules live in one place:
 from __future__ import annotations
 
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Collection, Iterator, Mapping, Sequence
 
 import can
@@ -60,8 +60,10 @@ class Port:
         #: only once the run is over costs it no decoding while the loop runs.
         self.defer: frozenset[FrameKey] = frozenset()
         self._deferred: list[can.Message] = []
-        #: Frames already read by queued(), returned by recv before any read after them.
+        #: Frames already read (drained), returned by recv in the order they came; urgent ones apart, first.
         self._ahead: deque[Frame] = deque()
+        self._urgent: deque[Frame] = deque()
+        self._waiting: Counter[str] = Counter()  # of _ahead, by message
         self.bus: can.BusABC = open_bus(bus_cfg, filters=self.accept)
         if large_buffer:
             enlarge_receive_buffer(self.bus)  # falling behind must cost time, never frames
@@ -90,19 +92,19 @@ class Port:
         cannot be opened twice. Frames not listened to are dropped unread; undecodable frames
         and frames that fail their E2E check are counted and skipped.
         """
-        if self.urgent:
-            self._drain()
-            for i, f in enumerate(self._ahead):
-                if f.name in self.urgent:
-                    del self._ahead[i]
-                    return f
+        if self.urgent and not self._drain():
+            return self._urgent.popleft() if self._urgent else None  # more queued: checks first, then more
+        if self._urgent:
+            return self._urgent.popleft()
         if self._ahead:
-            return self._ahead.popleft()
+            f = self._ahead.popleft()
+            self._waiting[f.name] -= 1
+            return f
         return self._read(timeout)
 
     def waiting(self, names: Collection[str]) -> bool:
         """Whether a frame of one of *names* was read and waits for recv (no look at the socket)."""
-        return any(f.name in names for f in self._ahead)
+        return any(self._waiting[n] > 0 for n in names)
 
     def queued(self, name: str) -> bool:
         """Whether a frame of message *name* whose data may be used is already waiting, unread.
@@ -111,7 +113,7 @@ class Port:
         order it came, before anything read after it: a look changes no frame's turn.
         """
         self._drain()
-        return any(f.name == name for f in self._ahead)
+        return self._waiting[name] > 0 or any(f.name == name for f in self._urgent)
 
     def _read(self, timeout: float) -> Frame | None:
         """The next usable frame within *timeout*; None at the timeout, even while unusable frames keep coming.
@@ -136,10 +138,13 @@ class Port:
             if time.perf_counter() >= deadline:
                 return None
 
-    def _drain(self) -> None:
-        """Everything the socket holds, read into the frames ahead (at most DRAIN_MAX: a flood ends it).
+    def _drain(self) -> bool:
+        """What the socket holds, read into the frames ahead; whether it is empty now.
 
-        One run-queue mark before it: it waits for nothing, so no wait of it passes for a blocked one.
+        At most DRAIN_MAX frames a call: a flood cannot hold a node here, and recv returns
+        nothing but an urgent frame until a drain has emptied the socket, so an E-stop behind
+        thousands of frames still comes before any of them. One run-queue mark before it: it
+        waits for nothing, so no wait of it passes for a blocked one.
         """
         look = self.probe.mark() if self.probe is not None else None
         if look is not None:
@@ -149,9 +154,15 @@ class Port:
             for _ in range(DRAIN_MAX):
                 msg = self.bus.recv(0.0)
                 if msg is None:
-                    return
-                if (f := self._accept(msg)) is not None:
+                    return True
+                if (f := self._accept(msg)) is None:
+                    continue
+                if f.name in self.urgent:
+                    self._urgent.append(f)
+                else:
                     self._ahead.append(f)
+                    self._waiting[f.name] += 1
+            return False
         finally:
             if look is not None:
                 look.returned = time.perf_counter()
@@ -216,8 +227,10 @@ class Port:
         receive queue that overflowed meanwhile (socketcan's holds a few hundred frames)
         would show up as a counter jump in the first fresh frame.
         """
-        self.health.discarded_backlog += len(self._ahead)
+        self.health.discarded_backlog += len(self._ahead) + len(self._urgent)
         self._ahead.clear()
+        self._urgent.clear()
+        self._waiting.clear()
         while self.bus.recv(0.0) is not None:
             self.health.discarded_backlog += 1
 
