@@ -324,8 +324,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
             inputs = self.fresh.messages
             since = t - self._losses_checked
             input_waits = f.name in inputs or self.port.waiting(inputs) if f is not None else False
-            # Put off for a sensor frame unread, but never past a period: stale frames may keep coming.
-            if f is None or (since >= self._loss_check_s and (not input_waits or since >= self.sc.sample_time)):
+            # Put off while a sensor frame waits unread: after a stall of this process the frames
+            # queued meanwhile are taken first, not given up on (a stream of stale ones defers it).
+            if f is None or (since >= self._loss_check_s and not input_waits):
                 # When nothing usable came, and while frames keep coming (a flood of bad CRCs on
                 # the sensor's ID, a stream on another): not while a sensor frame waits unread,
                 # for after a stall of this process the frames queued meanwhile are read first.
@@ -344,7 +345,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self._switch_silent(t)
         if self.mode == RunControlMode.REALTIME:
             due = expected is not None and t >= expected + 0.5 * self.sc.sample_time
-            if not self.timer and self.arming.armed and due:
+            # Given up on only if it is not in the socket now: this process may have been stopped
+            # between the read that found nothing and here, while the frame came.
+            if not self.timer and self.arming.armed and due and not self.port.ready(self.fresh.messages):
                 self._missed_realtime(t)
         elif self.arming.armed and self._expects_sensors() and self.plant.lost(t):
             self.outcome = Outcome.PLANT_LOST

@@ -106,6 +106,11 @@ class Port:
         """Whether a frame of one of *names* was read and waits for recv (no look at the socket)."""
         return any(self._waiting[n] > 0 for n in names)
 
+    def ready(self, names: Collection[str]) -> bool:
+        """Whether a frame of one of *names* waits, read or still in the socket (a look, not a wait)."""
+        self._drain()
+        return self.waiting(names)
+
     def queued(self, name: str) -> bool:
         """Whether a frame of message *name* whose data may be used is already waiting, unread.
 
