@@ -31,6 +31,11 @@ class BusConfig(StrictModel):
     channel: str | None = None
     bitrate: int = Field(default=500_000, gt=0, le=8_000_000, description="for bus-load figures and real buses")
     options: dict[str, Any] = Field(default_factory=dict, description="extra keyword arguments for can.Bus")
+    real_rig: bool = Field(
+        default=False,
+        description="this bus reaches a real rig although its interface is virtual (a gateway bridges it):"
+        " a run arms it only after the probe and the operator's consent (hilrig.rig.arming)",
+    )
 
 
 @dataclass(frozen=True)

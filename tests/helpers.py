@@ -37,6 +37,25 @@ def udp_bus_config(tmp_path: Path) -> Path:
     return path
 
 
+#: Bare python-can scripts that import nothing from hilrig: an outside platform, an outside controller.
+STANDINS = Path(__file__).parent / "standins"
+
+
+def bus_kwargs(bus_yaml: Path) -> str:
+    """A bus YAML as the stand-ins take it: can.Bus keyword arguments in JSON."""
+    cfg = yaml.safe_load(bus_yaml.read_text())
+    return json.dumps({"interface": cfg["interface"], "channel": cfg["channel"], **cfg.get("options", {})})
+
+
+def start_standin(name: str, *args: str) -> subprocess.Popen[str]:
+    """A stand-in of tests/standins/, once it says READY (its bus is open)."""
+    p = subprocess.Popen(
+        [sys.executable, str(STANDINS / f"{name}.py"), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert p.stdout is not None and p.stdout.readline().strip() == "READY", p.stderr.read() if p.stderr else ""
+    return p
+
+
 def hilrig_argv(*args: str) -> list[str]:
     return [sys.executable, "-m", "hilrig", *args]
 

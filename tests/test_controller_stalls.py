@@ -73,7 +73,6 @@ class Staller:
         return len(self.spans)
 
 
-
 @dataclass(frozen=True)
 class StalledRun:
     metrics: dict  # the run's metrics.json

@@ -9,31 +9,12 @@ than its commands and heartbeat, these runs would fail.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
-import yaml
-from helpers import check_responses_against_log, run_rig, short_scenario
+from helpers import STANDINS, bus_kwargs, check_responses_against_log, run_rig, short_scenario, start_standin
 
 from hilrig.observe.trace import Trace
 from hilrig.protocol import DBC_PATH
-
-STANDINS = Path(__file__).parent / "standins"
-
-
-def bus_kwargs(bus_yaml: Path) -> str:
-    cfg = yaml.safe_load(bus_yaml.read_text())
-    return json.dumps({"interface": cfg["interface"], "channel": cfg["channel"], **cfg.get("options", {})})
-
-
-def start_standin(name: str, *args: str) -> subprocess.Popen[str]:
-    p = subprocess.Popen(
-        [sys.executable, str(STANDINS / f"{name}.py"), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    assert p.stdout is not None and p.stdout.readline().strip() == "READY", p.stderr.read() if p.stderr else ""
-    return p
 
 
 def test_the_standins_import_nothing_from_hilrig():

@@ -123,9 +123,7 @@ def _hog(cpu: int) -> subprocess.Popen[str]:
     return p
 
 
-def _hogged_run(
-    tmp_path: Path, udp_bus: Path, *extra: str, **timing: object
-) -> tuple[Path, list[tuple[float, float]]]:
+def _hogged_run(tmp_path: Path, udp_bus: Path, *extra: str, **timing: object) -> tuple[Path, list[tuple[float, float]]]:
     """A 4 s real-time run whose controller's CPU a real-time hog takes BURSTS times, BURST_S each, mid-run."""
     sc = short_scenario(tmp_path, timing={**TIMING, **timing}, acceptance=NO_TRACKING)
     out = tmp_path / "run"

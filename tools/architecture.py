@@ -41,7 +41,7 @@ TOUR = """## A tour of the layout
 | `hilrig/udp_loopback.py` | the default bus: python-can's udp_multicast confined to this host, as a python-can plugin |
 | `hilrig/faults/` | fault specs as scenarios write them, and the injectors each owning node runs |
 | `hilrig/campaign/` | campaigns (cases, the process-pool and Dask runners, Parquet tables), the fair tuning, their report |
-| `hilrig/rig/` | meeting a real rig's bus: the listen-only probe that must pass before arming |
+| `hilrig/rig/` | meeting a real rig's bus: which buses are real, the listen-only probe and the operator's consent before arming |
 
 In lockstep the emulator's clock advances only when the command for step k arrives; the
 conductor keeps the reference up to 64 steps ahead, so it is never on that critical

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, add_consent_args, consent_of, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime")
     p.add_argument("--disarm", action="store_true", help="disarm instead: the controller stops commanding")
-    p.add_argument("--yes", action="store_true", help="confirm: the servo may move once armed")
+    add_consent_args(p)
     p.add_argument("--scenario", default="paper_fig4", help="the run's scenario: the probe's period and limits")
     p.add_argument(
         "--no-probe", action="store_true", help="skip the listen-only probe that must pass before ARM is sent"
@@ -22,25 +22,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.errors import HilrigError
     from hilrig.nodes.operator import send_operator_command
     from hilrig.protocol.vocabulary import OperatorControlCommand
+    from hilrig.rig.arming import Plan, bus_reach, confirm
+    from hilrig.scenario import build_controller, load_scenario
 
     choice = resolve_bus(args)
-    if not args.disarm and not args.yes:
-        raise HilrigError("arming lets the controller move the servo: repeat with --yes to confirm")
     command = OperatorControlCommand.DISARM if args.disarm else OperatorControlCommand.ARM
-    if command is OperatorControlCommand.ARM and not args.no_probe:
-        # Nothing moves a servo by surprise: listen first, and arm only a bus that is as expected.
-        from hilrig.rig.probe import probe_bus
-        from hilrig.scenario import load_scenario
-
+    if command is OperatorControlCommand.ARM:
+        # Arming by hand is always the operator's step, on any bus: consent, and the probe first.
         sc = load_scenario(args.scenario)
-        findings = probe_bus(choice.config, sc.sample_time, sc.guard, 2.0, resolve_binding(args))
-        failed = [f for f in findings if not f.ok]
-        if failed:
-            lines = "; ".join(f"{f.name}: {f.detail} (fix: {f.fix})" for f in failed)
-            raise HilrigError(f"not arming: the probe of the bus failed: {lines}")
+        plan = Plan.of(sc, choice.config, resolve_binding(args), args.binding, build_controller(sc))
+        confirm(plan, consent_of(args), bus_reach(choice.config), probe=not args.no_probe)
     send_operator_command(choice.config, command, args.mode)
     print(f"hilrig arm: {'disarm' if args.disarm else 'arm'} sent on {choice.config.interface}")
     return 0

@@ -11,6 +11,7 @@ from hilrig.bus import BusChoice, BusConfig, lan_warning, load_bus_config, pick_
 
 if TYPE_CHECKING:
     from hilrig.protocol.binding import Binding
+    from hilrig.rig.arming import Consent
 
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
@@ -32,6 +33,27 @@ def resolve_binding(args: argparse.Namespace) -> Binding | None:
     from hilrig.protocol.binding import load_binding
 
     return load_binding(args.binding)
+
+
+def add_consent_args(p: argparse.ArgumentParser, emulator: bool = False) -> None:
+    """The operator's say before a real bus is armed (hilrig.rig.arming); a virtual bus needs none."""
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="on a real bus: consent to arming after the probe passes (else asked at the terminal, or refused)",
+    )
+    if emulator:
+        p.add_argument(
+            "--emulator-on-real-bus",
+            action="store_true",
+            help="let the plant emulator join a real bus: a bench with no platform on it (the probe checks)",
+        )
+
+
+def consent_of(args: argparse.Namespace) -> Consent:
+    from hilrig.rig.arming import Consent, terminal_ask
+
+    return Consent(yes=args.yes, emulator_on_real_bus=getattr(args, "emulator_on_real_bus", False), ask=terminal_ask())
 
 
 def add_background_arg(p: argparse.ArgumentParser) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_binding, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, add_consent_args, consent_of, resolve_binding, resolve_bus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,6 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="hilrig run sets this: the run's verdict is its own to print and exit on; on its own the conductor"
         " prints the verdict it judged from the bus and exits 0 (pass), 1 (fail) or 5 (inconclusive)",
     )
+    add_consent_args(p)
+    # hilrig run has probed the bus and had the operator's consent before it starts this node.
+    p.add_argument("--authorized", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=run)
 
 
@@ -43,6 +46,12 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     bus, binding = resolve_bus(args).config, resolve_binding(args)
+    if not args.authorized:
+        # On its own, the conductor arms whatever is on the bus: the same gate as hilrig run's.
+        from hilrig.rig.arming import Plan, authorize
+        from hilrig.scenario import build_controller
+
+        authorize(Plan.of(sc, bus, binding, args.binding, build_controller(sc)), consent_of(args))
     node = ConductorNode(
         sc, bus, args.mode, out, steps_for(sc, args.duration), watched=args.controller_watched, binding=binding
     )

@@ -15,6 +15,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_binding_arg(p)
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--out", default=".", help="directory for its trace share and plant.json")
+    p.add_argument(
+        "--emulator-on-real-bus",
+        action="store_true",
+        help="let the emulator join a real bus: a bench with no platform on it",
+    )
     p.set_defaults(func=run)
 
 
@@ -27,4 +32,8 @@ def run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    return run_plant(sc, resolve_bus(args).config, args.mode, out, resolve_binding(args))
+    from hilrig.rig.arming import Consent, bus_reach, check_emulator
+
+    bus = resolve_bus(args).config
+    check_emulator(bus_reach(bus), Consent(emulator_on_real_bus=args.emulator_on_real_bus))
+    return run_plant(sc, bus, args.mode, out, resolve_binding(args))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hilrig.cli.busargs import add_binding_arg, add_bus_args, resolve_bus
+from hilrig.cli.busargs import add_binding_arg, add_bus_args, add_consent_args, consent_of, resolve_bus
 from hilrig.cli.viewer_args import add_viewer_args, viewer_spec
 
 
@@ -46,6 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="real time: run an inconclusive run again, up to N times, keeping each attempt's directory",
     )
+    add_consent_args(p, emulator=True)
     add_viewer_args(p, default="auto")
     p.set_defaults(func=run)
 
@@ -84,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         controller_node=args.controller_node,
         dry_run=args.dry_run,
         binding=Path(args.binding) if args.binding else None,
+        consent=consent_of(args),
     )
     return run_attempts(
         lambda out: Orchestrator(dataclasses.replace(opts, out=out)).run(), opts.out, args.rerun_inconclusive

@@ -101,11 +101,23 @@ def _stream_finding(name: str, t: list[float], period_s: float, seconds: float, 
     )
 
 
-def judge(
-    seen: Observed, period_s: float, bitrate: int, state: can.BusState | None, binding: Binding | None = None
-) -> list[Finding]:
-    """The findings: the trigger's frames at the scenario's *period_s*, each other sensor message at its own."""
-    b = binding or hilrig_binding()
+def _no_platform(seen: Observed) -> list[Finding]:
+    """For a bench (an emulator joins a real bus): no platform's sensor frames may be on it already."""
+    heard = {name: len(t) for name, t in seen.sensor_times.items() if t}
+    return [
+        Finding(
+            "no platform",
+            not heard,
+            "no sensor frames" if not heard else ", ".join(f"{n} {name} frames" for name, n in heard.items()),
+            ""
+            if not heard
+            else "a platform is on this bus: drive it with --plant external, not the emulator and"
+            " --emulator-on-real-bus",
+        )
+    ]
+
+
+def _platform_findings(seen: Observed, period_s: float, b: Binding) -> list[Finding]:
     streams = [
         _stream_finding(
             m.name,
@@ -131,6 +143,23 @@ def judge(
             "" if plausible else "check the sensor node's wiring, its DBC and its calibration before arming",
         )
     )
+    return out
+
+
+def judge(
+    seen: Observed,
+    period_s: float,
+    bitrate: int,
+    state: can.BusState | None,
+    binding: Binding | None = None,
+    platform: bool = True,
+) -> list[Finding]:
+    """The findings: the trigger's frames at the scenario's *period_s*, each other sensor message at its own.
+
+    *platform* False: a bench, where hilrig's emulator will be the platform: no sensor frames may be heard.
+    """
+    b = binding or hilrig_binding()
+    out = _platform_findings(seen, period_s, b) if platform else _no_platform(seen)
     cmd = b.servo_command.message.name
     out.append(
         Finding(
@@ -154,10 +183,15 @@ def judge(
 
 
 def probe_bus(
-    bus_cfg: BusConfig, sample_time: float, guard: FailsafeConfig, seconds: float, binding: Binding | None = None
+    bus_cfg: BusConfig,
+    sample_time: float,
+    guard: FailsafeConfig,
+    seconds: float,
+    binding: Binding | None = None,
+    platform: bool = True,
 ) -> list[Finding]:
     """Open *bus_cfg*, listen for *seconds*, and judge what was heard (through *binding*, hilrig's by default)."""
     b = binding or hilrig_binding()
     with open_bus(bus_cfg) as bus:
         seen = listen(bus, seconds, Codec(binding=b), guard, b)
-        return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus), b)
+        return judge(seen, sample_time, bus_cfg.bitrate, bus_state(bus), b, platform)

@@ -42,6 +42,7 @@ from hilrig.observe.viewer import ViewerSpec
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
+from hilrig.rig.arming import Consent, Plan, authorize
 from hilrig.run import rundir
 from hilrig.run.attribution import (
     RunEvidence,
@@ -111,6 +112,8 @@ class RunOptions:
     dry_run: bool = False
     #: A rig's own DBC bound to hilrig's roles (a YAML path); None: hilrig's own DBC.
     binding: Path | None = None
+    #: The operator's say before a real bus is armed (hilrig.rig.arming); none by default: it refuses.
+    consent: Consent = field(default_factory=Consent)
 
 
 def _nice(pid: int) -> int | None:
@@ -195,6 +198,15 @@ class Orchestrator:
         if opts.binding is not None:
             Codec(binding=self.binding)  # a clash with hilrig's own DBC is found here, before any node starts
         check_targets(self.sc.faults, self.binding, opts.mode, f"scenario {self.sc.name!r}")
+        self.plan = Plan.of(
+            self.sc,
+            opts.bus.config,
+            self.binding,
+            str(opts.binding) if opts.binding is not None else None,
+            self.controller if opts.controller_node == "internal" else None,
+            plant=opts.plant,
+            dry_run=opts.dry_run,
+        )
         self.out = rundir.prepare(opts.out, fresh=True)
         self.nodes: list[ChildProcess] = []
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
@@ -323,6 +335,11 @@ class Orchestrator:
         load = bus_load_figures(sc, o.bus.config.bitrate, self.binding)
         if not o.quiet:
             print(f"hilrig run: bus {o.bus.config.interface} {o.bus.config.channel or ''} ({o.bus.reason})")
+        # Before any node joins the bus: on a real one, the probe and the operator's consent.
+        reach = authorize(self.plan, o.consent)
+        if reach.real and not o.quiet:
+            said = "a dry run: nothing is commanded" if o.dry_run else "armed with the operator's consent"
+            print(f"hilrig run: a real bus ({reach.why}): {said}")
             print(
                 f"hilrig run: {load['frames_per_s']:.0f} frames/s, worst-case bus load "
                 f"{load['worst_case_load']:.1%} at {load['bitrate'] / 1000:g} kbit/s"
@@ -372,10 +389,13 @@ class Orchestrator:
                 # within a few steps of the platform's first frame, and in one CI run of three
                 # the controller's input guard latched on a host stall at run step 35, before
                 # the platform's loop had run for long. (Together, they saved about 1 s a run.)
-                self._spawn("plant", ["plant", scen, "--mode", o.mode, "--out", str(self.out)]).wait_ready(
+                plant_args = ["plant", scen, "--mode", o.mode, "--out", str(self.out)]
+                if o.consent.emulator_on_real_bus:
+                    plant_args += ["--emulator-on-real-bus"]
+                self._spawn("plant", plant_args).wait_ready(
                     sc.timing.startup_timeout_s
                 )
-            cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised"]
+            cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised", "--authorized"]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]
             if o.controller_node == "internal":

@@ -25,11 +25,13 @@ from candump import (
 )
 from helpers import arming_log, hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
+from hilrig.bus import BusConfig
 from hilrig.nodes.bounded import MAX_EVENTS
 from hilrig.nodes.sentinel import STALL_S
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import DBC_PATH
 from hilrig.protocol.binding import BINDING_DIR
+from hilrig.rig.arming import bus_reach, link_kind
 from hilrig.timing import TimingConfig
 
 # Under emulation a run takes about a minute (tools/bench/vm_python_start.py: each Python start 1-15 s).
@@ -354,3 +356,11 @@ def test_an_interface_taken_down_mid_run_takes_every_node_to_its_safe_state(vcan
         f"interface down mid-run: exit {run.returncode}; controller {ctl['outcome']} ({ctl['arming'][-1]}),"
         f" plant {plant['outcome']}, conductor {m['conductor']['outcome']}; {m['frames']['logged']} frames logged"
     )
+
+
+def test_vcan0_is_told_virtual_by_its_link_kind_and_a_missing_link_real(vcan0):
+    # The VM's own kernel answers: every run of this group on vcan0 relies on it, as the
+    # emulator is refused on a bus the rule calls real (hilrig.rig.arming).
+    assert link_kind(vcan0) == "vcan"
+    assert not bus_reach(BusConfig(interface="socketcan", channel=vcan0)).real
+    assert bus_reach(BusConfig(interface="socketcan", channel="can7")).real
