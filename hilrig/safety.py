@@ -194,6 +194,22 @@ class CommandWatchdog:
         return math.inf if last is None else t - last
 
 
+class StatusWatch:
+    """The spans a platform's status frames said failsafe, on the clock the caller passes in."""
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.spans: list[tuple[float, float | None]] = []
+
+    def heard(self, t: float, failsafe: bool) -> None:
+        self.frames += 1
+        open_span = bool(self.spans) and self.spans[-1][1] is None
+        if failsafe and not open_span:
+            self.spans.append((t, None))
+        elif not failsafe and open_span:
+            self.spans[-1] = (self.spans[-1][0], t)
+
+
 class CycleWatch:
     """A peer is lost when *periods* of our cycles in a row pass with no answer from it.
 

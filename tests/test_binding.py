@@ -158,6 +158,17 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
             },
             "arm.armed: 'ON' is not a value name of ArmSwitch; known: SAFE, ARM",
         ),
+        (
+            {"messages.RigPanel": {"protection": "none"}, "servo_status": {"message": "RigPanel", "signal": "Fault"}},
+            "servo_status.signal: no signal 'Fault' in RigPanel; known: ArmSwitch",
+        ),
+        (
+            {
+                "messages.RigPanel": {"protection": "none"},
+                "servo_status": {"message": "RigPanel", "signal": "ArmSwitch", "failsafe": "TRIPPED"},
+            },
+            "servo_status.failsafe: 'TRIPPED' is not a value name of ArmSwitch; known: SAFE, ARM",
+        ),
     ],
 )
 def test_a_bad_binding_names_the_file_the_key_and_the_name_that_is_wrong(tmp_path, changes, message):
@@ -305,8 +316,8 @@ def test_a_rigs_arm_switch_is_bound_by_its_value_name(tmp_path):
             },
         )
     )
-    assert b.arm is not None and b.arm.message.extended and b.arm.armed == 1.0
-    assert b.arm.at_arm({"ArmSwitch": 1}) and not b.arm.at_arm({"ArmSwitch": 0})
+    assert b.arm is not None and b.arm.message.extended and b.arm.value == 1.0
+    assert b.arm.says({"ArmSwitch": 1}) and not b.arm.says({"ArmSwitch": 0})
     assert b.arm.max_age_s == pytest.approx(0.25), "2.5 periods of RigPanel (100 ms) unless told"
 
 

@@ -18,7 +18,15 @@ from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
 from hilrig.bus import load_bus_config, open_bus
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import BusTracking, ConductorReport, ControllerReport, Outcome, PlantReport, Summary
+from hilrig.nodes.reports import (
+    BusTracking,
+    ConductorReport,
+    ControllerReport,
+    Outcome,
+    PlantReport,
+    PlatformStatus,
+    Summary,
+)
 from hilrig.observe.frame_log import audit_frame_log
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
 from hilrig.protocol import Codec
@@ -30,6 +38,7 @@ from hilrig.run.checks import (
     RunFacts,
     Verdict,
     conductor_checks,
+    platform_failsafe_check,
     platform_latch_reason,
     run_checks,
 )
@@ -73,7 +82,8 @@ def test_the_conductor_on_its_own_judges_the_run_from_the_bus(tmp_path):
     rep = ConductorReport.read(tmp_path / "cond" / "conductor.json")
     assert rep.verdict == "pass" and rep.tracking.samples == round(DURATION / 0.01)
     checks = {c.name: c for c in rep.checks}
-    assert set(checks) == {"run_completed", "tracking"}, "lockstep: the deadline is the emulator's to judge"
+    assert set(checks) == {"run_completed", "tracking", "platform_failsafe"}, "lockstep: the deadline is the emulator's"
+    assert checks["platform_failsafe"].verdict == "pass", checks["platform_failsafe"]  # read from ServoFeedback
     assert BUS_SENSOR in checks["tracking"].detail
     # Its figure is the emulator's sensor against the reference, as the DBC rounds it
     # (0.001 deg steps): the paper scenario's error after 10 s is about 0.02 deg.
@@ -220,3 +230,50 @@ def test_the_frame_log_check_names_the_message_whose_counter_broke(tmp_path):
     facts = replace(_facts(ConductorReport(), {}), frames=FrameTotals.of({}, audit))
     check = {c.name: c for c in run_checks(load_scenario("paper_fig4"), facts)}["frame_log"]
     assert check.verdict is Verdict.FAIL and "the frame log has Sensor:REPEATED x1" in check.detail
+
+
+def _with_status(cond: ConductorReport, *spans: tuple[float, float | None]) -> ConductorReport:
+    status = PlatformStatus(message="ServoFeedback", frames=6000, failsafe_spans=list(spans))
+    return cond.model_copy(update={"platform_status": status})
+
+
+def test_a_platform_failsafe_nothing_asked_for_fails_and_its_start_and_asked_ones_do_not(finished, tmp_path):
+    sc = load_scenario("paper_fig4")  # watchdog_s 0.03: the failsafe before the first command is the start's
+    assert platform_failsafe_check(sc, _with_status(finished, (-0.2, 0.02))).verdict is Verdict.PASS
+    unasked = platform_failsafe_check(sc, _with_status(finished, (-0.2, 0.02), (31.5, 31.8), (40.0, None)))
+    assert unasked.verdict is Verdict.FAIL, unasked
+    assert "unasked at 31.50 s (2 spans, 20.30 s in all)" in unasked.detail, unasked.detail
+    # Asked: from the start of a fault that expects the platform's failsafe.
+    faulted = short_scenario(
+        tmp_path,
+        duration=60.0,
+        faults=[
+            {
+                "kind": "drop",
+                "target": "ServoCommand",
+                "start": 31.0,
+                "duration": 0.5,
+                "expect": {"detected": False, "reaction": "platform_failsafe"},
+            }
+        ],
+    )
+    sf = load_scenario(faulted)
+    assert platform_failsafe_check(sf, _with_status(finished, (31.5, 31.8))).verdict is Verdict.PASS
+    early = platform_failsafe_check(sf, _with_status(finished, (20.0, 20.1), (31.5, 31.8)))
+    assert early.verdict is Verdict.FAIL and "unasked at 20.00 s (1 spans" in early.detail, early.detail
+    # A latch the host's stalls explain makes what starts there inconclusive, never what came before it.
+    assert platform_failsafe_check(sc, _with_status(finished, (31.5, None)), excused_from_s=31.4).verdict is (
+        Verdict.INCONCLUSIVE
+    )
+    assert platform_failsafe_check(
+        sc, _with_status(finished, (20.0, 20.1), (31.5, None)), excused_from_s=31.4
+    ).verdict is (Verdict.FAIL)
+
+
+def test_a_platform_failsafe_is_not_judged_without_its_status_or_in_a_dry_run(finished):
+    sc = load_scenario("paper_fig4")
+    assert platform_failsafe_check(sc, finished).verdict is Verdict.NOT_APPLICABLE  # the binding names none
+    silent = finished.model_copy(update={"platform_status": PlatformStatus(message="ServoFeedback")})
+    assert "no ServoFeedback frame was heard" in platform_failsafe_check(sc, silent).detail
+    dry = platform_failsafe_check(sc, _with_status(finished, (0.0, None)), dry_run=True)
+    assert dry.verdict is Verdict.NOT_APPLICABLE and "dry run" in dry.detail

@@ -40,6 +40,8 @@ def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
     assert m["plant"]["outcome"] == "external"
     assert m["timing"]["cycles"] == 400
     assert m["tracking"]["error_source"] == "sensor", "an outside platform's truth is unknown"
+    (failsafe,) = [c for c in m["checks"] if c["name"] == "platform_failsafe"]
+    assert failsafe["verdict"] == "pass" and " ServoFeedback frames" in failsafe["detail"], failsafe
     # With no emulator to time the loop, the conductor times it on the bus: the deadline
     # verdict stands on an outside platform too.
     assert m["timing"]["platform_deadline_misses"] is None
@@ -82,3 +84,23 @@ def test_the_emulator_and_conductor_test_an_outside_controller(tmp_path, udp_bus
     assert np.all(np.isnan(trace["ppd"])), "no hilrig controller ran"
     err = trace["true_angle"] - trace["ref_angle"]
     assert np.sqrt(np.mean(err[trace["t"] >= 6.0] ** 2)) < 1.0
+
+
+def test_an_outside_platform_that_goes_to_failsafe_unasked_fails_the_run(tmp_path, udp_bus):
+    # Its status says FAILSAFE from 2.5 s on, with no fault scheduled and no E-stop: the
+    # conductor reads it from ServoFeedback (the binding's servo_status) and fails the run.
+    sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
+    platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60", "2.5")
+    try:
+        r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
+    finally:
+        platform.kill()
+        platform.wait()
+    assert r.returncode == 1, r.stdout + r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    (check,) = [c for c in m["checks"] if c["name"] == "platform_failsafe"]
+    assert check["verdict"] == "fail", check
+    at = float(check["detail"].split("unasked at ")[1].split(" s")[0])
+    assert 2.3 <= at <= 2.7, check  # the run's clock starts at its first step, near the platform's own
+    assert m["conductor"]["platform_status"]["failsafe_spans"][-1][1] is None  # still in failsafe at the end
+    assert [c["verdict"] for c in m["checks"] if c["name"] == "run_completed"] == ["pass"]

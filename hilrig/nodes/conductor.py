@@ -49,7 +49,7 @@ from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, ReportingNode, bus_lost, now, run_node
 from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome
+from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome, PlatformStatus
 from hilrig.nodes.responses import MAX_QUEUED_S, ResponseWatch, clock_offset, host_time
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
@@ -58,7 +58,7 @@ from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 from hilrig.run.checks import Verdict, conductor_checks, run_verdict
 from hilrig.run.metrics import error_figures
-from hilrig.safety import CycleWatch, SilenceWatch
+from hilrig.safety import CycleWatch, SilenceWatch, StatusWatch
 from hilrig.scenario import Scenario
 
 LOCKSTEP_LEAD = 64
@@ -159,6 +159,11 @@ class ConductorNode(ReportingNode[ConductorReport]):
         ]
         if self.realtime:
             listens.append(frame_key(b.servo_command.message))
+        #: The platform's failsafe status, where the binding names one: a failsafe unasked is no pass.
+        self.status = b.servo_status
+        self.status_watch = StatusWatch()
+        if self.status is not None:
+            listens.append(frame_key(self.status.message))
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
         if not self.realtime:
             # Lockstep paces the run by ServoFeedback: the sensor frames are read for the
@@ -194,6 +199,11 @@ class ConductorNode(ReportingNode[ConductorReport]):
             signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
         r.faults = list(self.faults.injected.values())
+        if self.status is not None:
+            w = self.status_watch
+            r.platform_status = PlatformStatus(
+                message=self.status.message.name, frames=w.frames, failsafe_spans=w.spans
+            )
         if self.responses is not None:
             r.ended_at = now()
             r.responses = self.responses.finish(r.ended_at)
@@ -381,6 +391,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 raise PeerLostError(
                     f"lockstep stalled at step {self.report.steps}: no frame for {self.platform.timeout:g} s"
                 )
+            self._heard_status(f)
             name = f.name
             if name == "ServoFeedback":
                 # The step's last frame, and one no fault touches: it paces the reference
@@ -409,6 +420,12 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 break
         self.outcome = Outcome.COMPLETED
         return EXIT_OK
+
+    def _heard_status(self, f: Frame) -> None:
+        """A frame of the platform's status message: its failsafe, at the run time of the last step heard."""
+        if self.status is not None and f.name == self.status.message.name and f.status.valid:
+            j = self.steps.current - self.s0
+            self.status_watch.heard(j * self.sc.sample_time, self.status.says(f.signals))
 
     def _sensor_step(self, f: Frame) -> int:
         """The platform step (unwrapped) of a frame of the sensor stream: its number, or its place in the count."""
@@ -458,6 +475,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                     f"the platform went silent: no sensor frame for {self.platform.timeout * 1000:.0f} ms"
                 )
             self._heard_angle(f)
+            self._heard_status(f)
             if f.name in self.answers:
                 r.commands_seen += 1
                 self.dry_run_seen |= f.name == DRY_RUN

@@ -470,7 +470,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             elif op == OperatorControlCommand.DISARM:
                 self.disarm("operator")
         elif self.binding.arm is not None and name == self.binding.arm.message.name:
-            self._switch(self.binding.arm.at_arm(f.signals))
+            self._switch(self.binding.arm.says(f.signals))
         elif name == "EmergencyStop":
             # It latches whatever its Source says: a value outside the table is logged as it came.
             raw = int(f["Source"])

@@ -314,6 +314,16 @@ class BusTracking(BaseModel):
     max_abs_error_after_10s_deg: float | None = None
 
 
+class PlatformStatus(BaseModel):
+    """The platform's failsafe status as its frames said it (the binding's servo_status), in run seconds."""
+
+    #: The status message heard (empty: the binding names none).
+    message: str = ""
+    frames: int = 0
+    #: [start, end] of each span it said failsafe; end None: still in failsafe at the run's end.
+    failsafe_spans: list[tuple[float, float | None]] = Field(default_factory=list)
+
+
 class ConductorReport(NodeReport):
     mode: str = ""
     #: The controller runs on its own timer (the binding's `trigger: timer`): its commands
@@ -341,6 +351,8 @@ class ConductorReport(NodeReport):
     ended_at: float | None = None
     #: Tracking as the bus showed it, run step by run step.
     tracking: BusTracking = Field(default_factory=BusTracking)
+    #: The platform's failsafe status, where the binding names one.
+    platform_status: PlatformStatus = Field(default_factory=PlatformStatus)
     #: The conductor's own verdict, from what it saw on the bus: the run's end, the deadline
     #: (real time) and tracking. `hilrig run` keeps these and adds the rig's own checks.
     checks: list[CheckResult] = Field(default_factory=list)

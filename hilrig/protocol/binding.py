@@ -124,6 +124,14 @@ class ArmRule(StrictModel):
     )
 
 
+class StatusRule(StrictModel):
+    """The platform's own failsafe status, where it reports one: a signal of one of its messages."""
+
+    message: str
+    signal: str
+    failsafe: float | str = Field(default=1, description="its value while in failsafe: a number or a VAL_ name")
+
+
 class BindingFile(StrictModel):
     dbc: str = Field(description="the DBC, relative to this file")
     trigger: str = Field(description=f"the message whose arrival runs a control step, or {TIMER!r}")
@@ -134,6 +142,9 @@ class BindingFile(StrictModel):
     )
     arm: ArmRule | None = Field(
         default=None, description="the rig's arm switch: with one, the controller is armed only while it is at ARM"
+    )
+    servo_status: StatusRule | None = Field(
+        default=None, description="the platform's failsafe status: with one, a run judges whether it went to failsafe"
     )
 
 
@@ -181,33 +192,33 @@ class BoundSignal:
 
 
 @dataclass(frozen=True, slots=True)
-class BoundArm:
-    """The rig's arm switch, compiled: its message, its signal, and its value at ARM."""
+class BoundFlag:
+    """A signal of a bound message that says one thing at one value: the arm switch at ARM, a stop, a failsafe."""
 
     message: BoundMessage
     signal: str
-    armed: float
-    max_age_s: float
+    value: float
 
-    def at_arm(self, signals: Mapping[str, Any]) -> bool:
-        return float(signals[self.signal]) == self.armed
+    def says(self, signals: Mapping[str, Any]) -> bool:
+        """Whether a frame's *signals* hold the flag's value."""
+        return float(signals[self.signal]) == self.value
 
 
 @dataclass(frozen=True, slots=True)
-class BoundEstop:
-    """The rig's own emergency-stop message, compiled: a frame of it with *signal* at *active* is a stop."""
+class BoundArm(BoundFlag):
+    """The rig's arm switch, compiled: its value at ARM, and how long it may be silent."""
 
-    message: BoundMessage
-    signal: str
-    active: float
+    max_age_s: float
 
-    def is_stop(self, signals: Mapping[str, Any]) -> bool:
-        return float(signals[self.signal]) == self.active
+
+@dataclass(frozen=True, slots=True)
+class BoundEstop(BoundFlag):
+    """The rig's own emergency-stop message, compiled: a frame of it with *signal* at *value* is a stop."""
 
     @property
     def stop_signals(self) -> dict[str, float]:
-        """What hilrig sends for a stop: *signal* at *active*, its other signals as `fixed:` gives them."""
-        return self.message.fill({self.signal: self.active})
+        """What hilrig sends for a stop: *signal* at *value*, its other signals as `fixed:` gives them."""
+        return self.message.fill({self.signal: self.value})
 
 
 @dataclass(frozen=True)
@@ -233,6 +244,8 @@ class Binding:
     arm: BoundArm | None = None
     #: The rig's own E-stop message, if the binding names one (else hilrig's, at estop_key).
     estop: BoundEstop | None = None
+    #: The platform's failsafe status, if the binding names one.
+    servo_status: BoundFlag | None = None
 
     @property
     def foreign(self) -> bool:
@@ -420,6 +433,11 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         armed = _value(f"{where}: arm.armed", sig, rule.armed)
         age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
         arm = BoundArm(bound, rule.signal, armed, age)
+    status = None
+    if data.servo_status is not None:
+        st = data.servo_status
+        bound, sig = switch("servo_status", st.message, st.signal)
+        status = BoundFlag(bound, st.signal, _value(f"{where}: servo_status.failsafe", sig, st.failsafe))
     return Binding(
         source,
         dbc_path,
@@ -435,6 +453,7 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         estop,
         arm,
         rig_estop,
+        status,
     )
 
 
@@ -581,7 +600,7 @@ def describe(b: Binding) -> list[str]:
         lines.append(f"  EmergencyStop: {width} 0x{i:03X}, hilrig's layout, sent by any node")
     else:
         e = b.estop
-        lines.append(f"  emergency stop: {e.message.name}.{e.signal} = {e.active:g}, {width} 0x{i:03X}, by any node")
+        lines.append(f"  emergency stop: {e.message.name}.{e.signal} = {e.value:g}, {width} 0x{i:03X}, by any node")
     for s in b.roles:
         conv = f" x {s.scale:g}" + (f" + {s.offset:g}" if s.offset else "")
         keyed = s in (b.reference, b.reference_rate) and s.message.step is not None

@@ -265,7 +265,7 @@ class Codec:
                 chk = self._rx_check[m.name] = CounterCheck(self._max_delta, spec.counter_modulo)
             res: CounterResult = chk.check(int(signals[spec.counter]))
             status, lost = res.status, res.lost
-        if spec.stop is not None and spec.stop.is_stop(signals):
+        if spec.stop is not None and spec.stop.says(signals):
             # The rig's own E-stop, at stop: heard as every node hears hilrig's. It names no sender.
             signals = {**signals, "Source": int(EmergencyStopSource.UNKNOWN), "Reason": 0}
             return Frame("EmergencyStop", signals, status, lost, msg.timestamp, m.frame_id)

@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from hilrig.faults.spec import FRAME_EVIDENCE_KINDS
+from hilrig.faults.spec import FRAME_EVIDENCE_KINDS, Reaction
 from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
 from hilrig.run.attribution import Attribution, Cause
 from hilrig.run.results import FrameTotals, TimingSummary
@@ -189,6 +189,50 @@ def tracking_check(limit: float | None, rmse_after_10s: float | None, of: str, d
     )
 
 
+def unasked_failsafe(sc: Scenario, cond: ConductorReport) -> list[tuple[float, float]]:
+    """The spans, in run seconds, the platform said failsafe and nothing asked it to.
+
+    Asked: before its first command can have reached it (the run's first `timing.watchdog_s`),
+    and from the start of each fault that expects the platform's failsafe on. Spans still open
+    at the end are taken to the run's last step. (An E-stop ends the run: nothing after it is heard.)
+    """
+    end = cond.steps * sc.sample_time
+    asked = [f.start for f in sc.faults if f.expect.reaction is Reaction.PLATFORM_FAILSAFE]
+    cut = min([end, *asked])
+    grace = max(sc.timing.watchdog_s, 3 * sc.sample_time)
+    out = []
+    for a, b in cond.platform_status.failsafe_spans:
+        a, b = max(a, grace), min(end if b is None else b, cut)
+        if b > a:
+            out.append((a, b))
+    return out
+
+
+def platform_failsafe_check(
+    sc: Scenario, cond: ConductorReport, dry_run: bool = False, excused_from_s: float | None = None
+) -> Check:
+    """A platform that went to failsafe unasked is no pass (*excused_from_s*: a latch the host's stalls explain)."""
+    st = cond.platform_status
+    name = "platform_failsafe"
+    if not st.message:
+        return Check(name, Verdict.NOT_APPLICABLE, "not judged: the binding names no servo_status")
+    if dry_run:
+        return Check(name, Verdict.NOT_APPLICABLE, "not applicable: a dry run commands nothing")
+    if st.frames == 0:
+        return Check(name, Verdict.NOT_APPLICABLE, f"not judged: no {st.message} frame was heard")
+    spans = unasked_failsafe(sc, cond)
+    if not spans:
+        return Check(name, Verdict.PASS, f"no failsafe unasked in {st.frames} {st.message} frames")
+    total = sum(b - a for a, b in spans)
+    detail = (
+        f"the platform went to failsafe unasked at {spans[0][0]:.2f} s ({len(spans)} spans, {total:.2f} s in all):"
+        " no fault expects it and no E-stop came"
+    )
+    if excused_from_s is not None and spans[0][0] >= excused_from_s:
+        return Check(name, Verdict.INCONCLUSIVE, detail + "; from a latch the host's stalls explain")
+    return Check(name, Verdict.FAIL, detail)
+
+
 #: What the conductor's tracking check judges.
 BUS_SENSOR = "the platform's angle sensor on the bus"
 
@@ -211,6 +255,7 @@ def conductor_checks(sc: Scenario, cond: ConductorReport, dry_run: bool = False)
         checks.append(Check.of("tracking", False, "no tracking figure: no sensor frame of the run was heard"))
     elif (c := tracking_check(limit, cond.tracking.rmse_after_10s_deg, BUS_SENSOR, dry_run)) is not None:
         checks.append(c)
+    checks.append(platform_failsafe_check(sc, cond, dry_run))
     return checks
 
 
@@ -310,4 +355,8 @@ def run_checks(sc: Scenario, facts: RunFacts) -> list[Check]:
         tracking = tracking_before_latch(tracking, facts.before_latch, limit)
     if tracking is not None:
         checks.append(tracking)
+    latch = facts.platform_latch
+    checks.append(
+        platform_failsafe_check(sc, cond, facts.dry_run, None if latch is None else (latch.step - 1) * sc.sample_time)
+    )
     return checks

@@ -392,9 +392,7 @@ class Orchestrator:
                 plant_args = ["plant", scen, "--mode", o.mode, "--out", str(self.out)]
                 if o.consent.emulator_on_real_bus:
                     plant_args += ["--emulator-on-real-bus"]
-                self._spawn("plant", plant_args).wait_ready(
-                    sc.timing.startup_timeout_s
-                )
+                self._spawn("plant", plant_args).wait_ready(sc.timing.startup_timeout_s)
             cond_args = ["conductor", scen, "--mode", o.mode, "--out", str(self.out), "--supervised", "--authorized"]
             if o.duration is not None:
                 cond_args += ["--duration", str(o.duration)]

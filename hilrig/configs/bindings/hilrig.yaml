@@ -16,3 +16,5 @@ signals:
   # The conductor's reference, keyed by the run step (mod 256) and sent ahead of time.
   reference: {message: Reference, signal: RefAngle}
   reference_rate: {message: Reference, signal: RefRate}
+# The platform's failsafe status, which a run judges: failsafe unasked is no pass.
+servo_status: {message: ServoFeedback, signal: Status, failsafe: FAILSAFE}
