@@ -9,15 +9,17 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
 import yaml
 
-from hilrig.bus import load_bus_config, open_bus
+from hilrig.bus import BusConfig, load_bus_config, open_bus
 from hilrig.errors import ProtocolError
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import Codec
+from hilrig.protocol.binding import BINDING_DIR
 from hilrig.protocol.vocabulary import ControllerHeartbeatState, MessageId, RunControlCommand
 
 PAPER = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"
@@ -264,3 +266,89 @@ class LateController(threading.Thread):
         self.stop.set()
         self.join(timeout=10)
         self.bus.shutdown()
+
+
+#: How often wait_for_frame looks at its peers while the bus is quiet.
+PEER_POLL_S = 0.5
+
+
+def wait_for_frame(
+    bus_yaml: Path,
+    name: str,
+    count: int = 30,
+    timeout: float = 30.0,
+    codec: Codec | None = None,
+    peers: Mapping[str, subprocess.Popen[str]] | None = None,
+) -> None:
+    """Listen on the test's bus until *count* frames *name* (of *codec*'s DBC, hilrig's by default) have passed.
+
+    30 ServoCommands are more than the controller answers between its ARM and the run's
+    first step (the conductor lets it settle for 0.1 s), so the run itself has begun.
+    A process of *peers* that ends first fails the wait at once, with its exit code and
+    what it printed: a rig that ended before the test listened leaves a silent bus, and
+    "no frame" alone does not say why.
+    """
+    frame_id = (codec or Codec()).frame_id(name)
+    seen = 0
+    silent_since = time.monotonic()
+    with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
+        while seen < count:
+            msg = bus.recv(PEER_POLL_S if peers else timeout)
+            for role, p in (peers or {}).items():
+                if p.poll() is not None:
+                    out, err = p.communicate(timeout=10)
+                    raise AssertionError(
+                        f"the {role} exited ({p.returncode}) after {seen} {name} frames:\n{out[-2000:]}\n{err[-2000:]}"
+                    )
+            if msg is None:
+                assert time.monotonic() - silent_since < timeout, f"no {name} frame within {timeout} s"
+                continue
+            silent_since = time.monotonic()
+            seen += msg.arbitration_id == frame_id
+
+
+def start(args: list[str], **kw) -> subprocess.Popen[str]:
+    """`hilrig ARGS...` as a process whose stdout and stderr the test reads."""
+    return subprocess.Popen(hilrig_argv(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def start_rig(nodes, *args: str, watched: bool = True) -> dict[str, subprocess.Popen[str]]:
+    """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them.
+
+    *args* go to each of them (a `--binding`). *watched*, as `hilrig run` does for a
+    controller it started: a controller silent past 3 periods (30 ms, which a stall of
+    these hosts can be) is held, not lost at once, so the run does not end before the test
+    acts. Unwatched, the conductor applies the 3-period rule of an outside controller.
+    """
+    procs = {"controller": nodes("controller", *args), "plant": nodes("plant", "--mode", "realtime", *args)}
+    watch = ["--controller-watched"] if watched else []
+    procs["conductor"] = nodes("conductor", "--mode", "realtime", *args, *watch)
+    return procs
+
+
+def node_pid(role: str, out: Path) -> int:
+    """The pid of `hilrig ROLE ... --out OUT`, started by a `hilrig run`."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"hilrig" in argv and role.encode() in argv and str(out).encode() in argv:
+            return int(d.name)
+    raise AssertionError(f"no {role} node for {out}")
+
+
+#: The example rig's own DBC (configs/bindings/).
+RIG_DBC = BINDING_DIR / "rig_example.dbc"
+
+
+def timer_binding(tmp_path):
+    """rig_example with `trigger: timer`: the controller's own clock runs its steps."""
+    binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
+    binding["trigger"] = "timer"
+    binding["dbc"] = str(RIG_DBC)
+    path = tmp_path / "timer.yaml"
+    path.write_text(yaml.safe_dump(binding))
+    return path

@@ -14,9 +14,7 @@ from dataclasses import dataclass
 import can
 import cantools
 import yaml
-from helpers import arming_log
-from test_binding_rig import RIG_DBC
-from test_rig_processes import nodes, start, wait_for_frame  # noqa: F401 - nodes is a fixture
+from helpers import RIG_DBC, arming_log, start
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.common import HeartbeatState
@@ -99,7 +97,7 @@ class Ended:
     arming: list[tuple[str, str]]
 
 
-def _bound_rig(nodes, path):  # noqa: F811 - nodes is the fixture's starter
+def _bound_rig(nodes, path):
     """The emulator playing the example rig and a controller bound to it with the switch; the controller's process."""
     nodes("plant", "--mode", "realtime", "--binding", str(path))
     return nodes("controller", "--binding", str(path))
@@ -112,7 +110,7 @@ def _stop(controller, tmp_path) -> Ended:
     return Ended(out, arming_log(ctl))
 
 
-def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus, nodes):
     path = _switch_binding(tmp_path)
     controller = _bound_rig(nodes, path)
     panel = Panel(udp_bus)
@@ -134,7 +132,7 @@ def test_the_rigs_arm_switch_permits_arms_by_hand_and_disarms(tmp_path, udp_bus,
     assert ended.arming == [("armed", "rig's arm switch"), ("disarmed", "rig's arm switch")], ended.arming
 
 
-def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_a_silent_arm_switch_disarms_and_a_panel_back_at_arm_arms_nothing(tmp_path, udp_bus, nodes):
     path = _switch_binding(tmp_path)
     controller = _bound_rig(nodes, path)
     panel = Panel(udp_bus)

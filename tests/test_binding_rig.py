@@ -19,9 +19,20 @@ import cantools
 import numpy as np
 import pytest
 import yaml
-from helpers import arming_log, hilrig_argv, run_hilrig, run_rig, run_rig_judged, short_scenario, udp_bus_config
+from helpers import (
+    RIG_DBC,
+    arming_log,
+    hilrig_argv,
+    run_hilrig,
+    run_rig,
+    run_rig_judged,
+    short_scenario,
+    start_rig,
+    timer_binding,
+    udp_bus_config,
+    wait_for_frame,
+)
 from rrd import scalars
-from test_rig_processes import nodes, start_rig, wait_for_frame  # noqa: F401 - nodes is a fixture
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.reports import ControllerReport, PlantReport
@@ -34,7 +45,6 @@ from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 from hilrig.run.attribution import host_watchdog_latch, read_sentinels, sentinel_spans
 from hilrig.scenario import load_scenario
 
-RIG_DBC = BINDING_DIR / "rig_example.dbc"
 DURATION = 12.0  # the tracking check judges the error after 10 s
 CYCLES = round(DURATION / 0.01)
 
@@ -126,18 +136,8 @@ def test_lockstep_on_a_stream_without_step_numbers_is_refused_with_the_fix(tmp_p
     assert "use --mode realtime" in r.stderr
 
 
-def _timer_binding(tmp_path):
-    """rig_example with `trigger: timer`: the controller's own clock runs its steps."""
-    binding = yaml.safe_load((BINDING_DIR / "rig_example.yaml").read_text())
-    binding["trigger"] = "timer"
-    binding["dbc"] = str(RIG_DBC)
-    path = tmp_path / "timer.yaml"
-    path.write_text(yaml.safe_dump(binding))
-    return path
-
-
 def test_a_timer_trigger_in_lockstep_is_refused_with_the_fix(tmp_path, udp_bus):
-    path = _timer_binding(tmp_path)
+    path = timer_binding(tmp_path)
     r = run_rig(short_scenario(tmp_path), "lockstep", udp_bus, tmp_path / "run", "--binding", str(path))
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "trigger: timer runs the controller on its own clock" in r.stderr and "use --mode realtime" in r.stderr
@@ -147,7 +147,7 @@ def test_a_controller_on_its_own_timer_closes_the_loop_on_the_freshest_values(tm
     # The timer starts half a period after the first angle frame and keeps its own clock;
     # each tick takes the freshest angle and gyro within their ages. The emulator's servo
     # takes the last command of each period, and the deadline is judged on the ticks.
-    path = _timer_binding(tmp_path)
+    path = timer_binding(tmp_path)
     sc = short_scenario(tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": CYCLES // 100})
     out = tmp_path / "run"
     r, m = run_rig_judged(sc, udp_bus, out, "--duration", str(DURATION), "--binding", str(path), "--no-monitor")
@@ -287,7 +287,7 @@ def test_a_step_the_log_gives_no_command_reads_the_command_the_servo_held(tmp_pa
     assert np.all(np.isfinite(share["command"]))
 
 
-def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path, udp_bus, nodes):
     # hilrig's own DBC with the E-stop moved to 0x005 (as on a rig whose DBC has 0x010):
     # every node hears it there, and `hilrig estop --binding` sends it there.
     binding = yaml.safe_load((BINDING_DIR / "hilrig.yaml").read_text())
@@ -305,7 +305,7 @@ def test_an_emergency_stop_moved_by_the_binding_stops_every_node_there(tmp_path,
     assert arming_log(ctl)[-1] == ("estopped", "operator"), ctl["arming"]
 
 
-def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_the_rigs_own_emergency_stop_stops_every_node_at_stop_and_not_at_run(tmp_path, udp_bus, nodes):
     # rig_example binds the rig's own RigStop: the panel's frames, from the rig's DBC alone,
     # each the panel's first as far as any node knows. At RUN (the panel's cyclic state)
     # nothing stops; at STOP every node latches, as for hilrig's own EmergencyStop.

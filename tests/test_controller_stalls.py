@@ -20,8 +20,7 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
-from helpers import short_scenario
-from test_rig_processes import node_pid, start, wait_for_frame
+from helpers import node_pid, short_scenario, start, wait_for_frame
 
 from hilrig.nodes.reports import ControllerReport
 from hilrig.run.attribution import Cause, RunEvidence, attribute, read_sentinels

@@ -14,8 +14,7 @@ import subprocess
 import can
 import pytest
 import yaml
-from helpers import hilrig_argv, run_hilrig
-from test_rig_processes import nodes, wait_for_frame  # noqa: F401 - nodes is a fixture
+from helpers import hilrig_argv, run_hilrig, wait_for_frame
 
 from hilrig.bus import BusConfig, has_socketcan, open_bus, open_failure_hint
 
@@ -32,7 +31,7 @@ def marks(out: str) -> dict[str, bool]:
     return found
 
 
-def test_a_bus_with_a_platform_streaming_shows_its_frames_by_id(udp_bus, nodes):  # noqa: F811
+def test_a_bus_with_a_platform_streaming_shows_its_frames_by_id(udp_bus, nodes):
     nodes("plant", "--mode", "realtime")
     wait_for_frame(udp_bus, "Sensor", count=5)
     r = doctor(udp_bus)

@@ -15,8 +15,7 @@ import signal
 import time
 
 import yaml
-from helpers import short_scenario
-from test_rig_processes import node_pid, start
+from helpers import node_pid, short_scenario, start
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.operator import send_emergency_stop

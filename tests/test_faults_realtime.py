@@ -13,8 +13,7 @@ from collections import Counter
 
 import cantools
 import pytest
-from helpers import arming_log, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
-from test_binding_rig import RIG_DBC
+from helpers import RIG_DBC, arming_log, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
 
 from hilrig.observe.frame_log import read_frame_log
 

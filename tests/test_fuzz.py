@@ -1,6 +1,7 @@
 """Bad input never ends in a traceback: the frame decoder, the E2E check and the config loaders (hypothesis).
 
-And a real node, fed random frames on a real bus, keeps running and counts each one it dropped.
+And real nodes, fed random frames of every message on a real bus, keep running and count
+each one they dropped; an EmergencyStop of any Source stops them.
 """
 
 from __future__ import annotations
@@ -10,8 +11,11 @@ import signal
 from pathlib import Path
 
 import can
+import cantools
+import e2e.p01
 import numpy as np
 import yaml
+from helpers import PAPER, start, start_rig, wait_for_frame
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -111,16 +115,14 @@ def test_any_text_as_a_scenario_file_loads_or_gets_a_config_error(tmp_path, text
         assert str(p) in str(exc)
 
 
-#: What a node is fed: the protected messages it listens to, each payload with a CRC that
-#: does not match, and wrong lengths. Unprotected control messages (EmergencyStop,
-#: OperatorControl) act on any well-formed frame by design, so random ones are left out:
-#: on a real bus, who may send them is the bus's trust boundary, not the codec's.
+#: What the platform alone is fed, to count exactly: the protected messages it listens to,
+#: each payload with a CRC that does not match, and wrong lengths. Every message of the DBC,
+#: unprotected ones too, goes to every node in the test after it.
 FUZZED = [MessageId.ServoCommand, MessageId.RunControl, MessageId.FaultSchedule]
 PLATFORM_SENDS = {MessageId.Sensor, MessageId.PlantTelemetry, MessageId.ServoFeedback}
 
 
 def test_a_real_node_fed_random_frames_keeps_streaming_and_counts_every_one_it_dropped(tmp_path, udp_bus):
-    from test_rig_processes import start
 
     rng = np.random.default_rng(7)
     out = tmp_path / "plant"
@@ -164,3 +166,75 @@ def test_a_real_node_fed_random_frames_keeps_streaming_and_counts_every_one_it_d
     frames = json.loads((out / "plant.json").read_text())["frames"]
     assert frames["crc_errors"] == sent["crc"], frames
     assert frames["undecodable"] == sent["length"], frames
+
+
+#: RunControl's Command values outside its table: a valid frame of one must be ignored, not obeyed.
+UNKNOWN_RUN_COMMANDS = [3, *range(6, 16)]
+
+
+def random_frame(rng: np.random.Generator, message: cantools.database.Message) -> can.Message:
+    """A frame of *message*'s ID: random bytes at its length, or at a wrong length.
+
+    Random bytes at the right length decode, for an unprotected message, to any value its
+    signals can hold: values outside its VAL_ table, modes and sources no node knows. A
+    protected message's CRC is made wrong, or, one time in three, right over random values
+    (for RunControl, with a Command outside its table, so that no random STOP ends a node).
+    """
+    length = message.length
+    size = int(rng.choice([s for s in range(9) if s != length])) if rng.random() < 0.25 else length
+    data = bytearray(rng.integers(0, 256, size, dtype=np.uint8).tobytes())
+    if size == length and "CRC" in {s.name for s in message.signals}:
+        if rng.random() < 1 / 3:
+            if message.name == "RunControl":
+                data[1] = (data[1] & 0x0F) | (int(rng.choice(UNKNOWN_RUN_COMMANDS)) << 4)
+            e2e.p01.e2e_p01_protect(data, message.frame_id, increment_counter=False)
+        elif crc_ok(data, message.frame_id):
+            data[0] ^= 0xFF
+    return can.Message(arbitration_id=message.frame_id, data=data, is_extended_id=False)
+
+
+def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_random_estop(tmp_path, udp_bus, nodes):
+    # Every message of the DBC, to every node at once: the rig's three, the logger and the
+    # monitor. None may crash, whatever it reads; each counts what it dropped. Then an
+    # EmergencyStop whose Source no table names stops every node that obeys one.
+    rng = np.random.default_rng(11)
+    rig = start_rig(nodes)
+    listeners = {
+        "logger": start(["log", str(tmp_path / "fuzz.log"), "--bus", str(udp_bus), "--forever"]),
+        "monitor": start(
+            [
+                *("monitor", "--out", str(tmp_path / "mon"), "--scenario", str(PAPER)),
+                *("--bus", str(udp_bus), "--viewer", "none", "--forever"),
+            ]
+        ),
+    }
+    for name, p in listeners.items():
+        assert p.stdout is not None and p.stdout.readline().startswith("READY"), name
+    wait_for_frame(udp_bus, "ServoCommand", peers=rig)
+    fuzzed = [m for m in CODEC.db.messages if m.name != "EmergencyStop"]
+    sensor = CODEC.frame_id("Sensor")
+    with open_bus(BusConfig.model_validate(yaml.safe_load(Path(udp_bus).read_text()))) as bus:
+        for _ in range(150):
+            for m in fuzzed:
+                bus.send(random_frame(rng, m))
+            # Paced by the platform: a batch of every message per sensor frame it sends.
+            while (msg := bus.recv(2.0)) is not None and msg.arbitration_id != sensor:
+                pass
+            assert msg is not None, {n: p.poll() for n, p in {**rig, **listeners}.items()}
+        stop = CODEC.db.get_message_by_name("EmergencyStop")
+        bus.send(can.Message(arbitration_id=stop.frame_id, data=bytes([0xF7, 0x00]), is_extended_id=False))
+    for name, p in rig.items():
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 4 and "Traceback" not in err, (name, p.returncode, err[-3000:])
+    for name, p in listeners.items():
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=60)
+        assert p.returncode in (0, 130) and "Traceback" not in err, (name, p.returncode, err[-3000:])
+    ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
+    assert ctl["frames"]["crc_errors"] > 0 and ctl["frames"]["undecodable"] > 0, ctl["frames"]
+    ignored = ctl["ignored_control"]  # valid frames of unknown modes and commands: ignored and counted
+    assert ignored.get("OperatorControl", 0) > 0 and ignored.get("RunControl", 0) > 0, ignored
+    assert ctl["arming"][-1]["state"] == "estopped", ctl["arming"]
+    plant = json.loads((tmp_path / "plant" / "plant.json").read_text())
+    assert plant["frames"]["crc_errors"] > 0 and plant["outcome"] == "emergency_stop", plant["frames"]

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers import node_pid, start, wait_for_frame
 from rrd import recording_ids, scalars, series, verify
-from test_rig_processes import node_pid, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.observe.frame_log import audit_frame_log, read_frame_log

@@ -17,8 +17,7 @@ import threading
 import time
 
 import yaml
-from helpers import short_scenario
-from test_rig_processes import node_pid, start, wait_for_frame
+from helpers import node_pid, short_scenario, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.protocol import Codec

@@ -14,9 +14,7 @@ import os
 import signal
 import time
 
-from helpers import short_scenario
-from test_binding_rig import _timer_binding
-from test_rig_processes import node_pid, start, wait_for_frame
+from helpers import node_pid, short_scenario, start, timer_binding, wait_for_frame
 
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import load_binding
@@ -28,7 +26,7 @@ HOLD_S = 0.03
 def test_a_stopped_platform_latches_the_failsafe_and_the_run_is_inconclusive_not_failed(tmp_path, udp_bus):
     sc = short_scenario(tmp_path, timing={"deadline_s": 0.004, "max_deadline_misses": 12})
     out = tmp_path / "run"
-    binding = _timer_binding(tmp_path)
+    binding = timer_binding(tmp_path)
     run = start(
         [
             "run",

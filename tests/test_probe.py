@@ -10,8 +10,7 @@ from pathlib import Path
 import can
 import pytest
 import yaml
-from helpers import PAPER, hilrig_argv
-from test_rig_processes import nodes, start, wait_for_frame  # noqa: F401 - nodes is a fixture
+from helpers import PAPER, hilrig_argv, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.common import HeartbeatState
@@ -38,7 +37,7 @@ def findings(out: str) -> dict[str, bool]:
     return marks
 
 
-def test_a_streaming_platform_with_no_controller_may_be_armed_on(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_a_streaming_platform_with_no_controller_may_be_armed_on(tmp_path, udp_bus, nodes):
     nodes("plant", "--mode", "realtime")
     wait_for_frame(udp_bus, "Sensor", count=5)
     p = probe(udp_bus)
@@ -100,7 +99,7 @@ def test_an_empty_bus_and_error_frames_are_named_with_their_fix(udp_bus):
     assert marks["adapter state"] is False and "check termination" in out, out
 
 
-def test_hilrig_arm_probes_first_and_arms_only_a_bus_that_is_as_expected(tmp_path, udp_bus, nodes):  # noqa: F811
+def test_hilrig_arm_probes_first_and_arms_only_a_bus_that_is_as_expected(tmp_path, udp_bus, nodes):
     arm = hilrig_argv("arm", "--bus", str(udp_bus), "--yes")
     refused = subprocess.run(arm, capture_output=True, text=True, timeout=60)
     assert refused.returncode != 0 and "not arming: the probe of the bus failed: sensor frames" in refused.stderr

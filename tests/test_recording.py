@@ -4,7 +4,7 @@ import json
 
 import can
 import pytest
-from helpers import PAPER, run_hilrig, run_rig, udp_bus_config
+from helpers import run_hilrig
 from rrd import scalars, verify
 
 from hilrig.observe.channels import CHANNELS
@@ -13,15 +13,6 @@ from hilrig.protocol import Codec
 #: Channels computed from receive timestamps: a replay reads the logger's timestamps, the
 #: live monitor its own, so these agree in count and closely in value, not to the bit.
 TIMESTAMP_DERIVED = ("/timing/latency_us", "/timing/period_jitter_us", "/timing/deadline_misses", "/bus/")
-
-
-@pytest.fixture(scope="module")
-def recorded_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("recorded")
-    bus = udp_bus_config(d)
-    r = run_rig(PAPER, "lockstep", bus, d / "run", "--duration", "12", "--viewer", "none")
-    assert r.returncode == 0, r.stdout + r.stderr
-    return d / "run"
 
 
 @pytest.fixture(scope="module")

@@ -8,14 +8,13 @@ import re
 import signal
 import subprocess
 import time
-from collections.abc import Mapping
 from pathlib import Path
 
 import can
 import numpy as np
 import pytest
 import yaml
-from helpers import PAPER, arming_log, hilrig_argv
+from helpers import PAPER, arming_log, hilrig_argv, node_pid, start, start_rig, wait_for_frame
 
 from firmware_model.failsafe import LossState
 from hilrig.bus import BusConfig, open_bus
@@ -24,46 +23,6 @@ from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import ServoFeedbackStatus
 
 PERIOD_MS = 10.0
-PEER_POLL_S = 0.5  # how often wait_for_frame looks at its peers while the bus is quiet
-
-
-def wait_for_frame(
-    bus_yaml: Path,
-    name: str,
-    count: int = 30,
-    timeout: float = 30.0,
-    codec: Codec | None = None,
-    peers: Mapping[str, subprocess.Popen[str]] | None = None,
-) -> None:
-    """Listen on the test's bus until *count* frames *name* (of *codec*'s DBC, hilrig's by default) have passed.
-
-    30 ServoCommands are more than the controller answers between its ARM and the run's
-    first step (the conductor lets it settle for 0.1 s), so the run itself has begun.
-    A process of *peers* that ends first fails the wait at once, with its exit code and
-    what it printed: a rig that ended before the test listened leaves a silent bus, and
-    "no frame" alone does not say why.
-    """
-    frame_id = (codec or Codec()).frame_id(name)
-    seen = 0
-    silent_since = time.monotonic()
-    with open_bus(BusConfig.model_validate(yaml.safe_load(bus_yaml.read_text()))) as bus:
-        while seen < count:
-            msg = bus.recv(PEER_POLL_S if peers else timeout)
-            for role, p in (peers or {}).items():
-                if p.poll() is not None:
-                    out, err = p.communicate(timeout=10)
-                    raise AssertionError(
-                        f"the {role} exited ({p.returncode}) after {seen} {name} frames:\n{out[-2000:]}\n{err[-2000:]}"
-                    )
-            if msg is None:
-                assert time.monotonic() - silent_since < timeout, f"no {name} frame within {timeout} s"
-                continue
-            silent_since = time.monotonic()
-            seen += msg.arbitration_id == frame_id
-
-
-def start(args: list[str], **kw) -> subprocess.Popen[str]:
-    return subprocess.Popen(hilrig_argv(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
 def processes_in_group(pgid: int) -> list[int]:
@@ -78,37 +37,6 @@ def processes_in_group(pgid: int) -> list[int]:
             if int(fields[2]) == pgid and fields[0] != "Z":
                 found.append(int(d.name))
     return found
-
-
-@pytest.fixture
-def nodes(tmp_path, udp_bus):
-    procs: list[subprocess.Popen[str]] = []
-
-    def launch(role: str, *extra: str) -> subprocess.Popen[str]:
-        p = start([role, str(PAPER), "--bus", str(udp_bus), "--out", str(tmp_path / role), *extra])
-        procs.append(p)
-        assert p.stdout is not None and p.stdout.readline().strip() == f"READY {role}"
-        return p
-
-    yield launch
-    for p in procs:
-        if p.poll() is None:
-            p.kill()
-        p.wait()
-
-
-def start_rig(nodes, *args: str, watched: bool = True) -> dict[str, subprocess.Popen[str]]:
-    """Controller, emulator and conductor as separate processes, in real time, as `hilrig run` starts them.
-
-    *args* go to each of them (a `--binding`). *watched*, as `hilrig run` does for a
-    controller it started: a controller silent past 3 periods (30 ms, which a stall of
-    these hosts can be) is held, not lost at once, so the run does not end before the test
-    acts. Unwatched, the conductor applies the 3-period rule of an outside controller.
-    """
-    procs = {"controller": nodes("controller", *args), "plant": nodes("plant", "--mode", "realtime", *args)}
-    watch = ["--controller-watched"] if watched else []
-    procs["conductor"] = nodes("conductor", "--mode", "realtime", *args, *watch)
-    return procs
 
 
 def test_killing_the_controller_is_detected_by_the_conductor_within_three_periods(tmp_path, udp_bus, nodes):
@@ -227,20 +155,6 @@ def test_interrupting_a_run_stops_every_node_and_keeps_the_logs(tmp_path, udp_bu
     frames = list(can.LogReader(str(out / "frames.log")))
     assert len(frames) > 0, "the frame log was flushed"
     assert (out / "trace.csv").exists()
-
-
-def node_pid(role: str, out: Path) -> int:
-    """The pid of `hilrig ROLE ... --out OUT`, started by a `hilrig run`."""
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            argv = (d / "cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if b"hilrig" in argv and role.encode() in argv and str(out).encode() in argv:
-            return int(d.name)
-    raise AssertionError(f"no {role} node for {out}")
 
 
 def test_a_plant_killed_mid_run_ends_the_run_and_its_trace_survives_aligned_to_the_run(tmp_path, udp_bus):

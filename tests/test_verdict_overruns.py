@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import LateController, hilrig_argv, run_rig, short_scenario
-from test_rig_processes import node_pid, start, wait_for_frame
+from helpers import LateController, hilrig_argv, node_pid, run_rig, short_scenario, start, wait_for_frame
 
 from hilrig.nodes.reports import ControllerReport
 from hilrig.run.attribution import Cause, RunEvidence, attribute, read_sentinels

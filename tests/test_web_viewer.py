@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 from helpers import hilrig_argv
-from test_recording import recorded_run  # noqa: F401 - the shared module fixture
 
 from hilrig.paths import PROJECT_DIR
 
@@ -53,7 +52,7 @@ def chromium():
     return CHROMIUM
 
 
-def test_web_viewer_serves_the_run_and_loads_without_errors(recorded_run, chromium):  # noqa: F811
+def test_web_viewer_serves_the_run_and_loads_without_errors(recorded_run, chromium):
     from playwright.sync_api import sync_playwright
 
     web, grpc = free_port(), free_port()
