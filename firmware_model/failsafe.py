@@ -10,7 +10,9 @@ platform's servo watchdog (lost commands, hilrig.safety.CommandWatchdog):
 `InputGuard` wraps a controller with that rule, once per sample period:
 
 - a valid, plausible sample runs the control law;
-- a missing, stale, corrupt (the node tells it: no sample) or implausible sample holds
+- a missing, stale, corrupt (the node tells it: no sample), implausible or frozen
+  sample (firmware_model/frozen.py: the angle and the integrated rate disagree), or a
+  servo whose feedback does not follow its commands (firmware_model/servo_check.py), holds
   the last good command, and the law is not stepped, so the adaptive state (PPD
   estimate, observer) is frozen and bad data cannot poison it;
 - past the hold time the command ramps to trim at a bounded rate and stays there,
@@ -33,6 +35,8 @@ from pydantic import Field
 
 from firmware_model.config import StrictModel
 from firmware_model.controller import Controller
+from firmware_model.frozen import FrozenConfig, FrozenSensorCheck
+from firmware_model.servo_check import ServoCheckConfig, ServoFollowCheck
 
 #: Times equal on paper (30 ms after a sample, at a 10 ms step) are not split by float rounding.
 EPS = 1e-9
@@ -96,11 +100,15 @@ class FailsafeConfig(StrictModel):
     ramp_rate_deg_s: float = Field(default=20.0, gt=0.0, description="ramp to trim once latched, deg/s")
     max_abs_angle_deg: float = Field(default=180.0, gt=0.0, description="a yaw angle beyond this is implausible")
     max_abs_rate_deg_s: float = Field(default=300.0, gt=0.0, description="a yaw rate beyond this is implausible")
+    frozen: FrozenConfig = Field(default_factory=FrozenConfig, description="the two yaw sensors checked together")
+    servo: ServoCheckConfig = Field(default_factory=ServoCheckConfig, description="the servo's feedback checked")
 
 
 class Cause(enum.Enum):
     MISSING = "missing"  # no usable sample this period: lost, stale or corrupt frame
     IMPLAUSIBLE = "implausible"  # a sample outside the plausible range, or not finite
+    FROZEN = "frozen"  # the angle and the integrated rate disagree, or both stopped as the command moved
+    SERVO = "servo"  # the servo's feedback does not follow its commands (firmware_model/servo_check.py)
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,12 +131,15 @@ class InputGuard:
         self.dt = controller.sample_time
         self.trim = controller.config.trim if trim is None else trim
         self.latch = LossLatch(config.hold_s)
+        self.frozen = FrozenSensorCheck(config.frozen, self.dt)
+        self.servo = ServoFollowCheck(config.servo)
         #: Its state changes so far, and the last of them: a register the caller reads after
         #: a step, not a list that grows with a long, bad run (the node keeps its own, capped).
         self.changes = 0
         self.last_event: GuardEvent | None = None
         self.state = LossState.LATCHED
         self.bad_samples = 0
+        self.bad_by_cause: dict[Cause, int] = dict.fromkeys(Cause, 0)
         self._k = 0
         self.u = self.trim
 
@@ -138,6 +149,8 @@ class InputGuard:
         self._k = 0
         self.u = self.ctl.command
         self.latch.rearm(0.0)
+        self.frozen.reset()
+        self.servo.reset()
         self.state = LossState.OK
 
     def plausible(self, angle: float, rate: float) -> bool:
@@ -149,15 +162,25 @@ class InputGuard:
             and abs(rate) <= c.max_abs_rate_deg_s
         )
 
-    def step(self, sample: tuple[float, float] | None, ref: tuple[float, float]) -> float:
-        """One period: *sample* is (angle, rate), or None when no usable frame came."""
+    def step(
+        self, sample: tuple[float, float] | None, ref: tuple[float, float], feedback: float | None = None
+    ) -> float:
+        """One period: *sample* is (angle, rate), or None when no usable frame came; *feedback*
+        the servo's position, where there is one (None: not checked this period)."""
         self._k += 1
+        servo_fault = self.servo.update(self.u, feedback)
         t = self._k * self.dt
         cause: Cause | None = None
         if sample is None:
             cause = Cause.MISSING
         elif not self.plausible(*sample):
             cause = Cause.IMPLAUSIBLE
+        elif self.frozen.update(sample[0], sample[1], self.u):
+            cause = Cause.FROZEN
+        elif servo_fault:
+            cause = Cause.SERVO
+        if cause in (Cause.MISSING, Cause.IMPLAUSIBLE):
+            self.frozen.gap()
         state = self.latch.feed(t) if cause is None else self.latch.state(t)
         held = self.u
         if state is LossState.OK:
@@ -170,6 +193,7 @@ class InputGuard:
             u = min(max(self.trim, held - step), held + step)
         if cause is not None:
             self.bad_samples += 1
+            self.bad_by_cause[cause] += 1
         if state is not self.state:
             self.last_event = GuardEvent(self._k, state, cause, u, held)
             self.changes += 1

@@ -185,7 +185,7 @@ class InProcessLink:
             got = None
         ref = (self._angle[step + 1], self._rate[step + 1])
         if self.guard is not None:
-            u = self.guard.step(got, ref)
+            u = self.guard.step(got, ref, sample.servo_position)
         else:  # the bare law, as printed: what it does with every sample, bad ones included
             u = self.ctl.step(sample.angle, sample.rate, *ref) if got is not None else self.ctl.command
         if self.on_reference is not None:

@@ -23,6 +23,7 @@ and noisy: a ratio to a floor measured an hour ago says nothing.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -440,18 +441,42 @@ def _median_us(fn: Callable[[], object], repeats: int) -> float:
 
 
 def step_costs(repeats: int) -> dict[str, float]:
-    from hilrig.model.emulator import PlantEmulator
+    """Each controller's step as the rig runs it: the law behind its input guard and its detectors
+    (the frozen sensor, the servo's feedback), fed a platform turning, whose sensors agree and
+    whose servo follows. And the law alone (`NAME_law`), the enhanced MFAC's guard with its
+    detectors off, and the codec's encode and decode."""
+    from firmware_model.failsafe import InputGuard, LossState
     from hilrig.scenario import build_controller, load_scenario
 
     sc = load_scenario("paper_fig4")
+    dt = sc.sample_time
+    n = 600  # one turn of a sine, so that the cycle joins up smoothly
+    w = 2 * math.pi / (n * dt)
+    motion = itertools.cycle([(10.0 + math.sin(w * k * dt), w * math.cos(w * k * dt)) for k in range(n)])
+    off = sc.guard.model_copy(
+        update={
+            "frozen": sc.guard.frozen.model_copy(update={"enabled": False}),
+            "servo": sc.guard.servo.model_copy(update={"enabled": False}),
+        }
+    )
     out = {}
-    for name in ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid"):
+    for name, cfg in (*((n, sc.guard) for n in ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid")), ("", off)):
+        guard = InputGuard(build_controller(sc, name or "enhanced_mfac"), cfg)
+        guard.rearm()
+
+        def guarded(g: InputGuard = guard) -> float:
+            return g.step(next(motion), (10.0, 0.0), g.u)  # its servo follows: the feedback is its command
+
+        for _ in range(50):  # past the start-up branch and the detectors' windows
+            guarded()
+        out[name or "enhanced_mfac_without_detectors"] = _median_us(guarded, repeats)
+        assert guard.state is LossState.OK, f"{name}: the bench's platform tripped the guard ({guard.last_event})"
+        if not name:
+            continue
         ctl = build_controller(sc, name)
-        emu = PlantEmulator(sc)
-        s = emu.sample()
-        for _ in range(50):  # past the start-up branch
-            ctl.step(s.angle, s.rate, 10.0, 0.0)
-        out[name] = _median_us(partial(ctl.step, s.angle, s.rate, 10.0, 0.0), repeats)
+        for _ in range(50):
+            ctl.step(10.0, 0.0, 10.0, 0.0)
+        out[f"{name}_law"] = _median_us(partial(ctl.step, 10.0, 0.0, 10.0, 0.0), repeats)
     codec, rx = Codec(), Codec()
     frame = codec.encode("Sensor", {"Status": 0, "Step": 1, "YawAngle": 12.345, "YawRate": -1.5})
     out["encode_with_e2e"] = _median_us(

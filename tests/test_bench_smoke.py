@@ -69,11 +69,11 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             assert all(finite(rt["response_us"][k]) for k in ("p50", "p99", "max")), rt
         else:
             assert rt["outcome"] in ("controller_lost", "plant_lost"), rt
+    laws = ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid")
     assert set(b["step_us"]) == {
-        "enhanced_mfac",
-        "baseline_mfac",
-        "cfdl_mfac",
-        "pid",
+        *laws,
+        *(f"{n}_law" for n in laws),
+        "enhanced_mfac_without_detectors",
         "encode_with_e2e",
         "decode_with_e2e",
     }

@@ -17,7 +17,7 @@ from hilrig.paths import PROJECT_DIR
     [
         ("paper_tables.py", 300),
         ("architecture.py", 60),
-        # 29 lockstep runs: 2.5 min on an idle machine; past the suite's 300 s under load.
+        # 30 lockstep runs: 2.5 min on an idle machine; past the suite's 300 s under load.
         pytest.param("fault_matrix.py", 900, marks=pytest.mark.timeout(960)),
     ],
 )

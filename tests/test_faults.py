@@ -12,6 +12,7 @@ import pytest
 from pydantic import TypeAdapter
 
 from firmware_model.failsafe import Cause, FailsafeConfig, InputGuard, LossLatch, LossState
+from firmware_model.frozen import FrozenConfig
 from hilrig.errors import ConfigError
 from hilrig.faults.inject import FaultBook, FrameFaults
 from hilrig.faults.spec import FaultSpec, Owner, check_targets
@@ -40,8 +41,11 @@ def test_the_guard_states_are_the_dbcs():
 
 
 def _guard() -> InputGuard:
+    # The loss rule alone: a sample held at (5, 0) while the command moves is, to the
+    # frozen-sensor check, both sensors frozen (tests/test_guard_detectors.py judges that).
     sc = load_scenario("paper_fig4")
-    g = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03, ramp_rate_deg_s=20.0))
+    rule = FailsafeConfig(hold_s=0.03, ramp_rate_deg_s=20.0, frozen=FrozenConfig(enabled=False))
+    g = InputGuard(build_controller(sc), rule)
     g.rearm()
     return g
 

@@ -53,11 +53,20 @@ COLUMNS = (
 HEAD += "| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n"
 
 TAIL = """
-**What is not detected, and why.** A stuck, biased or noisy sensor whose values stay
-plausible is invisible to a controller with one sensor per axis: the table shows what it
-costs. A frame duplicated with its counter repeated is ignored by E2E, so there is nothing
-to react to. A short loss of commands is held by the platform's watchdog without a
-failsafe; a loss past 30 ms latches it (`command_drop_long`).
+**What is not detected, and why.** The controller's guard checks the two yaw sensors
+against each other (firmware_model/frozen.py: the angle's change against the gyro's
+integral over 10 periods, and both frozen while the command moves) and the servo's
+feedback against its commands (firmware_model/servo_check.py). What neither can tell
+stays invisible with this sensor set: a bias that was there from the start, or noise
+within the check's threshold (the robustness campaign's gyro, bias up to 0.5 deg/s and
+noise 0.1 deg/s, raises no alarm: docs/generated/frozen_false_alarms.json); a sensor stuck
+while the platform barely moves (`angle_stuck`: 0.24 deg/s at 3 s, under the 2.3 deg/s
+the check needs, and harmless there); a servo whose narrowed travel the commands never
+reach (`servo_saturated`). A frame duplicated with its counter repeated is ignored by
+E2E, so there is nothing to react to. A short loss of commands is held by the platform's
+watchdog without a failsafe; a loss past 30 ms latches it (`command_drop_long`), and the
+controller, seeing its servo at failsafe, latches its own. Each detection is a loss to
+the guard's one rule: held up to 30 ms, then latched (docs/decisions.md, decision 3).
 
 **What each kind covers.** The E2E counter is disturbed as CANoe does it: frozen
 (`counter_freeze`), offset (`counter_skip`), set to a value (`counter_value`) and random

@@ -39,6 +39,7 @@ from hilrig.faults.spec import (
     Duplicate,
     ErrorFrames,
     FaultSpec,
+    Frozen,
     Garbage,
     MessageFault,
     Noise,
@@ -156,7 +157,7 @@ class FaultBook:
 
 #: The Sensor frame's signal for each sensor target.
 SIGNALS = {"yaw_angle": "YawAngle", "yaw_rate": "YawRate"}
-SENSOR_KINDS = (Stuck, OutOfRange, Garbage, Bias, Noise)
+SENSOR_KINDS = (Stuck, Frozen, OutOfRange, Garbage, Bias, Noise)
 SERVO_KINDS = (ServoStuck, ServoSaturated, ServoSlowed, ServoReversed)
 FRAME_KINDS = (
     Drop,
@@ -181,11 +182,17 @@ class SensorFaults:
         #: Garbage is drawn over the whole range of the signal that carries the value.
         self._range = {target: codec.signal_range("Sensor", sig) for target, sig in SIGNALS.items()}
         self._stuck: dict[int, float] = {}
+        self._frozen: dict[int, tuple[float, float]] = {}
 
     def apply(self, k: int, s: SensorSample) -> SensorSample:
         values = {"yaw_angle": s.angle, "yaw_rate": s.rate}
         for f in self.book.active(k, SENSOR_KINDS):
             spec = f.spec
+            if isinstance(spec, Frozen):
+                first = self._frozen.setdefault(f.index, (values["yaw_angle"], values["yaw_rate"]))
+                values["yaw_angle"], values["yaw_rate"] = first
+                self.book.hit(f.index, k)
+                continue
             v = values[spec.target]
             if isinstance(spec, Stuck):
                 v = self._stuck.setdefault(f.index, v)

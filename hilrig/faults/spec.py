@@ -77,7 +77,7 @@ class _Fault(StrictModel):
 
         A guard change of another cause in the fault's window is not its doing (a sample the
         host delayed, during a servo fault, say): the fault's record does not credit it.
-        The controller's guard sees only the sensors: a fault elsewhere can make none.
+        The controller's guard sees the sensors and the servo's feedback: a fault elsewhere makes none.
         """
         return frozenset()
 
@@ -96,8 +96,9 @@ class MessageFault(_Fault):
 
     @property
     def guard_causes(self) -> frozenset[str]:
-        # A sensor frame lost, late, broken or stale leaves its period with no usable sample.
-        return frozenset({"missing"}) if self.side == SENSOR_SIDE else frozenset()
+        # A sensor frame lost, late, broken or stale leaves its period with no usable sample; a
+        # command lost long enough puts the platform's servo to failsafe, away from the commands.
+        return frozenset({"missing"}) if self.side == SENSOR_SIDE else frozenset({"servo"})
 
 
 class Drop(MessageFault):
@@ -202,13 +203,33 @@ class _SensorFault(_Fault):
 
     @property
     def guard_causes(self) -> frozenset[str]:
-        return frozenset({"implausible"})  # a value the frame carries intact: only its range tells
+        # A value the frame carries intact: its range tells, or its disagreement with the other sensor.
+        return frozenset({"implausible", "frozen"})
 
 
 class Stuck(_SensorFault):
     """The sensor keeps reporting the value it had when the fault began."""
 
     kind: Literal["stuck"]
+
+
+class Frozen(_Fault):
+    """Both yaw sensors keep reporting the values they had when the fault began, in valid frames.
+
+    What a sensor node whose sampling hangs while its CAN task goes on sends: the counter and
+    the CRC stay good. (`stuck` freezes one signal.)
+    """
+
+    kind: Literal["frozen"]
+    target: Literal["sensors"] = "sensors"
+
+    @property
+    def owner(self) -> Owner:
+        return Owner.PLANT
+
+    @property
+    def guard_causes(self) -> frozenset[str]:
+        return frozenset({"frozen"})
 
 
 class OutOfRange(_SensorFault):
@@ -240,6 +261,10 @@ class Noise(_SensorFault):
 
 class _ServoFault(_Fault):
     target: Literal["servo"] = "servo"
+
+    @property
+    def guard_causes(self) -> frozenset[str]:
+        return frozenset({"servo"})  # seen in the servo's feedback, which no longer follows the commands
 
 
 class ServoStuck(_ServoFault):
@@ -359,6 +384,7 @@ FaultSpec = Annotated[
     | WrongDlc
     | Delay
     | Stuck
+    | Frozen
     | OutOfRange
     | Garbage
     | Bias

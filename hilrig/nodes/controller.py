@@ -220,7 +220,11 @@ class ControllerNode(ReportingNode[ControllerReport]):
             frame_key(ref.message),
             *(frame_key(b.messages[m]) for m in self.fresh.messages),
             *((frame_key(b.arm.message),) if b.arm is not None else ()),
+            *((frame_key(b.servo_feedback.message),) if b.servo_feedback is not None else ()),
         ]
+        #: The servo's position as its feedback last said it, and when (the guard checks it follows).
+        self.feedback = b.servo_feedback
+        self._feedback: tuple[float, float] | None = None
         #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
         self.switch = ArmSwitch(b.arm.max_age_s) if b.arm is not None else None
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True, probe=self.runq)
@@ -371,6 +375,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def handle(self, f: Frame) -> int | None:
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
+        if self.feedback is not None and name == self.feedback.message.name and f.status.valid:
+            self._feedback = (self.feedback.read(f.signals), now())
         if name in self.fresh.messages:
             if f.status.valid:
                 t_read = now()
@@ -878,7 +884,15 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """The law behind its input guard, one period: the step's whole compute."""
         if self.slow_s:
             _overrun(self.slow_s, 0.0)  # --slow-ms: every step slow alike
-        return guard.step(sample, ref)
+        return guard.step(sample, ref, self._servo_position())
+
+    def _servo_position(self) -> float | None:
+        """The servo's feedback within its age, for the guard's check; None in a dry run, which commands nothing."""
+        fb, last = self.feedback, self._feedback
+        if fb is None or last is None or self.command_message == "DryRunCommand":
+            return None
+        value, at = last
+        return value if now() - at <= fb.max_age_s else None
 
     def _write(self, step: int, j: int, u: float) -> None:
         """The command of *step* (the binding's message), through the faults scheduled on it."""

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from firmware_model import Controller
+from firmware_model.failsafe import InputGuard
 from hilrig.core import InProcessLink, PlantLoop, SimulatedClock
 from hilrig.faults.inject import FaultBook, FrameFaultPair, PlatformFaults
 from hilrig.faults.spec import Owner
@@ -14,13 +17,19 @@ from hilrig.safety import CommandWatchdog
 from hilrig.scenario import Scenario
 
 
-def simulate(scenario: Scenario, controller: Controller, guarded: bool = True) -> Trace:
+def simulate(
+    scenario: Scenario,
+    controller: Controller,
+    guarded: bool = True,
+    on_guard: Callable[[InputGuard], None] | None = None,
+) -> Trace:
     """Run *scenario* for its duration; sample k's command acts over [k Ts, (k+1) Ts).
 
     The same PlantLoop as the plant node's, with the controller called in process, behind
     its input guard as on the rig. *guarded* False runs the bare law, as the paper prints
     it: the reproduction's tables show a diverging law diverge (thousands of degrees)
     where the guard would stop it at its implausibility limit and latch the failsafe.
+    *on_guard* is handed the guard at the end, to read its counts (tools/frozen_false_alarms.py).
     """
     n = scenario.steps
     dt = scenario.sample_time
@@ -59,4 +68,6 @@ def simulate(scenario: Scenario, controller: Controller, guarded: bool = True) -
     for k in range(n):
         loop.step(k, clock.now())
         clock.wait_until((k + 1) * dt)
+    if on_guard is not None and link.guard is not None:
+        on_guard(link.guard)
     return assemble(columns_of(plant), columns_of(refs), columns_of(terms), dt)

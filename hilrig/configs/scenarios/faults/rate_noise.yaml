@@ -1,7 +1,7 @@
-# A burst of 5 deg/s gyro noise for 1 s: plausible values, not detected.
+# A burst of 5 deg/s gyro noise for 1 s: its integral strays from the angle's change.
 # Generated layout: a 6 s lockstep-friendly run of the paper's plant, the fault at 3 s.
 name: fault_rate_noise
-description: "A burst of 5 deg/s gyro noise for 1 s: plausible values, not detected."
+description: "A burst of 5 deg/s gyro noise for 1 s: its integral strays from the angle."
 duration: 6.0
 sample_time: 0.01
 controller: enhanced_mfac
@@ -9,4 +9,4 @@ plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, ph
 reference: {initial: 10.0, filter_pole: 0.8, start: 0.5}
 timing: {watchdog_s: 0.03}
 faults:
-  - {kind: noise, target: yaw_rate, start: 3.0, duration: 1.0, std: 5.0, expect: {detected: false, reaction: none}}
+  - {kind: noise, target: yaw_rate, start: 3.0, duration: 1.0, std: 5.0, expect: {detected: true, within_periods: 100, reaction: failsafe}}

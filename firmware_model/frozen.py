@@ -1,0 +1,100 @@
+"""A frozen or inconsistent yaw sensor, told from the two sensors together: pure, fixed-step.
+
+The angle is the integral of the rate. Over the last W periods, the angle's change and the
+rate's trapezoid integral agree within the sensors' noise; when the frames keep coming
+with good E2E but their values stop changing, they do not:
+
+- **consistency**: |Δangle − ∫rate| over W periods above `threshold_deg`, plus
+  `skew_periods` · dt · max|rate| for sensors sampled apart in time. Both sensors frozen
+  with the rate at r: the residual grows by dt·|r| a period, so it is detected after the
+  first n periods with n > threshold / (dt·|r|) + skew_periods, if n ≤ W: at 100 Hz, with
+  the defaults, once |r| > 2.3 deg/s (within 10 periods), within 4 at 10 deg/s and 2 at
+  25 deg/s. One sensor stuck, or a step in one, shows the same way.
+- **repeats**: both values exactly unchanged for `repeat_periods` samples while the
+  command moved by `repeat_command_deg` or more: both frozen with the platform at rest,
+  which the consistency cannot see (a real sensor of a platform that is pushed changes).
+
+Neither can see a bias that was there from the start, or noise within the threshold: those
+stay undetectable with this sensor set (docs/faults.md). Why a detection latches: decision 3
+in docs/decisions.md.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from pydantic import Field
+
+from firmware_model.config import StrictModel
+
+
+class FrozenConfig(StrictModel):
+    """The frozen-sensor check of the controller's input guard."""
+
+    enabled: bool = True
+    window_periods: int = Field(
+        default=10, ge=2, le=1000, description="W: the periods the two sensors are compared over"
+    )
+    threshold_deg: float = Field(default=0.2, gt=0.0, description="largest |Δangle − ∫rate| over W periods, deg")
+    skew_periods: float = Field(
+        default=1.0, ge=0.0, description="how far apart the two sensors may be sampled, in periods"
+    )
+    repeat_periods: int = Field(default=10, ge=2, le=1000, description="exact repeats of both values that are frozen")
+    repeat_command_deg: float = Field(
+        default=0.5, gt=0.0, description="...while the command moved at least this much over them, deg"
+    )
+
+
+class FrozenSensorCheck:
+    """Once a period, `update` with a good sample and the last command: True while frozen or inconsistent.
+
+    A period without a usable sample (`gap`) restarts it: the integral cannot span a hole.
+    """
+
+    def __init__(self, config: FrozenConfig, dt: float) -> None:
+        self.cfg = config
+        self.dt = dt
+        self.reset()
+
+    def reset(self) -> None:
+        w = self.cfg.window_periods
+        self._angle: deque[float] = deque(maxlen=w + 1)
+        self._integral: deque[float] = deque(maxlen=w + 1)  # the trapezoid integral of the rate so far
+        self._rate: deque[float] = deque(maxlen=w + 1)
+        self._command: deque[float] = deque(maxlen=self.cfg.repeat_periods + 1)
+        self._repeats = 0
+        #: The last residual and what it was allowed, deg (0 until W periods are in): terms for telemetry.
+        self.residual_deg = 0.0
+        self.allowed_deg = 0.0
+
+    def gap(self) -> None:
+        self.reset()
+
+    def update(self, angle: float, rate: float, command: float) -> bool:
+        c = self.cfg
+        if not c.enabled:
+            return False
+        if self._angle:
+            same = angle == self._angle[-1] and rate == self._rate[-1]
+            self._repeats = self._repeats + 1 if same else 0
+            total = self._integral[-1] + 0.5 * (rate + self._rate[-1]) * self.dt
+        else:
+            total = 0.0
+        self._angle.append(angle)
+        self._rate.append(rate)
+        self._integral.append(total)
+        self._command.append(command)
+        return self._inconsistent() or self._repeated()
+
+    def _inconsistent(self) -> bool:
+        if len(self._angle) <= self.cfg.window_periods:
+            return False
+        self.residual_deg = (self._angle[-1] - self._angle[0]) - (self._integral[-1] - self._integral[0])
+        self.allowed_deg = self.cfg.threshold_deg + self.cfg.skew_periods * self.dt * max(map(abs, self._rate))
+        return abs(self.residual_deg) > self.allowed_deg
+
+    def _repeated(self) -> bool:
+        c = self.cfg
+        if self._repeats < c.repeat_periods or len(self._command) <= c.repeat_periods:
+            return False
+        return abs(self._command[-1] - self._command[0]) >= c.repeat_command_deg
