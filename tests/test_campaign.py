@@ -133,8 +133,8 @@ def test_the_campaign_report_gives_each_controllers_distribution_worst_cases_and
     worst = max(worst, key=lambda x: x["rmse_deg"])
     written = report / "worst" / f"pid-case{worst['case']}.yaml"
     assert f"(worst/{written.name})" in text
+    from hilrig.observe.metrics import tracking_metrics
     from hilrig.offline.simulation import simulate
-    from hilrig.run.metrics import tracking_metrics
     from hilrig.scenario import build_controller, load_scenario
 
     sc = load_scenario(written)

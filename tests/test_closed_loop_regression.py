@@ -7,9 +7,9 @@ changes the RMS error by a factor of several or makes the loop diverge.
 
 import pytest
 
+from hilrig.observe.metrics import tracking_metrics
 from hilrig.offline.simulation import simulate
 from hilrig.paths import CONFIG_DIR
-from hilrig.run.metrics import tracking_metrics
 from hilrig.scenario import build_controller, load_scenario
 
 SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"

@@ -28,6 +28,7 @@ from hilrig.nodes.reports import (
     Summary,
 )
 from hilrig.observe.frame_log import audit_frame_log
+from hilrig.observe.metrics import error_figures
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import MessageId
@@ -42,7 +43,6 @@ from hilrig.run.checks import (
     platform_latch_reason,
     run_checks,
 )
-from hilrig.run.metrics import error_figures
 from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.safety import WatchdogLatch
 from hilrig.scenario import load_scenario

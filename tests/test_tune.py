@@ -62,8 +62,8 @@ def test_a_default_outside_its_range_and_an_unknown_objective_are_named(tmp_path
 
 def test_a_robust_tuning_scores_a_quantile_over_the_campaigns_draws_and_writes_the_tuned_config(tmp_path):
     from hilrig.campaign.tune import draws, score
+    from hilrig.observe.metrics import tracking_metrics
     from hilrig.offline.simulation import simulate
-    from hilrig.run.metrics import tracking_metrics
     from hilrig.scenario import build_controller, load_scenario
 
     campaign = {

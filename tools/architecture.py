@@ -24,6 +24,28 @@ PROCESSES = {
     "MONITOR": "listen-only: logger (`hilrig log`) and Rerun monitor (`hilrig monitor`)",
 }
 
+#: The layers, lowest first: a module imports only from its own layer or below
+#: (tests/test_layers.py holds every import to it, those inside functions too).
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("firmware_model",),
+    ("hilrig", "hilrig.errors", "hilrig.paths", "hilrig.timing", "hilrig.udp_filter", "hilrig.udp_loopback"),
+    ("hilrig.bus", "hilrig.protocol", "hilrig.vcan", "hilrig.doctor"),
+    ("hilrig.model", "hilrig.faults", "hilrig.scenario", "hilrig.safety"),
+    ("hilrig.observe", "hilrig.core"),
+    ("hilrig.offline", "hilrig.nodes", "hilrig.rig"),
+    ("hilrig.run",),
+    ("hilrig.campaign", "hilrig.perf"),
+    ("hilrig.cli", "hilrig.__main__"),
+)
+
+
+def layers_table() -> list[str]:
+    rows = ["## Layers", "", "Lowest first: a module imports only from its own layer or one below.", ""]
+    rows += ["| layer | packages |", "| --- | --- |"]
+    rows += [f"| {i} | {', '.join(f'`{m}`' for m in layer)} |" for i, layer in enumerate(LAYERS)]
+    return [*rows, ""]
+
+
 TOUR = """## A tour of the layout
 
 | package | what it holds |
@@ -34,7 +56,7 @@ TOUR = """## A tour of the layout
 | `hilrig/safety.py` | arming, the command watchdog, peer loss and the deadline policy, as state machines with no I/O |
 | `hilrig/protocol/` | the DBC, its codec with E2E Profile 1, the vocabulary generated from it, frame health, step unwrapping |
 | `hilrig/nodes/` | one module per process; each talks through a `Port` (what it reads, what it sent, frame health) |
-| `hilrig/run/` | `hilrig run`'s supervisor (starts, watches, stops, merges), checks and verdicts, JUnit, provenance |
+| `hilrig/run/` | `hilrig run`'s supervisor (starts, watches, stops, merges), checks and verdicts, JUnit, provenance, the runs' report |
 | `hilrig/observe/` | the trace and its per-node shares, the frame-log audit, Rerun channels and recorder, replay, figures |
 | `hilrig/offline/` | `hilrig sim` and the tools' batch runs: the same `PlantLoop` with the controller called in process |
 | `hilrig/cli/` | argument parsing, one module per subcommand |
@@ -85,7 +107,7 @@ def render() -> str:
             f"| 0x{m.frame_id:03X} | {m.name} | {', '.join(m.senders)} | {', '.join(readers)} | {cycle} |"
             f" {protection} | {note} |"
         )
-    return "\n".join(lines) + "\n\n" + TOUR
+    return "\n".join(lines) + "\n\n" + TOUR + "\n" + "\n".join(layers_table())
 
 
 def main() -> int:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import json
 
+from hilrig.observe.metrics import tracking_metrics
 from hilrig.offline.simulation import simulate
 from hilrig.paths import PROJECT_DIR
-from hilrig.run.metrics import tracking_metrics
 from hilrig.scenario import build_controller, load_scenario
 
 DELAYS_S = (0.0, 0.0003, 0.001, 0.002, 0.005, 0.008)

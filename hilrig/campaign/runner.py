@@ -32,7 +32,7 @@ from hilrig.scenario import Scenario, resolve_controller_path, resolve_scenario_
 if TYPE_CHECKING:
     from firmware_model.registry import Controller
 
-#: The tracking figures each row carries (hilrig.run.metrics.tracking_metrics), in this order.
+#: The tracking figures each row carries (hilrig.observe.metrics.tracking_metrics), in this order.
 METRICS = (
     "rmse_deg",
     "rmse_after_10s_deg",
@@ -146,8 +146,8 @@ def run_job(job: Job) -> dict[str, Any]:
 
 
 def _run_offline(job: Job) -> dict[str, Any]:
+    from hilrig.observe.metrics import tracking_metrics
     from hilrig.offline.simulation import simulate
-    from hilrig.run.metrics import tracking_metrics
 
     sc, ctl = build_case(job)
     return tracking_metrics(simulate(sc, ctl))

@@ -14,7 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilrig.observe.report import write_report
+    from hilrig.run.report import write_report
 
     if len(args.runs) == 1 and (Path(args.runs[0]) / "results.parquet").is_file():
         from hilrig.campaign.report import write_campaign_report

@@ -20,9 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from hilrig.observe.metrics import tracking_metrics
     from hilrig.offline.simulation import simulate
     from hilrig.run import rundir
-    from hilrig.run.metrics import tracking_metrics
     from hilrig.scenario import build_controller, load_scenario
 
     scenario = load_scenario(args.scenario)

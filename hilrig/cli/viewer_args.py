@@ -32,10 +32,3 @@ def viewer_spec(args: argparse.Namespace) -> ViewerSpec:
     if kind == "auto":
         kind = "spawn" if (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) else "none"
     return ViewerSpec(kind, None, args.grpc_port, args.web_port)
-
-
-def viewer_argv(spec: ViewerSpec) -> list[str]:
-    """The same choice, as arguments for a child `hilrig monitor`."""
-    if spec.kind == "connect":
-        return ["--connect", spec.url or ""]
-    return ["--viewer", spec.kind, "--grpc-port", str(spec.grpc_port), "--web-port", str(spec.web_port)]

@@ -51,13 +51,13 @@ from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
 from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome, PlatformStatus
 from hilrig.nodes.responses import MAX_QUEUED_S, ResponseWatch, clock_offset, host_time
+from hilrig.observe.metrics import error_figures
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
 from hilrig.run.checks import Verdict, conductor_checks, run_verdict
-from hilrig.run.metrics import error_figures
 from hilrig.safety import CycleWatch, SilenceWatch, StatusWatch
 from hilrig.scenario import Scenario
 

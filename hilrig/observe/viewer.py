@@ -15,6 +15,12 @@ class ViewerSpec:
     grpc_port: int = 9876
     web_port: int = 9090
 
+    def argv(self) -> list[str]:
+        """The same choice, as arguments for a child `hilrig monitor`."""
+        if self.kind == "connect":
+            return ["--connect", self.url or ""]
+        return ["--viewer", self.kind, "--grpc-port", str(self.grpc_port), "--web-port", str(self.web_port)]
+
 
 def web_url(spec: ViewerSpec) -> str:
     return f"http://127.0.0.1:{spec.web_port}/?url=rerun%2Bhttp://127.0.0.1:{spec.grpc_port}/proxy"

@@ -8,9 +8,9 @@ from typing import Any
 
 from firmware_model import load_controller
 from firmware_model.config import load_yaml
+from hilrig.observe.metrics import tracking_metrics
 from hilrig.offline.simulation import simulate
 from hilrig.paths import CONFIG_DIR
-from hilrig.run.metrics import tracking_metrics
 from hilrig.scenario import load_scenario, resolve_controller_path
 
 PAPER_SCENARIO = CONFIG_DIR / "scenarios" / "paper_fig4.yaml"

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import IO, Any
 
 from hilrig.bus import BusChoice
-from hilrig.cli.viewer_args import viewer_argv
 from hilrig.errors import (
     EXIT_ESTOP,
     EXIT_FAILED,
@@ -37,6 +36,7 @@ from hilrig.nodes.common import PEER_DIED_SIGNALS, pinned_cpu
 from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
 from hilrig.nodes.sentinel import node_name
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
+from hilrig.observe.metrics import rmse_after_10s_before, tracking_metrics
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
 from hilrig.observe.viewer import ViewerSpec
 from hilrig.protocol import Codec
@@ -65,7 +65,6 @@ from hilrig.run.checks import (
     run_verdict,
 )
 from hilrig.run.faults import fault_checks, fault_records
-from hilrig.run.metrics import rmse_after_10s_before, tracking_metrics
 from hilrig.run.provenance import provenance
 from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, RunPhases, TimingSummary
 from hilrig.safety import WatchdogLatch
@@ -276,7 +275,7 @@ class Orchestrator:
             "monitor",
             *("--out", str(self.out), "--scenario", scen, "--recording", recording),
             *("--recording-id", self.recording_id),
-            *viewer_argv(viewer),
+            *viewer.argv(),
             *self._listener_args(),
             *extra,
         ]
