@@ -100,7 +100,7 @@ def findings() -> list[Finding]:
             "display",
             bool(display),
             f"display {display}" if display else "no DISPLAY or WAYLAND_DISPLAY",
-            "" if display else "recordings are still saved; watch with `hilrig view DIR --web` in a browser",
+            "" if display else "recordings are still saved; watch with `hilrig view DIR --viewer web` in a browser",
         )
     )
     return out
