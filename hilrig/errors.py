@@ -41,7 +41,7 @@ class FrameLogError(HilrigError, ValueError):
 
 
 class EvidenceError(HilrigError, ValueError):
-    """A run's evidence file is not of the layout this version writes (hilrig.nodes.evidence)."""
+    """A run's evidence file is not of the layout this version writes (hilrig.verdict.evidence)."""
 
 
 class ProtocolError(HilrigError, ValueError):

@@ -44,12 +44,12 @@ import can
 import yaml
 
 from hilrig.bus import BusConfig, free_udp_port, loopback_bus, open_bus, pick_bus
-from hilrig.nodes.evidence import EVIDENCE_DIR
 from hilrig.observe.frame_log import sensor_gaps_s
 from hilrig.protocol import Codec
 from hilrig.protocol.busload import bus_load, frame_bits, run_frames
-from hilrig.run.checks import SATURATED
 from hilrig.run.supervisor import FRAME_LOG
+from hilrig.verdict.checks import SATURATED
+from hilrig.verdict.evidence import EVIDENCE_DIR
 
 PING, PONG = 0x7F0, 0x7F1  # IDs the DBC does not use: the floor's frames are not the rig's
 
@@ -417,7 +417,7 @@ def scale(tmp: Path, bus: Path, seconds: float, case: RealtimeCase = SCALE_CASE)
         "rss_kib": memory.early_and_late(),
         "bytes_per_minute": {k: v / minutes for k, v in disk.items() if v > 4096},
         "frames_log_bytes_per_hour": disk.get(FRAME_LOG, 0) / minutes * 60.0,
-        # Every miss, slow step, late wake and stall, for attribution (hilrig.nodes.evidence).
+        # Every miss, slow step, late wake and stall, for attribution (hilrig.verdict.evidence).
         "evidence_bytes_per_hour": evidence / minutes * 60.0,
         "wall_s": m["_wall_s"],
     }
@@ -890,7 +890,7 @@ def to_markdown(res: BenchResult) -> str:
         "",
         "Latency is the platform's (the emulator's send to its read of the command); the deadline is",
         "judged on the response on the bus (both frames' receive timestamps on the conductor's socket),",
-        "which an outside platform has too. Each miss is attributed (hilrig.run.attribution); only the",
+        "which an outside platform has too. Each miss is attributed (hilrig.verdict.attribution); only the",
         "controller's and the transport's count against a run's limit, and a run whose misses were the",
         "host's is inconclusive. The machine's CPUs busy is every process's share of both, from",
         "/proc/stat over the run: near 100 %, the rig itself leaves its loops no CPU to spare.",

@@ -89,7 +89,7 @@ def run_rig_judged(
     """A real-time `hilrig run` whose tracking the rig could judge; again, up to *tries* times, if not.
 
     A stall of the host past the controller's 30 ms hold latches its failsafe, as it must,
-    and the run says its tracking is inconclusive (hilrig.run.attribution.host_latch): then
+    and the run says its tracking is inconclusive (hilrig.verdict.attribution.host_latch): then
     there is nothing to assert about the loop. Every 10-minute soak here latched within
     about 4 minutes, and one CI run of a 12 s test did. Each try's reason is kept: all of
     them inconclusive fails, so a rig that made every run inconclusive would not pass.
@@ -210,7 +210,7 @@ def check_responses_against_log(run_dir: Path, m: dict) -> None:
     """The run's bus response figures (metrics.json) are the frame log's, read apart from the rig.
 
     The count and the maximum exactly (to the log's microsecond stamps), the median to the
-    0.5 % the rig's histogram keeps percentiles to (hilrig.nodes.reports.Stats).
+    0.5 % the rig's histogram keeps percentiles to (hilrig.verdict.reports.Stats).
     """
     import numpy as np
     import pytest

@@ -16,13 +16,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hilrig.errors import ConfigError, EvidenceError
-from hilrig.nodes.evidence import EventFile, event_file
-from hilrig.nodes.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, GuardChange, Outcome, StepTiming
 from hilrig.nodes.runqueue import Mark, RunQueue
-from hilrig.nodes.sentinel import MAX_FIFO_DUTY, STALLS, DutyWatch, SentinelReport, cpu_ticks
+from hilrig.nodes.sentinel import MAX_FIFO_DUTY, DutyWatch, cpu_ticks
 from hilrig.observe.trace import COLUMNS, Trace
 from hilrig.run.attempts import run_attempts
-from hilrig.run.attribution import (
+from hilrig.run.supervisor import _before_latch
+from hilrig.safety import WatchdogLatch
+from hilrig.scenario import load_scenario
+from hilrig.verdict.attribution import (
     Cause,
     RunEvidence,
     Spans,
@@ -33,12 +34,12 @@ from hilrig.run.attribution import (
     read_sentinels,
     records,
 )
-from hilrig.run.checks import Check, LatchWindow, Verdict, deadline_check, tracking_before_latch
-from hilrig.run.faults import fault_checks
-from hilrig.run.results import FaultRecord
-from hilrig.run.supervisor import _before_latch
-from hilrig.safety import WatchdogLatch
-from hilrig.scenario import load_scenario
+from hilrig.verdict.checks import Check, LatchWindow, Verdict, deadline_check, tracking_before_latch
+from hilrig.verdict.evidence import EventFile, event_file
+from hilrig.verdict.fault_checks import fault_checks
+from hilrig.verdict.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, GuardChange, Outcome, StepTiming
+from hilrig.verdict.results import FaultRecord
+from hilrig.verdict.sentinel_report import STALLS, SentinelReport
 
 DEADLINE = 0.002
 PERIOD = 0.01

@@ -35,15 +35,15 @@ from helpers import (
 from rrd import scalars
 
 from hilrig.bus import BusConfig, open_bus
-from hilrig.nodes.reports import ControllerReport, PlantReport
 from hilrig.observe.frame_log import plant_share_from_log, read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.steps import RunStart
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
-from hilrig.run.attribution import host_watchdog_latch, read_sentinels, sentinel_spans
 from hilrig.scenario import load_scenario
+from hilrig.verdict.attribution import host_watchdog_latch, read_sentinels, sentinel_spans
+from hilrig.verdict.reports import ControllerReport, PlantReport
 
 DURATION = 12.0  # the tracking check judges the error after 10 s
 CYCLES = round(DURATION / 0.01)

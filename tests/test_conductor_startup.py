@@ -19,10 +19,10 @@ from hilrig.bus import load_bus_config, open_bus
 from hilrig.errors import PeerLostError
 from hilrig.nodes.common import PEER_DIED_SIGNALS
 from hilrig.nodes.conductor import ConductorNode
-from hilrig.nodes.reports import Outcome
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import RunControlCommand
 from hilrig.scenario import load_scenario
+from hilrig.verdict.reports import Outcome
 
 # A socketcan receive queue holds a few hundred frames; more than that overflowed it (and
 # the first fresh frame then showed a counter jump) when a node took long to start.

@@ -18,21 +18,14 @@ from helpers import hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
 from hilrig.bus import load_bus_config, open_bus
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import (
-    BusTracking,
-    ConductorReport,
-    ControllerReport,
-    Outcome,
-    PlantReport,
-    PlatformStatus,
-    Summary,
-)
 from hilrig.observe.frame_log import audit_frame_log
 from hilrig.observe.metrics import error_figures
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ReferenceRow, read_share
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import MessageId
-from hilrig.run.checks import (
+from hilrig.safety import WatchdogLatch
+from hilrig.scenario import load_scenario
+from hilrig.verdict.checks import (
     BUS_SENSOR,
     Check,
     LatchWindow,
@@ -43,9 +36,16 @@ from hilrig.run.checks import (
     platform_latch_reason,
     run_checks,
 )
-from hilrig.run.results import FrameTotals, TimingSummary
-from hilrig.safety import WatchdogLatch
-from hilrig.scenario import load_scenario
+from hilrig.verdict.reports import (
+    BusTracking,
+    ConductorReport,
+    ControllerReport,
+    Outcome,
+    PlantReport,
+    PlatformStatus,
+    Summary,
+)
+from hilrig.verdict.results import FrameTotals, TimingSummary
 
 DURATION = 11.0  # the tracking check judges the error after 10 s
 

@@ -22,8 +22,8 @@ from types import TracebackType
 import numpy as np
 from helpers import node_pid, short_scenario, start, wait_for_frame
 
-from hilrig.nodes.reports import ControllerReport
-from hilrig.run.attribution import Cause, RunEvidence, attribute, read_sentinels
+from hilrig.verdict.attribution import Cause, RunEvidence, attribute, read_sentinels
+from hilrig.verdict.reports import ControllerReport
 
 CYCLES = 400  # 4 s at 100 Hz
 PERIOD_S, DEADLINE_S = 0.01, 0.004

@@ -24,12 +24,12 @@ from hilrig.bus import BusConfig
 from hilrig.errors import EXIT_OK, EXIT_PEER_LOST
 from hilrig.nodes.common import now
 from hilrig.nodes.controller import ControllerNode
-from hilrig.nodes.reports import MISSES, STEPS, DeadlineMiss, Outcome
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import BINDING_DIR, HILRIG_DBC, load_binding
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
-from hilrig.run.attribution import Cause, Spans, attribute, read_events, records
 from hilrig.scenario import ARMED_MARGIN_S, build_controller, load_scenario
+from hilrig.verdict.attribution import Cause, Spans, attribute, read_events, records
+from hilrig.verdict.reports import MISSES, STEPS, DeadlineMiss, Outcome
 
 
 @pytest.fixture

@@ -1,6 +1,6 @@
 """Every event a verdict is judged on reaches its evidence file, and attribution reads them all.
 
-A report keeps its first MAX_EVENTS of each list; the files (hilrig.nodes.evidence) keep
+A report keeps its first MAX_EVENTS of each list; the files (hilrig.verdict.evidence) keep
 every event and are read whole, so a long run's misses are all attributed.
 """
 
@@ -11,8 +11,10 @@ from pydantic import BaseModel
 
 from hilrig.errors import EvidenceError
 from hilrig.nodes.bounded import MAX_EVENTS, keep
-from hilrig.nodes.evidence import BUFFER_BYTES, EventFile, Layout, event_file, values_of
-from hilrig.nodes.reports import (
+from hilrig.verdict.attribution import Cause, RunEvidence, Spans, attribute, read_events
+from hilrig.verdict.checks import Verdict, deadline_check
+from hilrig.verdict.evidence import BUFFER_BYTES, EventFile, Layout, event_file, values_of
+from hilrig.verdict.reports import (
     LATE_WAKES,
     MISSES,
     STEPS,
@@ -23,8 +25,6 @@ from hilrig.nodes.reports import (
     StepTiming,
     layout_of,
 )
-from hilrig.run.attribution import Cause, RunEvidence, Spans, attribute, read_events
-from hilrig.run.checks import Verdict, deadline_check
 
 DEADLINE = 0.001
 

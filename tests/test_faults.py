@@ -162,8 +162,8 @@ def test_a_fault_scenario_names_a_bad_key_and_a_start_past_the_end():
 def test_a_guard_change_the_fault_cannot_cause_is_not_credited_to_it():
     # Soak 3 credited a servo fault with a sample the host delayed (the guard's "missing"
     # hold at 965 ms into it): the guard sees only the sensors, so a servo fault makes none.
-    from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
-    from hilrig.run.faults import fault_checks, fault_records
+    from hilrig.verdict.fault_checks import fault_checks, fault_records
+    from hilrig.verdict.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
 
     hold = GuardChange(step=396, state="hold", cause="missing", command=9.2, held=9.2, silence_ms=15.0)
     back = GuardChange(step=397, state="ok", cause=None, command=9.21, held=9.2)

@@ -13,9 +13,9 @@ import importlib.util
 from hilrig.paths import PROJECT_DIR
 
 #: Imports that still run up a layer (issue 32: the verdict package), as (from, to) packages.
-UPWARD_DEBT = {("hilrig.nodes", "hilrig.run")}
+UPWARD_DEBT: set[tuple[str, str]] = set()
 #: Packages that still import each other (issue 32), each pair sorted.
-CYCLE_DEBT = {("hilrig.model", "hilrig.scenario"), ("hilrig.nodes", "hilrig.run")}
+CYCLE_DEBT = {("hilrig.model", "hilrig.scenario")}
 
 
 def _layers() -> dict[str, int]:
@@ -27,7 +27,7 @@ def _layers() -> dict[str, int]:
 
 
 def _package(module: str, layers: dict[str, int]) -> str | None:
-    """The layer's package a dotted module name belongs to (hilrig.run.checks: hilrig.run)."""
+    """The layer's package a dotted module name belongs to (hilrig.verdict.checks: hilrig.run)."""
     parts = module.split(".")
     for n in range(len(parts), 0, -1):
         if ".".join(parts[:n]) in layers:

@@ -19,7 +19,7 @@ import pytest
 from helpers import PAPER, hilrig_argv, run_hilrig
 
 from hilrig.nodes.common import NOT_LINUX, background_setup, peer_died_signals, realtime_setup
-from hilrig.nodes.reports import ControllerReport, Outcome
+from hilrig.verdict.reports import ControllerReport, Outcome
 
 #: A Python without what Linux alone has, then `hilrig` with the arguments given.
 NOT_LINUX_PYTHON = """

@@ -156,7 +156,7 @@ def test_a_step_answered_late_after_the_controller_disarmed_is_still_a_miss():
 
 
 def test_a_long_bad_run_keeps_the_first_misses_and_counts_them_all(monkeypatch):
-    # The cap that bounds every report's list of events (hilrig.nodes.reports.keep), made
+    # The cap that bounds every report's list of events (hilrig.verdict.reports.keep), made
     # small here so that the run need not be 10 000 misses long.
     monkeypatch.setattr("hilrig.nodes.bounded.MAX_EVENTS", 5)
     w = watch()

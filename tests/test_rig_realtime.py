@@ -6,7 +6,7 @@ tools/bench/rig_timing.py and reported in its output.
 
 These machines themselves stall a process for 1-10 ms a few times a minute (seen in an idle
 100 Hz sleep loop, and as a single 10 ms miss in one CI run of 300 cycles). Each miss is
-attributed (hilrig.run.attribution): the deadline is judged from the bus, on the
+attributed (hilrig.verdict.attribution): the deadline is judged from the bus, on the
 conductor's socket (hilrig.nodes.responses), and only the controller's and the transport's count
 against the limit, 1 % of the cycles, and a run whose misses were the host's is
 inconclusive, not failed. A controller that is too slow misses nearly every cycle, and
@@ -17,8 +17,8 @@ import json
 
 from helpers import arming_log, check_responses_against_log, run_rig, short_scenario
 
-from hilrig.nodes.reports import MISSES
-from hilrig.run.attribution import read_events
+from hilrig.verdict.attribution import read_events
+from hilrig.verdict.reports import MISSES
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100

@@ -258,7 +258,7 @@ def test_in_process_link_is_the_offline_loop():
 def test_stats_memory_stays_flat_and_its_percentiles_are_good_to_half_a_percent():
     import numpy as np
 
-    from hilrig.nodes.reports import Stats
+    from hilrig.verdict.reports import Stats
 
     rng = np.random.default_rng(0)
     values = rng.lognormal(np.log(300e-6), 0.6, 1_000_000)  # an hour-long run's latencies, roughly

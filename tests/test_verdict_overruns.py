@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from helpers import LateController, hilrig_argv, node_pid, run_rig, short_scenario, start, wait_for_frame
 
-from hilrig.nodes.reports import ControllerReport
-from hilrig.run.attribution import Cause, RunEvidence, attribute, read_sentinels
+from hilrig.verdict.attribution import Cause, RunEvidence, attribute, read_sentinels
+from hilrig.verdict.reports import ControllerReport
 
 DEADLINE_S = 0.002
 TIMING = {"deadline_s": DEADLINE_S, "max_deadline_misses": 0, "peer_timeout_periods": 1000}

@@ -32,6 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("hilrig.bus", "hilrig.protocol", "hilrig.vcan", "hilrig.doctor"),
     ("hilrig.model", "hilrig.faults", "hilrig.scenario", "hilrig.safety"),
     ("hilrig.observe", "hilrig.core"),
+    ("hilrig.verdict",),
     ("hilrig.offline", "hilrig.nodes", "hilrig.rig"),
     ("hilrig.run",),
     ("hilrig.campaign", "hilrig.perf"),
@@ -56,7 +57,8 @@ TOUR = """## A tour of the layout
 | `hilrig/safety.py` | arming, the command watchdog, peer loss and the deadline policy, as state machines with no I/O |
 | `hilrig/protocol/` | the DBC, its codec with E2E Profile 1, the vocabulary generated from it, frame health, step unwrapping |
 | `hilrig/nodes/` | one module per process; each talks through a `Port` (what it reads, what it sent, frame health) |
-| `hilrig/run/` | `hilrig run`'s supervisor (starts, watches, stops, merges), checks and verdicts, JUnit, provenance, the runs' report |
+| `hilrig/verdict/` | the nodes' typed reports and evidence files, the miss attribution, the checks and fault checks: what the conductor and the supervisor judge by |
+| `hilrig/run/` | `hilrig run`'s supervisor (starts, watches, stops, merges), JUnit, provenance, the runs' report |
 | `hilrig/observe/` | the trace and its per-node shares, the frame-log audit, Rerun channels and recorder, replay, figures |
 | `hilrig/offline/` | `hilrig sim` and the tools' batch runs: the same `PlantLoop` with the controller called in process |
 | `hilrig/cli/` | argument parsing, one module per subcommand |

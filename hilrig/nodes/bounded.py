@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from hilrig.nodes.evidence import EventFile
+from hilrig.verdict.evidence import EventFile
 
 #: Events kept per report at most, so that memory stays bounded on a long, bad run.
 MAX_EVENTS = 10_000
@@ -21,7 +21,7 @@ def keep(events: list[_E], event: _E, limit: int | None = None, file: EventFile 
     The one rule for every such list (misses, slow steps, late wakes, guard changes, the
     conductor's held silences, a sentinel's stalls): the first events are kept, the rest
     are counted where the report counts them. Returns whether it was kept. Every event
-    goes to *file* as well, kept or not (hilrig.nodes.evidence): the lists a verdict is
+    goes to *file* as well, kept or not (hilrig.verdict.evidence): the lists a verdict is
     judged on are read whole from there.
     """
     if file is not None:

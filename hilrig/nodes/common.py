@@ -17,8 +17,8 @@ import can
 
 from hilrig.errors import BUS_FIX, BusLostError
 from hilrig.nodes.process import announce_ready
-from hilrig.nodes.reports import NodeReport, Outcome
 from hilrig.protocol.vocabulary import ControllerHeartbeatState, RunControlMode
+from hilrig.verdict.reports import NodeReport, Outcome
 
 #: Both heartbeats use one value table (CANopen's NMT states), so one enum serves.
 HeartbeatState = ControllerHeartbeatState

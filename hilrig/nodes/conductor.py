@@ -47,9 +47,7 @@ from hilrig.faults.spec import Owner
 from hilrig.model.reference import Reference, sample_reference
 from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, ReportingNode, bus_lost, now, run_node
-from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import MISSES, BusTracking, ConductorReport, Outcome, PlatformStatus
 from hilrig.nodes.responses import MAX_QUEUED_S, ResponseWatch, clock_offset, host_time
 from hilrig.observe.metrics import error_figures
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
@@ -57,9 +55,11 @@ from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
-from hilrig.run.checks import Verdict, conductor_checks, run_verdict
 from hilrig.safety import CycleWatch, SilenceWatch, StatusWatch
 from hilrig.scenario import Scenario
+from hilrig.verdict.checks import Verdict, conductor_checks, run_verdict
+from hilrig.verdict.evidence import event_file
+from hilrig.verdict.reports import MISSES, BusTracking, ConductorReport, Outcome, PlatformStatus
 
 LOCKSTEP_LEAD = 64
 LOCKSTEP_BATCH_S = 0.002
@@ -217,7 +217,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         r.write(self.out / "conductor.json")
 
     def _judge(self) -> None:
-        """The conductor's verdict, from what it saw on the bus (hilrig.run.checks)."""
+        """The conductor's verdict, from what it saw on the bus (hilrig.verdict.checks)."""
         r = self.report
         self._read_deferred()
         heard = np.flatnonzero(np.isfinite(self.bus_angle))

@@ -44,21 +44,9 @@ from hilrig.nodes.common import (
     realtime_setup,
     run_node,
 )
-from hilrig.nodes.evidence import event_file
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port
 from hilrig.nodes.process import Interrupted
-from hilrig.nodes.reports import (
-    MISSES,
-    SLOW_SHARE,
-    STEPS,
-    ControllerReport,
-    DeadlineMiss,
-    GuardChange,
-    Outcome,
-    Stats,
-    StepTiming,
-)
 from hilrig.nodes.responses import MAX_QUEUED_S, clock_offset, host_time
 from hilrig.nodes.runqueue import Mark, RunQueue, own_processes, sched_other
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
@@ -75,6 +63,18 @@ from hilrig.protocol.vocabulary import (
 )
 from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchAction
 from hilrig.scenario import ARMED_MARGIN_S, Scenario
+from hilrig.verdict.evidence import event_file
+from hilrig.verdict.reports import (
+    MISSES,
+    SLOW_SHARE,
+    STEPS,
+    ControllerReport,
+    DeadlineMiss,
+    GuardChange,
+    Outcome,
+    Stats,
+    StepTiming,
+)
 
 FLAG_BITS = (("rate_limited", 1), ("saturated", 2), ("ppd_reset", 4), ("input_fault", 8))
 #: The modes an ARM may name: NONE arms nothing.
@@ -184,7 +184,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.command_message = "DryRunCommand" if dry_run else b.servo_command.message.name
         self.codec = Codec(binding=b)
         self.report = ControllerReport(controller=controller.type_name, outcome=Outcome.RUNNING)
-        # Every slow step and timer miss: the verdict's evidence (hilrig.nodes.evidence). Made at
+        # Every slow step and timer miss: the verdict's evidence (hilrig.verdict.evidence). Made at
         # the first: the mode comes with the run.
         self.slow_file = event_file(out, "controller", STEPS, lazy=True)
         self.misses_file = event_file(out, "controller", MISSES, lazy=True)

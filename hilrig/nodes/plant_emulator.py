@@ -30,9 +30,7 @@ from hilrig.faults.spec import Owner, check_targets
 from hilrig.model.emulator import PlantEmulator, SensorSample
 from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import Heartbeat, HeartbeatState, ReportingNode, bus_lost, realtime_setup, run_node
-from hilrig.nodes.evidence import event_file
 from hilrig.nodes.port import Port
-from hilrig.nodes.reports import LATE_WAKES, DeadlineMiss, LateWake, Outcome, PlantReport, Stats
 from hilrig.nodes.responses import clock_offset, host_time
 from hilrig.nodes.sentinel import STALL_S
 from hilrig.observe.trace import SHARE_FILES, PlantRow, ShareWriter
@@ -44,6 +42,8 @@ from hilrig.protocol.steps import RunStart, nearest
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand, ServoFeedbackStatus
 from hilrig.safety import CommandWatchdog, DeadlineAction, DeadlinePolicy
 from hilrig.scenario import Scenario
+from hilrig.verdict.evidence import event_file
+from hilrig.verdict.reports import LATE_WAKES, DeadlineMiss, LateWake, Outcome, PlantReport, Stats
 
 #: What the emulator hears besides the binding's command and E-stop; the rest is dropped in the kernel on SocketCAN.
 LISTENS = (

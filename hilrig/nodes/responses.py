@@ -29,11 +29,11 @@ import time
 from collections.abc import Callable
 
 from hilrig.nodes.bounded import keep
-from hilrig.nodes.evidence import EventFile
-from hilrig.nodes.reports import BusResponses, DeadlineMiss, Stats
 from hilrig.protocol import Frame
 from hilrig.protocol.steps import Answers
 from hilrig.safety import DeadlinePolicy
+from hilrig.verdict.evidence import EventFile
+from hilrig.verdict.reports import BusResponses, DeadlineMiss, Stats
 
 #: A step still unanswered when the sensor frame this many steps later arrives was missed.
 SETTLE_STEPS = 2
@@ -96,7 +96,7 @@ class ResponseWatch:
         self.broken = broken
         self.stats = Stats()
         self.report = BusResponses()
-        #: Where every miss goes too, past the report's first MAX_EVENTS (hilrig.nodes.evidence); closed by finish().
+        #: Where every miss goes too, past the report's first MAX_EVENTS (hilrig.verdict.evidence); closed by finish().
         self.file = file
         self._answers = Answers()  # platform step -> its Sensor frame's arrival, and the first command to it
         #: When the controller said it had disarmed (None while it says it is armed).

@@ -13,55 +13,22 @@ It writes sentinel.json at SIGTERM or SIGINT, and every stall to its evidence fi
 
 from __future__ import annotations
 
-import json
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from hilrig.nodes.bounded import keep
-from hilrig.nodes.evidence import FLOAT, EventFile, Layout
 from hilrig.nodes.process import announce_ready
+from hilrig.verdict.evidence import EventFile
+from hilrig.verdict.sentinel_report import STALLS, SentinelReport, node_name
 
 #: A wake-up this late is a stall of the host (the idle loop's p99 here is about 0.3 ms).
 STALL_S = 0.001
 MAX_STALLS = 100_000  # a bound on memory: 100 000 stalls is an hour of a very bad host
 MAX_CPU_SAMPLES = 100_000  # the machine's CPU time every PARENT_CHECK_S: 14 hours
-#: Its evidence file's record (hilrig.nodes.evidence): every stall, past MAX_STALLS too.
-STALLS = Layout("stalls", (("t", FLOAT), ("late", FLOAT)))
 #: How often it looks whether its parent still lives.
 PARENT_CHECK_S = 0.5
-
-
-@dataclass(kw_only=True)
-class SentinelReport:
-    """What a stall sentinel saw: its late wake-ups, and the machine's CPU time.
-
-    A dataclass, not a pydantic model as the nodes' reports are: pydantic's import alone
-    took 0.3-0.4 s here, more than the rest of the sentinel's start. The supervisor
-    validates the file as it reads it (hilrig.run.attribution.read_sentinels).
-    """
-
-    period_s: float
-    cpu: int | None = None
-    scheduling: str = ""
-    stall_threshold_s: float
-    seconds: float = 0.0
-    duty: float = 0.0  # its own CPU share over its last check period
-    #: (when its tick was due on the host monotonic clock, how late it woke), for each wake past the threshold.
-    stalls: list[tuple[float, float]] = field(default_factory=list)
-    stall_count: int = 0  # every one, in its evidence file: the list keeps the first MAX_STALLS
-    steal_ticks: int | None = None
-    #: Whether it ran at SCHED_FIFO, and until when (host monotonic clock; None: to its end).
-    #: Only a FIFO sentinel's stalls are the host's evidence (docs/verdict.md), and only before its drop.
-    fifo: bool = False
-    fifo_until: float | None = None
-    #: (when, busy ticks, total ticks): the machine's CPU time since boot, at its start,
-    #: every half second and at its end.
-    cpu_ticks: list[tuple[float, int, int]] = field(default_factory=list)
-
-    def to_json(self) -> str:
-        return json.dumps(asdict(self))
 
 
 @dataclass(frozen=True)
@@ -120,11 +87,6 @@ def _demote() -> str:
     return "SCHED_OTHER"
 
 
-def node_name(cpu: int | None) -> str:
-    """The sentinel's name as a node, and of its report (NAME.json): one per CPU where pinned."""
-    return "sentinel" if cpu is None else f"sentinel-cpu{cpu}"
-
-
 def _pin(cpu: int) -> str:
     """Pin this process to *cpu*, at SCHED_FIFO where it may; what it got."""
     os.sched_setaffinity(0, {cpu})
@@ -144,7 +106,7 @@ def run_sentinel(out: Path, period: float = 0.001, cpu: int | None = None) -> in
     start = t0 = time.perf_counter()
     ticks0 = cpu_ticks()
     # The machine's CPU time, at its start and every parent check: how busy its CPUs were
-    # over a run's window (hilrig.run.attribution.cpu_busy), which no stall of one process
+    # over a run's window (hilrig.verdict.attribution.cpu_busy), which no stall of one process
     # shows. The first sample brackets the START of a run shorter than a check period.
     busy: list[tuple[float, int, int]] = [] if ticks0 is None else [(start, ticks0.busy, ticks0.total)]
     k = 0

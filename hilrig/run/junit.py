@@ -5,7 +5,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from hilrig.run.checks import Check, Verdict
+from hilrig.verdict.checks import Check, Verdict
 
 
 def write_junit(path: str | Path, suite: str, checks: list[Check], time_s: float) -> None:

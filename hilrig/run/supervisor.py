@@ -33,8 +33,6 @@ from hilrig.errors import (
 from hilrig.faults.inject import faulted_steps
 from hilrig.faults.spec import check_targets
 from hilrig.nodes.common import PEER_DIED_SIGNALS, pinned_cpu
-from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
-from hilrig.nodes.sentinel import node_name
 from hilrig.observe.frame_log import audit_frame_log, plant_share_from_log
 from hilrig.observe.metrics import rmse_after_10s_before, tracking_metrics
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, PlantRow, ReferenceRow, Trace, assemble, read_share
@@ -44,7 +42,10 @@ from hilrig.protocol.binding import Binding, hilrig_binding, load_binding
 from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.rig.arming import Consent, Plan, authorize
 from hilrig.run import rundir
-from hilrig.run.attribution import (
+from hilrig.run.provenance import provenance
+from hilrig.safety import WatchdogLatch
+from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
+from hilrig.verdict.attribution import (
     RunEvidence,
     Spans,
     attribute,
@@ -54,7 +55,7 @@ from hilrig.run.attribution import (
     platform_spans,
     read_sentinels,
 )
-from hilrig.run.checks import (
+from hilrig.verdict.checks import (
     Check,
     LatchWindow,
     RunFacts,
@@ -64,11 +65,10 @@ from hilrig.run.checks import (
     run_checks,
     run_verdict,
 )
-from hilrig.run.faults import fault_checks, fault_records
-from hilrig.run.provenance import provenance
-from hilrig.run.results import BusSummary, FrameTotals, Roles, RunMetrics, RunPhases, TimingSummary
-from hilrig.safety import WatchdogLatch
-from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
+from hilrig.verdict.fault_checks import fault_checks, fault_records
+from hilrig.verdict.reports import ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
+from hilrig.verdict.results import BusSummary, FrameTotals, Roles, RunMetrics, RunPhases, TimingSummary
+from hilrig.verdict.sentinel_report import node_name
 
 EXTERNAL = Outcome.EXTERNAL
 CHECK_MARK = {
@@ -461,7 +461,7 @@ class Orchestrator:
         )
 
     def phases(self, cond: ConductorReport) -> RunPhases:
-        """Where the run's wall time went, up to now (hilrig.run.results.RunPhases)."""
+        """Where the run's wall time went, up to now (hilrig.verdict.results.RunPhases)."""
         t0 = self.t0
 
         def since(t: float | None) -> float | None:

@@ -5,7 +5,7 @@ slow steps on a third, a stall a second to each of two sentinels, and measures, 
 
   write     one record added to its file (EventFile.add), against appending it to a list (the baseline);
   read      RunEvidence.read of the whole hour;
-  attribute every miss (hilrig.run.attribution.attribute), per miss, and the peak memory growth.
+  attribute every miss (hilrig.verdict.attribution.attribute), per miss, and the peak memory growth.
 
     .venv/bin/python tools/bench/evidence_hour.py [--minutes 60] [--repeats 3]
 Writes docs/generated/bench_evidence.json. Not a CI step.
@@ -21,12 +21,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from hilrig.nodes.evidence import EventFile, event_file
-from hilrig.nodes.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, Outcome, StepTiming
-from hilrig.nodes.sentinel import STALLS, SentinelReport
 from hilrig.paths import PROJECT_DIR
 from hilrig.perf import median_time_s
-from hilrig.run.attribution import RunEvidence, attribute
+from hilrig.verdict.attribution import RunEvidence, attribute
+from hilrig.verdict.evidence import EventFile, event_file
+from hilrig.verdict.reports import MISSES, STEPS, ControllerReport, DeadlineMiss, Outcome, StepTiming
+from hilrig.verdict.sentinel_report import STALLS, SentinelReport
 
 DEADLINE_S = 0.0005
 PERIOD_S = 0.001

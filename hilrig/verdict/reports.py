@@ -16,9 +16,9 @@ from typing import Self
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hilrig.faults.inject import Injected
-from hilrig.nodes.evidence import FLOAT, INT, Layout
 from hilrig.protocol.health import FrameHealth
 from hilrig.safety import ArmEvent, WatchdogLatch
+from hilrig.verdict.evidence import FLOAT, INT, Layout
 
 
 class Outcome(enum.StrEnum):
@@ -185,7 +185,7 @@ class LateWake(BaseModel):
 
 
 def layout_of(model: type[BaseModel], kind: str) -> Layout:
-    """The record of one event model in its evidence file (hilrig.nodes.evidence): its fields, in order.
+    """The record of one event model in its evidence file (hilrig.verdict.evidence): its fields, in order.
 
     Each int or bool field an integer, each float one (optional or not) a float; a field of
     any other type cannot be a record's.
@@ -201,7 +201,7 @@ def layout_of(model: type[BaseModel], kind: str) -> Layout:
     return Layout(kind, tuple(fields))
 
 
-#: The evidence files' records of the events attribution reads (hilrig.run.attribution).
+#: The evidence files' records of the events attribution reads (hilrig.verdict.attribution).
 MISSES = layout_of(DeadlineMiss, "misses")
 STEPS = layout_of(StepTiming, "steps")
 LATE_WAKES = layout_of(LateWake, "late_wakes")
@@ -293,7 +293,7 @@ class BusResponses(BaseModel):
 
 
 class CheckResult(BaseModel):
-    """One pass/fail check of a run, as written (hilrig.run.checks.Check)."""
+    """One pass/fail check of a run, as written (hilrig.verdict.checks.Check)."""
 
     name: str
     verdict: str

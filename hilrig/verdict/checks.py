@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from hilrig.faults.spec import FRAME_EVIDENCE_KINDS, Reaction
-from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
-from hilrig.run.attribution import Attribution, Cause
-from hilrig.run.results import FrameTotals, TimingSummary
 from hilrig.safety import WatchdogLatch
 from hilrig.scenario import Scenario
+from hilrig.verdict.attribution import Attribution, Cause
+from hilrig.verdict.reports import CheckResult, ConductorReport, ControllerReport, GuardChange, Outcome, PlantReport
+from hilrig.verdict.results import FrameTotals, TimingSummary
 
 
 class Verdict(enum.StrEnum):
@@ -84,7 +84,7 @@ class RunFacts:
     host_latch: GuardChange | None = None
     #: Real time: the platform's failsafe latched on a command silence the host's stalls explain.
     platform_latch: WatchdogLatch | None = None
-    #: Real time: why the run's evidence could not be read (hilrig.run.attribution.RunEvidence): no miss is excused.
+    #: Real time: why the run's evidence could not be read (hilrig.verdict.attribution.RunEvidence): no miss is excused.
     evidence_error: str | None = None
     #: Real time: tracking on the window before the first of those latches, where one came.
     before_latch: LatchWindow | None = None
@@ -103,7 +103,7 @@ def platform_latch_reason(w: WatchdogLatch, dt: float) -> str:
 
 
 def host_latch_reason(g: GuardChange, dt: float) -> str:
-    """Why what a run shows after *g* is not judged (hilrig.run.attribution.host_latch)."""
+    """Why what a run shows after *g* is not judged (hilrig.verdict.attribution.host_latch)."""
     return (
         f"the controller's failsafe latched at {g.step * dt:.2f} s on a sensor silence of {g.silence_ms:.0f} ms"
         " that the host's stalls explain: from there on the run shows the failsafe, not the controller"

@@ -22,10 +22,10 @@ import numpy as np
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from hilrig.errors import EvidenceError
-from hilrig.nodes.evidence import INT, Layout
-from hilrig.nodes.reports import LATE_WAKES, MISSES, STEPS, ControllerReport, GuardChange, Outcome
-from hilrig.nodes.sentinel import STALLS, SentinelReport, node_name
 from hilrig.safety import WatchdogLatch
+from hilrig.verdict.evidence import INT, Layout
+from hilrig.verdict.reports import LATE_WAKES, MISSES, STEPS, ControllerReport, GuardChange, Outcome
+from hilrig.verdict.sentinel_report import STALLS, SentinelReport, node_name
 
 
 class Cause(enum.StrEnum):
@@ -197,7 +197,7 @@ def records(events: Iterable[BaseModel], layout: Layout) -> np.ndarray:
 
 
 def read_events(path: Path, layout: Layout) -> np.ndarray | None:
-    """An evidence file's records (hilrig.nodes.evidence), up to its last whole one; None when there is none."""
+    """An evidence file's records (hilrig.verdict.evidence), up to its last whole one; None when there is none."""
     dtype, header = dtype_of(layout), layout.header
     try:
         with path.open("rb") as f:

@@ -1,6 +1,6 @@
 """A rig run's results, as the supervisor merges them: the model behind metrics.json.
 
-Each part is typed: the nodes' own reports (hilrig.nodes.reports), the frame totals and
+Each part is typed: the nodes' own reports (hilrig.verdict.reports), the frame totals and
 the audit of the frame log, the timing summary and the checks' verdicts. What a reader of
 metrics.json finds is this model dumped, NaN written as null.
 """
@@ -12,9 +12,9 @@ from typing import Any
 from pydantic import BaseModel, Field
 
 from hilrig.faults.spec import Reaction
-from hilrig.nodes.reports import CheckResult, ConductorReport, ControllerReport, PlantReport, Summary
 from hilrig.observe.frame_log import LogAudit
 from hilrig.protocol.health import FrameHealth
+from hilrig.verdict.reports import CheckResult, ConductorReport, ControllerReport, PlantReport, Summary
 
 
 class Roles(BaseModel):
@@ -88,7 +88,7 @@ class FrameTotals(BaseModel):
 
 
 class FaultRecord(BaseModel):
-    """One injected fault, as the run saw it (hilrig.run.faults)."""
+    """One injected fault, as the run saw it (hilrig.verdict.fault_checks)."""
 
     index: int
     kind: str

@@ -14,11 +14,11 @@ import numpy as np
 
 from hilrig.faults.inject import Injected, span_of
 from hilrig.faults.spec import ErrorFrames, FaultSpec, Owner, Reaction
-from hilrig.nodes.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
 from hilrig.observe.trace import Trace
-from hilrig.run.checks import Check, Verdict, host_latch_reason
-from hilrig.run.results import FaultRecord
 from hilrig.scenario import Scenario
+from hilrig.verdict.checks import Check, Verdict, host_latch_reason
+from hilrig.verdict.reports import ConductorReport, ControllerReport, GuardChange, PlantReport
+from hilrig.verdict.results import FaultRecord
 
 #: After the fault ends, the tracking error is judged from this long on: the loop needs time to settle.
 SETTLE_S = 1.0

@@ -3,7 +3,7 @@
 A report keeps the first MAX_EVENTS of each list, so memory stays flat; the files under the
 run's `evidence/` keep every one (the conductor's misses, the controller's slow steps and
 timer misses, the emulator's late wakes, each sentinel's stalls), read by
-hilrig.run.attribution. Binary records (little-endian int64/float64, None as NaN) behind a
+hilrig.verdict.attribution. Binary records (little-endian int64/float64, None as NaN) behind a
 line naming the kind and fields; a file cut short by a kill is read to its last whole
 record. The standard library only: the sentinel writes through it.
 """
