@@ -262,6 +262,11 @@ class DeadlineAction(enum.Enum):
     ABORT = "abort"  # late, policy abort: end the run
 
 
+def missed(latency: float | None, deadline_s: float) -> bool:
+    """The one miss rule: no answer, or one later than the deadline (an answer at it is on time)."""
+    return latency is None or latency > deadline_s
+
+
 class DeadlinePolicy:
     def __init__(self, deadline_s: float, policy: str) -> None:
         self.deadline_s = deadline_s
@@ -270,7 +275,7 @@ class DeadlinePolicy:
 
     def judge(self, latency: float | None) -> DeadlineAction:
         """*latency*: sensor frame to command, or None when no command came within the deadline."""
-        if latency is not None and latency <= self.deadline_s:
+        if not missed(latency, self.deadline_s):
             return DeadlineAction.APPLY
         self.misses += 1
         if self.policy == "abort":

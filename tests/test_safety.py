@@ -285,3 +285,10 @@ def test_asking_whether_the_watchdog_is_latched_judges_no_time():
     assert not w.expired(0.031)
     assert not w.latched
     assert w.expired(0.0600) and w.latched
+
+
+def test_the_one_miss_rule_counts_no_answer_and_a_late_one_and_not_one_at_the_deadline():
+    from hilrig.safety import missed
+
+    assert missed(None, 0.002) and missed(0.0020001, 0.002)
+    assert not missed(0.002, 0.002) and not missed(0.0, 0.002)

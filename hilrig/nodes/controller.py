@@ -61,7 +61,7 @@ from hilrig.protocol.vocabulary import (
     RunControlCommand,
     RunControlMode,
 )
-from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchAction
+from hilrig.safety import Arming, ArmState, ArmSwitch, SilenceWatch, SwitchAction, missed
 from hilrig.scenario import ARMED_MARGIN_S, Scenario
 from hilrig.verdict.evidence import event_file
 from hilrig.verdict.reports import (
@@ -685,7 +685,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         sent_at = self.step(step, self.fresh.sample(t).usable, received=t, late=late, arrived=scheduled, mark=mark)
         self._note_latch(latched_before, t)
         took = late + ((sent_at or began) - began)
-        if took > deadline:
+        if missed(took, deadline):
             self.report.tick_miss_count += 1
             miss = DeadlineMiss(step=step, t_sent=scheduled, latency_s=took, wake_late_s=late)
             keep(self.report.tick_misses, miss, file=self.misses_file)

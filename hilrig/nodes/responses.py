@@ -31,7 +31,7 @@ from collections.abc import Callable
 from hilrig.nodes.bounded import keep
 from hilrig.protocol import Frame
 from hilrig.protocol.steps import Answers
-from hilrig.safety import DeadlinePolicy
+from hilrig.safety import DeadlinePolicy, missed
 from hilrig.verdict.evidence import EventFile
 from hilrig.verdict.reports import BusResponses, DeadlineMiss, Stats
 
@@ -138,7 +138,7 @@ class ResponseWatch:
     def finish(self, t: float) -> BusResponses:
         """The run ended at *t*: a step unanswered for longer than the deadline was missed."""
         for k, t_sensor in sorted(self._answers.expire(self._answers.last + 1).items()):
-            if t - t_sensor > self.policy.deadline_s:
+            if missed(t - t_sensor, self.policy.deadline_s):  # unanswered past its deadline
                 self._judge(k, t_sensor, None)
         self.report.response_us = self.stats.summary(1e6)
         if self.file is not None:

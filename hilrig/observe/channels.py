@@ -15,6 +15,7 @@ from hilrig.protocol.binding import Binding, values_of
 from hilrig.protocol.busload import frame_bits
 from hilrig.protocol.steps import STEP_MODULO, Answers, RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import RunControlCommand, RunControlMode
+from hilrig.safety import missed
 
 #: Entity path -> (label, colour) for the static styling and the blueprint.
 CHANNELS: dict[str, tuple[str, tuple[int, int, int]]] = {
@@ -208,7 +209,7 @@ class ChannelMapper:
     def _latency(self, k: int, wall: float, latency: float | None) -> list[Sample]:
         if latency is None or latency < 0.0:  # not answered yet, or commanded on a timer before it came
             return []
-        if self.deadline is not None and latency > self.deadline:
+        if self.deadline is not None and missed(latency, self.deadline):
             self.deadline_misses += 1
         t = k * self.dt
         return [

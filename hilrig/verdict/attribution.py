@@ -123,7 +123,7 @@ def attribute(
     runq = np.nan_to_num(s["runq_s"], nan=0.0)
     seen = np.where(s["sched_other"] != 0, host.covered(s["arrived"], end), 0.0)
     taken = np.maximum(runq, seen)
-    excused = has & (taken > 0.0) & (response - taken <= deadline_s)
+    excused = has & (taken > 0.0) & (response - taken <= deadline_s)  # not safety.missed, once taken off
     # No record: its step took under SLOW_SHARE of the deadline, and the bus the rest.
     causes = np.where(excused, 2, np.where(has | timer, 0, 1))
     by = {Evidence.RUN_QUEUE.value: int((excused & (runq >= seen)).sum())}
