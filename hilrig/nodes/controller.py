@@ -53,7 +53,7 @@ from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, FreshValues, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
-from hilrig.protocol.steps import STEP_MODULO, RunStart, StepClock, StreamSteps
+from hilrig.protocol.steps import RunStart, StepClock, StreamSteps, after, ahead, newer, wrap
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
     MessageId,
@@ -133,21 +133,21 @@ class ReferenceBook:
         """A reference heard at *t*: for run step *step* (mod 256), or, unkeyed, the freshest."""
         self.freshest, self._freshest_at = (angle, rate), t
         if self.keyed and step is not None:
-            self._by_step[step & 0xFF] = self.freshest
+            self._by_step[wrap(step)] = self.freshest
 
     def for_step(self, step: int, t: float) -> tuple[float, float] | None:
         if not self.keyed:
             if self.freshest is not None and t - self._freshest_at > self.max_age_s:
                 self.stale += 1
             return self.freshest
-        ref = self._by_step.pop(step & 0xFF, None)
+        ref = self._by_step.pop(wrap(step), None)
         if ref is None:
             self.missing += 1
             return self.freshest
         return ref
 
     def has(self, step: int) -> bool:
-        return (step & 0xFF) in self._by_step if self.keyed else self.freshest is not None
+        return wrap(step) in self._by_step if self.keyed else self.freshest is not None
 
     def clear(self) -> None:
         self._by_step.clear()
@@ -362,7 +362,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
 
     def _newer(self, raw: int) -> bool:
         """Whether platform step *raw* comes after the last sample taken (mod 256)."""
-        return self._last_step is None or 0 < (raw - self._last_step) % STEP_MODULO <= STEP_MODULO // 2
+        return newer(raw, self._last_step)
 
     def _from_the_past(self, f: Frame) -> bool:
         """Whether a frame the E2E check put out of sequence carries an older step than the last taken.
@@ -392,7 +392,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 renumbering = self.start.renumbering
                 raw = self.stream.next_raw(f.signals, f.lost, self.start)
                 if renumbering and self._last_step is not None:
-                    self._last_step = (raw - 1) % STEP_MODULO  # the count goes on from the conductor's number
+                    self._last_step = after(raw, -1)  # the count goes on from the conductor's number
             if not f.status.valid:
                 # Lockstep only (pass_invalid): a frame came but fails E2E, such as the first
                 # one after a long loss. Its data, Step included, is not trusted: the step is
@@ -403,7 +403,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     # that was reordered or held up, not the next one. Stale; no step to run.
                     self.port.health.stale += 1
                 elif self.arming.armed and self._last_step is not None and f.status is not E2EStatus.REPEATED:
-                    self._missed((self._last_step + 1) & 0xFF)
+                    self._missed(after(self._last_step))
             elif self.arming.armed:
                 last = self._last_step
                 if last is not None and not self._newer(raw):
@@ -411,7 +411,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     # E2E alone passes a replayed run of consecutive counters; the step does not.
                     self.port.health.stale += 1
                     if self.mode == RunControlMode.LOCKSTEP:
-                        self._missed((last + 1) & 0xFF)
+                        self._missed(after(last))
                     elif raw == self._timed_out:
                         self._late(arrived)
                     return None
@@ -435,7 +435,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             step = int(f[key]) if key is not None else None
             self.refs.add(step, *self.binding.read_reference(f.signals), now())
             pending = self._pending
-            if pending is not None and step is not None and (pending[0] + 1) & 0xFF == step:
+            if pending is not None and step is not None and after(pending[0]) == step:
                 self._pending = None
                 self.step(*pending, received=self._pending_at)
         elif name == "RunControl":
@@ -670,7 +670,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             step = latest
         else:
             assert last is not None
-            step = (last + 1) & 0xFF
+            step = after(last)
         latched_before = self.guard.state is LossState.LATCHED
         self.sensors += 1
         self.report.ticks += 1
@@ -733,7 +733,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         latched_before = self.guard.state is LossState.LATCHED
         due = self._expected
         self._expected += self.sc.sample_time
-        self._timed_out = (self._last_step + 1) & 0xFF
+        self._timed_out = after(self._last_step)
         self.step(self._timed_out, None, received=t, late=t - due)
         self._note_latch(latched_before, t)
 
@@ -746,13 +746,13 @@ class ControllerNode(ReportingNode[ControllerReport]):
         is stepped through it now with no sample: the loss is seen (hold, and past the hold
         the latch) as if it had woken on time. A period that is over has no command to send.
         """
-        gap = (raw - last) % STEP_MODULO - 1
+        gap = ahead(raw, last) - 1
         ref = self.refs.freshest
         if gap <= 0 or ref is None or self._expected is None:
             return
         latched_before = self.guard.state is LossState.LATCHED
         for i in range(gap):
-            step = (last + 1 + i) % STEP_MODULO
+            step = after(last, 1 + i)
             self._last_step = step
             j = self.run_steps.advance(step) - self.run_origin
             self._update(j, None, ref, t, late=max(t - (self._expected + i * self.sc.sample_time), 0.0))

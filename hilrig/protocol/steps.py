@@ -8,6 +8,26 @@ from typing import Any
 STEP_MODULO = 256
 
 
+def wrap(step: int) -> int:
+    """The 8-bit Step a frame carries for step number *step*."""
+    return step % STEP_MODULO
+
+
+def after(raw: int, n: int = 1) -> int:
+    """The 8-bit Step *n* steps after *raw* (before it, for n < 0)."""
+    return (raw + n) % STEP_MODULO
+
+
+def ahead(raw: int, last: int) -> int:
+    """How many steps 8-bit *raw* is past 8-bit *last*, 0 to 255."""
+    return (raw - last) % STEP_MODULO
+
+
+def newer(raw: int, last: int | None) -> bool:
+    """Whether 8-bit *raw* is after *last* (None: nothing yet), within half the Step's range."""
+    return last is None or 0 < ahead(raw, last) <= STEP_MODULO // 2
+
+
 def nearest(raw: int, around: int) -> int:
     """The step congruent to *raw* (mod 256) nearest *around*."""
     delta = (raw - around) % STEP_MODULO
