@@ -100,6 +100,9 @@ class FailsafeConfig(StrictModel):
     ramp_rate_deg_s: float = Field(default=20.0, gt=0.0, description="ramp to trim once latched, deg/s")
     max_abs_angle_deg: float = Field(default=180.0, gt=0.0, description="a yaw angle beyond this is implausible")
     max_abs_rate_deg_s: float = Field(default=300.0, gt=0.0, description="a yaw rate beyond this is implausible")
+    detection_hold_s: float = Field(
+        default=1.0, gt=0.0, description="longest a frozen sensor or a servo off its model is held, s; past it, latch"
+    )
     frozen: FrozenConfig = Field(default_factory=FrozenConfig, description="the two yaw sensors checked together")
     servo: ServoCheckConfig = Field(default_factory=ServoCheckConfig, description="the servo's feedback checked")
 
@@ -132,7 +135,8 @@ class InputGuard:
         self.trim = controller.config.trim if trim is None else trim
         self.latch = LossLatch(config.hold_s)
         self.frozen = FrozenSensorCheck(config.frozen, self.dt)
-        self.servo = ServoFollowCheck(config.servo)
+        self.servo = ServoFollowCheck(config.servo, self.dt)
+        self._suspect_since: float | None = None  # when a detection began, its hold's start
         #: Its state changes so far, and the last of them: a register the caller reads after
         #: a step, not a list that grows with a long, bad run (the node keeps its own, capped).
         self.changes = 0
@@ -151,6 +155,7 @@ class InputGuard:
         self.latch.rearm(0.0)
         self.frozen.reset()
         self.servo.reset()
+        self._suspect_since = None
         self.state = LossState.OK
 
     def plausible(self, angle: float, rate: float) -> bool:
@@ -161,6 +166,25 @@ class InputGuard:
             and abs(angle) <= c.max_abs_angle_deg
             and abs(rate) <= c.max_abs_rate_deg_s
         )
+
+    def _loss(self, t: float, cause: Cause | None) -> LossState:
+        """The loss rule: a good sample feeds it (and ends a detection's hold); a missing or bad one is a loss."""
+        if cause is None:
+            self._suspect_since = None
+        return self.latch.feed(t) if cause is None else self.latch.state(t)
+
+    def _detected(self, t: float) -> LossState:
+        """A sample that came but disagrees (frozen, or the servo off its model): held, the law
+        frozen, and released once it agrees again; held past `detection_hold_s`, latched."""
+        state = self.latch.feed(t)  # it came: no loss of input
+        if state is LossState.LATCHED:
+            return state
+        if self._suspect_since is None:
+            self._suspect_since = t
+        if t - self._suspect_since > self.cfg.detection_hold_s + EPS:
+            self.latch.latched = True
+            return LossState.LATCHED
+        return LossState.HOLD
 
     def step(
         self, sample: tuple[float, float] | None, ref: tuple[float, float], feedback: float | None = None
@@ -181,7 +205,7 @@ class InputGuard:
             cause = Cause.SERVO
         if cause in (Cause.MISSING, Cause.IMPLAUSIBLE):
             self.frozen.gap()
-        state = self.latch.feed(t) if cause is None else self.latch.state(t)
+        state = self._detected(t) if cause in (Cause.FROZEN, Cause.SERVO) else self._loss(t, cause)
         held = self.u
         if state is LossState.OK:
             assert sample is not None

@@ -14,6 +14,8 @@ with good E2E but their values stop changing, they do not:
   command moved by `repeat_command_deg` or more: both frozen with the platform at rest,
   which the consistency cannot see (a real sensor of a platform that is pushed changes).
 
+Up to `max_gap_periods` without a sample are integrated across (a lossy bus); hilrig.scenario
+widens the threshold by what the scenario's sensors declare (resolution, noise, bias, rate).
 Neither can see a bias that was there from the start, or noise within the threshold: those
 stay undetectable with this sensor set (docs/faults.md). Why a detection latches: decision 3
 in docs/decisions.md.
@@ -32,13 +34,12 @@ class FrozenConfig(StrictModel):
     """The frozen-sensor check of the controller's input guard."""
 
     enabled: bool = True
-    window_periods: int = Field(
-        default=10, ge=2, le=1000, description="W: the periods the two sensors are compared over"
-    )
+    window_periods: int = Field(default=10, ge=2, le=1000, description="W: periods compared over")
     threshold_deg: float = Field(default=0.2, gt=0.0, description="largest |Δangle − ∫rate| over W periods, deg")
     skew_periods: float = Field(
         default=1.0, ge=0.0, description="how far apart the two sensors may be sampled, in periods"
     )
+    max_gap_periods: int = Field(default=3, ge=0, le=1000, description="periods without a sample integrated across")
     repeat_periods: int = Field(default=10, ge=2, le=1000, description="exact repeats of both values that are frozen")
     repeat_command_deg: float = Field(
         default=0.5, gt=0.0, description="...while the command moved at least this much over them, deg"
@@ -48,7 +49,8 @@ class FrozenConfig(StrictModel):
 class FrozenSensorCheck:
     """Once a period, `update` with a good sample and the last command: True while frozen or inconsistent.
 
-    A period without a usable sample (`gap`) restarts it: the integral cannot span a hole.
+    A period without a usable sample is a `gap`: up to `max_gap_periods` running, the
+    rate is integrated across it; a longer one restarts the check.
     """
 
     def __init__(self, config: FrozenConfig, dt: float) -> None:
@@ -57,40 +59,50 @@ class FrozenSensorCheck:
         self.reset()
 
     def reset(self) -> None:
-        w = self.cfg.window_periods
-        self._angle: deque[float] = deque(maxlen=w + 1)
-        self._integral: deque[float] = deque(maxlen=w + 1)  # the trapezoid integral of the rate so far
-        self._rate: deque[float] = deque(maxlen=w + 1)
+        #: (period, angle, the rate's trapezoid integral so far, rate) of each sample in the window.
+        self._window: deque[tuple[int, float, float, float]] = deque()
         self._command: deque[float] = deque(maxlen=self.cfg.repeat_periods + 1)
+        self._k = 0
+        self._missing = 0
         self._repeats = 0
         #: The last residual and what it was allowed, deg (0 until W periods are in): terms for telemetry.
         self.residual_deg = 0.0
         self.allowed_deg = 0.0
 
     def gap(self) -> None:
-        self.reset()
+        self._k += 1
+        self._missing += 1
+        if self._missing > self.cfg.max_gap_periods:
+            self.reset()
 
     def update(self, angle: float, rate: float, command: float) -> bool:
         c = self.cfg
         if not c.enabled:
             return False
-        if self._angle:
-            same = angle == self._angle[-1] and rate == self._rate[-1]
+        self._k += 1
+        w = self._window
+        if w:
+            k0, a0, i0, r0 = w[-1]
+            same = angle == a0 and rate == r0
             self._repeats = self._repeats + 1 if same else 0
-            total = self._integral[-1] + 0.5 * (rate + self._rate[-1]) * self.dt
+            total = i0 + 0.5 * (rate + r0) * (self._k - k0) * self.dt
         else:
             total = 0.0
-        self._angle.append(angle)
-        self._rate.append(rate)
-        self._integral.append(total)
+        self._missing = 0
+        w.append((self._k, angle, total, rate))
+        while len(w) > 2 and self._k - w[1][0] >= c.window_periods:
+            w.popleft()
         self._command.append(command)
         return self._inconsistent() or self._repeated()
 
     def _inconsistent(self) -> bool:
-        if len(self._angle) <= self.cfg.window_periods:
+        w = self._window
+        if self._k - w[0][0] < self.cfg.window_periods:
             return False
-        self.residual_deg = (self._angle[-1] - self._angle[0]) - (self._integral[-1] - self._integral[0])
-        self.allowed_deg = self.cfg.threshold_deg + self.cfg.skew_periods * self.dt * max(map(abs, self._rate))
+        (_, a0, i0, _), (_, a1, i1, _) = w[0], w[-1]
+        self.residual_deg = (a1 - a0) - (i1 - i0)
+        worst = max(abs(x[3]) for x in w)
+        self.allowed_deg = self.cfg.threshold_deg + self.cfg.skew_periods * self.dt * worst
         return abs(self.residual_deg) > self.allowed_deg
 
     def _repeated(self) -> bool:

@@ -195,13 +195,25 @@ class CommandWatchdog:
 
 
 class StatusWatch:
-    """The spans a platform's status frames said failsafe, on the clock the caller passes in."""
+    """The spans a platform's status frames said failsafe, and went silent for over *silent_s*,
+    on the clock the caller passes in: a silence is a span the status cannot tell."""
 
-    def __init__(self) -> None:
+    def __init__(self, silent_s: float) -> None:
+        self.silent_s = silent_s
         self.frames = 0
         self.spans: list[tuple[float, float | None]] = []
+        self.silences: list[tuple[float, float]] = []
+        self.last: float | None = None
+
+    def end(self, t: float) -> None:
+        """The run ended at *t*: a status silent since its last frame is silent to the end."""
+        if self.last is not None and t - self.last > self.silent_s:
+            self.silences.append((self.last, t))
 
     def heard(self, t: float, failsafe: bool) -> None:
+        if self.last is not None and t - self.last > self.silent_s:
+            self.silences.append((self.last, t))
+        self.last = t
         self.frames += 1
         open_span = bool(self.spans) and self.spans[-1][1] is None
         if failsafe and not open_span:

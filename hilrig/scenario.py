@@ -89,8 +89,32 @@ class Scenario(StrictModel):
 
     @property
     def guard(self) -> FailsafeConfig:
-        """The controller's failsafe, holding a loss as long as the platform's watchdog does: one rule."""
-        return self.failsafe.model_copy(update={"hold_s": self.timing.watchdog_s})
+        """The controller's failsafe, holding a loss as long as the platform's watchdog does: one rule.
+
+        Its detectors are fitted to the platform this scenario declares: the servo check's model
+        to its `servo:` and transport delay (unless `failsafe.servo` sets one), the frozen check's
+        threshold widened by its sensors' resolution, noise and bias, its skew by their rates.
+        """
+        f, dt = self.failsafe, self.sample_time
+        enc, gyro, servo = self.sensors.encoder, self.sensors.gyro, self.servo
+        w = f.frozen.window_periods
+        allowance = (
+            2 * enc.resolution
+            + 6 * enc.noise_std
+            + w * dt * (abs(gyro.bias) + gyro.resolution)
+            + 4 * math.sqrt(w) * dt * gyro.noise_std
+        )
+        skew = max([f.frozen.skew_periods] + [1 / (s.rate_hz * dt) for s in (enc, gyro) if s.rate_hz])
+        frozen = f.frozen.model_copy(update={"threshold_deg": f.frozen.threshold_deg + allowance, "skew_periods": skew})
+        model = {
+            "delay_periods": servo.delay_samples + math.ceil(self.timing.transport_delay_s / dt - 1e-9),
+            "time_constant_s": servo.time_constant,
+            "rate_limit_deg_s": servo.rate_limit,
+            "limits": servo.limits,
+        }
+        declared = f.servo.model_fields_set & set(model)
+        checked = f.servo.model_copy(update={k: v for k, v in model.items() if k not in declared})
+        return f.model_copy(update={"hold_s": self.timing.watchdog_s, "frozen": frozen, "servo": checked})
 
     @model_validator(mode="after")
     def _one_loss_rule(self) -> Scenario:

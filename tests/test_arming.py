@@ -55,6 +55,7 @@ def test_virtual_buses_and_vcan_links_need_no_operator_and_everything_else_does(
     sc = BusConfig(interface="socketcan", channel="can0")
     assert not bus_reach(sc, kind_of=lambda ch: "vcan").real  # the kind as `ip -details` gives it
     assert bus_reach(sc, kind_of=lambda ch: "can").real
+    assert bus_reach(sc, kind_of=lambda ch: "vxcan").real  # how a container is handed a real bus
     assert bus_reach(sc, kind_of=lambda ch: None).real  # cannot be told: real
 
 
@@ -64,6 +65,18 @@ def test_a_link_is_told_by_its_kernel_kind_and_a_link_with_none_or_none_at_all_i
     assert link_kind("hilrig-no-such-link") is None
     assert bus_reach(BusConfig(interface="socketcan", channel="lo")).real
     assert "not vcan" in bus_reach(BusConfig(interface="socketcan", channel="hilrig-no-such-link")).why
+
+
+def test_ip_output_not_as_iproute2_writes_it_cannot_tell_a_link(tmp_path, monkeypatch):
+    # A fake `ip` first on PATH: the link's kind cannot be read, so the bus is real.
+    for i, out in enumerate(['{"linkinfo": 1}', '[{"linkinfo": null}]', "[]", "not json"]):
+        d = tmp_path / str(i)
+        d.mkdir()
+        (d / "ip").write_text(f"#!/bin/sh\necho '{out}'\n")
+        (d / "ip").chmod(0o755)
+        monkeypatch.setenv("PATH", f"{d}:{os.environ['PATH']}")
+        assert link_kind("can0") is None, out
+        assert bus_reach(BusConfig(interface="socketcan", channel="can0")).real
 
 
 def test_a_dry_run_on_a_real_bus_needs_no_probe_and_no_consent(real_bus):
@@ -106,6 +119,25 @@ def test_without_a_terminal_or_yes_a_real_bus_is_refused_before_anything_is_hear
         stdin=subprocess.DEVNULL,
     )
     assert r.returncode == EXIT_CONFIG and "repeat with --yes" in r.stderr, r.stderr
+
+
+def test_a_refused_run_keeps_the_last_runs_results(real_bus, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"verdict": "pass"}')
+    r = run_rig(PAPER, "realtime", real_bus, out, "--plant", "external", timeout=120)
+    assert r.returncode == EXIT_CONFIG and (out / "metrics.json").read_text() == '{"verdict": "pass"}'
+
+
+def test_arming_by_hand_without_the_probe_is_refused_on_a_real_bus(real_bus):
+    r = subprocess.run(
+        hilrig_argv("arm", "--bus", str(real_bus), "--yes", "--no-probe"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        stdin=subprocess.DEVNULL,
+    )
+    assert r.returncode == EXIT_CONFIG and "--no-probe" in r.stderr and "hilrig arm --disarm" in r.stderr, r.stderr
 
 
 def test_yes_still_needs_the_probe_to_pass(real_bus, tmp_path):
@@ -156,7 +188,7 @@ def test_at_a_terminal_the_operator_is_shown_the_bus_binding_and_limits_and_a_no
     assert code == EXIT_CONFIG, said
     assert "about to ARM: udp_loopback 239.74.163.9: its config says real_rig: true" in said
     assert "binding: hilrig's own DBC (hilrig.dbc)" in said
-    assert "servo command [0, 20] deg, rate bound 0.2 deg a step (20 deg/s)" in said
+    assert "controller: enhanced_mfac: servo command [0, 20] deg, rate bound 0.2 deg a step (20 deg/s)" in said
     assert "the operator answered 'no'" in said
     assert not (out / "conductor.json").exists()  # no conductor ever started: nothing was armed
 

@@ -68,7 +68,11 @@ def test_every_figure_of_the_bench_is_present_and_finite(tmp_path):
             # then the bus timed no response, and none can be given (a 1 s run at 1 kHz, 0.3 s behind).
             assert all(finite(rt["response_us"][k]) for k in ("p50", "p99", "max")), rt
         else:
-            assert rt["outcome"] in ("controller_lost", "plant_lost"), rt
+            # No response timed: the run was lost, or it ran to its end with every judged
+            # step missed before its answer came (a loaded 1 kHz run, seen in CI): then
+            # every one of its cycles that was judged is a miss.
+            lost = rt["outcome"] in ("controller_lost", "plant_lost")
+            assert lost or (rt["outcome"] == "completed" and rt["deadline_misses"] > 0), rt
     laws = ("enhanced_mfac", "baseline_mfac", "cfdl_mfac", "pid")
     assert set(b["step_us"]) == {
         *laws,

@@ -14,10 +14,11 @@ from helpers import run_hilrig
 
 from hilrig.bus import free_udp_port, loopback_bus, open_bus
 from hilrig.errors import ConfigError, ProtocolError
-from hilrig.nodes.controller import ReferenceBook
 from hilrig.nodes.port import Port
+from hilrig.nodes.references import ReferenceBook
 from hilrig.protocol import Codec, E2EStatus
-from hilrig.protocol.binding import BINDING_DIR, FreshValues, describe, hilrig_binding, load_binding
+from hilrig.protocol.binding import BINDING_DIR, describe, hilrig_binding, load_binding
+from hilrig.protocol.fresh import FreshValues
 from hilrig.protocol.steps import RunStart, StreamSteps
 
 RIG = BINDING_DIR / "rig_example.yaml"
@@ -159,8 +160,18 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
             "arm.armed: 'ON' is not a value name of ArmSwitch; known: SAFE, ARM",
         ),
         (
-            {"messages.RigPanel": {"protection": "none"}, "servo_status": {"message": "RigPanel", "signal": "Fault"}},
+            {
+                "messages.RigPanel": {"protection": "none"},
+                "servo_status": {"message": "RigPanel", "signal": "Fault", "normal": 0},
+            },
             "servo_status.signal: no signal 'Fault' in RigPanel; known: ArmSwitch",
+        ),
+        (
+            {
+                "messages.RigPanel": {"protection": "none"},
+                "servo_status": {"message": "RigPanel", "signal": "ArmSwitch"},
+            },
+            "give one of normal: (its value when all is well) or failsafe:",
         ),
         (
             {

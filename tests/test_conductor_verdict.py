@@ -277,3 +277,29 @@ def test_a_platform_failsafe_is_not_judged_without_its_status_or_in_a_dry_run(fi
     assert "no ServoFeedback frame was heard" in platform_failsafe_check(sc, silent).detail
     dry = platform_failsafe_check(sc, _with_status(finished, (0.0, None)), dry_run=True)
     assert dry.verdict is Verdict.NOT_APPLICABLE and "dry run" in dry.detail
+
+
+def test_a_fault_that_asks_for_a_failsafe_excuses_only_one_that_begins_while_it_lasts(finished, tmp_path):
+    drop = {"kind": "drop", "target": "ServoCommand", "start": 3.0, "duration": 0.1}
+    sc = load_scenario(
+        short_scenario(
+            tmp_path,
+            duration=60.0,
+            faults=[{**drop, "expect": {"detected": False, "reaction": "platform_failsafe"}}],
+        )
+    )
+    # Its latch, to the end: asked. A failsafe at 40 s, long after the platform recovered: not.
+    assert platform_failsafe_check(sc, _with_status(finished, (3.03, None))).verdict is Verdict.PASS
+    late = platform_failsafe_check(sc, _with_status(finished, (3.03, 3.2), (40.0, 41.0)))
+    assert late.verdict is Verdict.FAIL and "unasked at 40.00 s" in late.detail, late.detail
+
+
+def test_a_status_that_goes_silent_or_is_never_heard_cannot_pass(finished):
+    sc = load_scenario("paper_fig4")
+    silent = finished.model_copy(
+        update={"platform_status": PlatformStatus(message="ServoFeedback", frames=3000, silent_spans=[(30.0, 60.0)])}
+    )
+    check = platform_failsafe_check(sc, silent)
+    assert check.verdict is Verdict.INCONCLUSIVE and "went silent at 30.00 s for 30.00 s" in check.detail
+    never = finished.model_copy(update={"platform_status": PlatformStatus(message="ServoFeedback")})
+    assert platform_failsafe_check(sc, never).verdict is Verdict.INCONCLUSIVE

@@ -137,8 +137,11 @@ def test_each_frame_fault_breaks_the_frame_as_the_receivers_e2e_check_sees_it(fa
 
 
 def test_sensor_and_servo_faults_act_offline_as_on_the_rig():
-    """hilrig sim injects the same faults: a reversed servo costs tracking, a short drop does not."""
-    base = load_scenario("faults/servo_reversed")
+    """hilrig sim injects the same faults: a reversed servo costs tracking, a short drop does not.
+
+    With the servo check off: it holds the law through the reversal (test_guard_detectors.py),
+    and what is tested here is that the fault is injected at all."""
+    base = load_scenario("faults/servo_reversed", {"failsafe": {"servo": {"enabled": False}}})
     nominal = simulate(base.model_copy(update={"faults": []}), build_controller(base))
     faulted = simulate(base, build_controller(base))
     sel = (nominal["t"] >= 3.0) & (nominal["t"] < 3.5)

@@ -11,6 +11,7 @@ import pytest
 from firmware_model.failsafe import Cause, FailsafeConfig, InputGuard, LossState
 from firmware_model.frozen import FrozenConfig, FrozenSensorCheck
 from firmware_model.servo_check import ServoCheckConfig, ServoFollowCheck
+from hilrig.offline.simulation import simulate
 from hilrig.scenario import build_controller, load_scenario
 
 DT = 0.01
@@ -68,60 +69,87 @@ def test_consistent_motion_noise_and_a_constant_bias_are_not_flagged():
     assert first_flag(FrozenSensorCheck(FrozenConfig(), DT), a[1:], r[:-1]) is None
 
 
-def test_a_gap_restarts_the_check_and_disabled_it_never_flags():
+def test_a_long_gap_restarts_the_check_and_disabled_it_never_flags():
     check = FrozenSensorCheck(FrozenConfig(), DT)
     angles, rates = motion(30, 20.0)
     for a, r in zip(angles[:15], rates[:15], strict=True):
         check.update(float(a), float(r), 0.0)
-    check.gap()
-    assert not check.update(float(angles[29]), float(rates[29]), 0.0), "no window across a hole"
+    for _ in range(FrozenConfig().max_gap_periods + 1):
+        check.gap()
+    assert not check.update(float(angles[29]), float(rates[29]), 0.0), "no window across a long hole"
     off = FrozenSensorCheck(FrozenConfig(enabled=False), DT)
     assert first_flag(off, np.zeros(50), np.full(50, 50.0)) is None
 
 
-def test_the_guard_holds_on_a_frozen_sample_latches_past_the_hold_and_says_why():
+def test_the_guard_holds_a_detection_and_releases_it_or_latches_past_its_hold_and_says_why():
     sc = load_scenario("paper_fig4")
-    guard = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03))
-    guard.rearm()
-    angles, rates = motion(200, 20.0)
-    angles[100:], rates[100:] = angles[100], rates[100]
-    states = []
-    for a, r in zip(angles, rates, strict=True):
-        guard.step((float(a), float(r)), (10.0, 0.0))
-        states.append(guard.state)
-        if guard.state is LossState.HOLD:
-            assert guard.last_event is not None and guard.last_event.cause is Cause.FROZEN
-    first_hold = states.index(LossState.HOLD)
-    assert 100 < first_hold <= 103 and states.index(LossState.LATCHED) == first_hold + 3, states[95:110]
+
+    def states(freeze: int) -> list[LossState]:
+        guard = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03, detection_hold_s=1.0))
+        guard.rearm()
+        angles, rates = motion(400, 20.0)
+        angles[100 : 100 + freeze], rates[100 : 100 + freeze] = angles[100], rates[100]
+        out = []
+        for a, r in zip(angles, rates, strict=True):
+            guard.step((float(a), float(r)), (10.0, 0.0))
+            out.append(guard.state)
+            if guard.state is LossState.HOLD:
+                assert guard.last_event is not None and guard.last_event.cause is Cause.FROZEN
+        return out
+
+    short = states(30)  # frozen 0.3 s: held, then released once the window agrees again
+    first = short.index(LossState.HOLD)
+    assert 100 < first <= 103 and LossState.LATCHED not in short and short[-1] is LossState.OK
+    assert short.index(LossState.OK, first) <= 100 + 30 + 10 + 1, "released within a window of the freeze's end"
+    long = states(200)  # frozen 2 s: latched 1 s (detection_hold_s) after the detection
+    assert long.index(LossState.LATCHED) == long.index(LossState.HOLD) + 101
 
 
-def _servo_check(commands, feedback) -> int | None:
-    check = ServoFollowCheck(ServoCheckConfig())
+def _servo_check(commands, feedback, **model) -> int | None:
+    check = ServoFollowCheck(ServoCheckConfig(**model), DT)
     for k, (u, p) in enumerate(zip(commands, feedback, strict=True)):
         if check.update(float(u), float(p)):
             return k
     return None
 
 
-def test_a_servo_that_follows_with_its_delay_is_never_flagged():
-    u = 9.0 + 3.0 * np.sin(np.arange(600) * DT * 2.0)
-    for delay in range(6):  # up to response_periods behind
-        assert _servo_check(u, np.concatenate([np.full(delay, u[0]), u[: len(u) - delay]])) is None, delay
+def _servo(u, delay: int = 0, tau: float = 0.0, rate: float | None = None):
+    """A healthy servo's position, one period after each command: delay, first-order lag, slew limit."""
+    a = 1.0 - np.exp(-DT / tau) if tau else 1.0
+    p, out = float(u[0]), []
+    for k in range(len(u)):
+        target = u[max(k - delay, 0)]
+        move = (target - p) * a
+        if rate is not None:
+            move = float(np.clip(move, -rate * DT, rate * DT))
+        p += move
+        out.append(p)
+    return np.array(out)
+
+
+def test_a_servo_that_follows_as_declared_is_never_flagged():
+    u = 9.0 + 3.0 * np.sin(np.arange(600) * DT * 2.0) + np.where(np.arange(600) > 300, 4.0, 0.0)  # and a step
+    for delay, tau, rate in [(0, 0.0, None), (2, 0.0, None), (0, 0.05, None), (1, 0.04, 40.0)]:
+        p = _servo(u, delay, tau, rate)
+        model = {"delay_periods": delay, "time_constant_s": tau, "rate_limit_deg_s": rate}
+        assert _servo_check(u, p, **model) is None, model
+        late = np.concatenate([[p[0]] * 2, p[:-2]])  # its feedback two periods late: within the slack
+        assert _servo_check(u, late, **model) is None, model
 
 
 @pytest.mark.parametrize(
     ("fault", "within"),
-    [("stuck", 12), ("reversed", 4), ("saturated", 12), ("slowed", 12)],
+    [("stuck", 8), ("reversed", 4), ("saturated", 8), ("slowed", 12)],
 )
 def test_a_servo_that_does_not_follow_is_flagged_within_its_bound(fault, within):
     u = np.concatenate([np.full(100, 9.0), 9.0 + 0.2 * np.arange(1, 101)])  # the command ramps from step 100
-    p = u.copy()
+    p = _servo(u)
     if fault == "stuck":
         p[100:] = 9.0
     elif fault == "reversed":
         p[100:] = 2 * 8.0 - u[100:]  # reversed about 8 deg
     elif fault == "saturated":
-        p = np.minimum(u, 9.0)  # its travel cut at 9 deg
+        p = np.minimum(p, 9.0)  # its travel cut at 9 deg
     else:
         p[100:] = 9.0 + 0.02 * np.arange(1, 101)  # slewing a tenth as fast
     k = _servo_check(u, p)
@@ -130,7 +158,50 @@ def test_a_servo_that_does_not_follow_is_flagged_within_its_bound(fault, within)
 
 def test_the_servo_check_waits_for_feedback_and_can_be_turned_off():
     u = np.linspace(0, 20, 100)
-    check = ServoFollowCheck(ServoCheckConfig())
+    check = ServoFollowCheck(ServoCheckConfig(), DT)
     assert not any(check.update(float(x), None) for x in u), "no feedback: nothing judged"
-    off = ServoFollowCheck(ServoCheckConfig(enabled=False))
+    off = ServoFollowCheck(ServoCheckConfig(enabled=False), DT)
     assert not any(off.update(float(x), 0.0) for x in u)
+
+
+def test_the_frozen_check_integrates_across_short_gaps():
+    angles, rates = motion(300, 20.0)
+    angles[150:], rates[150:] = angles[150], rates[150]
+    check = FrozenSensorCheck(FrozenConfig(), DT)
+    flagged = None
+    for k, (a, r) in enumerate(zip(angles, rates, strict=True)):
+        if k % 4 == 3:  # one sample in four lost
+            check.gap()
+        elif check.update(float(a), float(r), 0.0):
+            flagged = k
+            break
+    assert flagged is not None and 150 < flagged <= 158, flagged
+
+
+#: Healthy platforms a scenario may declare, which the detectors must not flag (the
+#: scenario fits them: hilrig.scenario.Scenario.guard). From an adversarial review.
+HEALTHY = [
+    ({}, None),
+    ({}, "pid"),
+    ({"servo": {"time_constant": 0.05}}, "pid"),
+    ({"servo": {"time_constant": 0.04, "rate_limit": 60.0, "delay_samples": 2}}, None),
+    ({"sensors": {"encoder": {"resolution": 0.25}}}, None),
+    ({"sensors": {"gyro": {"rate_hz": 25.0}}}, None),
+    ({"sensors": {"gyro": {"bias": 2.5}}}, None),
+    ({"sensors": {"encoder": {"noise_std": 0.1}}}, None),
+]
+
+
+@pytest.mark.parametrize(("changes", "controller"), HEALTHY)
+def test_no_detector_flags_a_healthy_platform_that_the_scenario_declares(changes, controller):
+    sc = load_scenario("paper_fig4")
+    updates = {k: getattr(sc, k).model_copy(update={**v}) for k, v in changes.items() if k != "sensors"}
+    if "sensors" in changes:
+        s = sc.sensors
+        updates["sensors"] = s.model_copy(
+            update={n: getattr(s, n).model_copy(update=v) for n, v in changes["sensors"].items()}
+        )
+    case = sc.model_copy(update=updates)
+    counts: dict[Cause, int] = {}
+    simulate(case, build_controller(case, controller), on_guard=lambda g: counts.update(g.bad_by_cause))
+    assert counts[Cause.FROZEN] == 0 and counts[Cause.SERVO] == 0, (changes, counts)

@@ -15,7 +15,7 @@ MAX_FUNCTION_LINES, MAX_FILE_LINES = 60, 500
 
 FUNCTION_DEBT = {
     "hilrig/doctor.py:findings": 64,
-    "hilrig/nodes/conductor.py:__init__": 85,
+    "hilrig/nodes/conductor.py:__init__": 84,
     "hilrig/nodes/conductor.py:_run_realtime": 83,
     "hilrig/nodes/controller.py:__init__": 94,
     "hilrig/nodes/controller.py:handle": 115,
@@ -27,19 +27,19 @@ FUNCTION_DEBT = {
     "hilrig/observe/frame_log.py:plant_share_from_log": 78,
     "hilrig/perf.py:targets": 64,
     "hilrig/perf.py:to_markdown": 109,
-    "hilrig/protocol/binding.py:compile_binding": 115,
+    "hilrig/protocol/binding.py:compile_binding": 111,
     "hilrig/run/supervisor.py:report": 141,
-    "hilrig/run/supervisor.py:run": 94,
+    "hilrig/run/supervisor.py:run": 77,
     "hilrig/verdict/checks.py:run_checks": 87,
     "hilrig/verdict/fault_checks.py:fault_checks": 69,
 }
 FILE_DEBT = {
-    "hilrig/nodes/conductor.py": 556,
-    "hilrig/nodes/controller.py": 958,
+    "hilrig/nodes/conductor.py": 549,
+    "hilrig/nodes/controller.py": 916,
     "hilrig/nodes/plant_emulator.py": 544,
     "hilrig/perf.py": 997,
-    "hilrig/protocol/binding.py": 676,
-    "hilrig/run/supervisor.py": 689,
+    "hilrig/protocol/binding.py": 640,
+    "hilrig/run/supervisor.py": 650,
 }
 
 

@@ -62,11 +62,15 @@ within the check's threshold (the robustness campaign's gyro, bias up to 0.5 deg
 noise 0.1 deg/s, raises no alarm: docs/generated/frozen_false_alarms.json); a sensor stuck
 while the platform barely moves (`angle_stuck`: 0.24 deg/s at 3 s, under the 2.3 deg/s
 the check needs, and harmless there); a servo whose narrowed travel the commands never
-reach (`servo_saturated`). A frame duplicated with its counter repeated is ignored by
+reach (`servo_saturated`). Both checks are fitted to the platform the scenario declares
+(its servo's delay, lag, slew limit and travel; its sensors' resolution, noise, bias and
+rate), so a healthy platform raises no alarm; what it does not declare, it must not do.
+A frame duplicated with its counter repeated is ignored by
 E2E, so there is nothing to react to. A short loss of commands is held by the platform's
 watchdog without a failsafe; a loss past 30 ms latches it (`command_drop_long`), and the
-controller, seeing its servo at failsafe, latches its own. Each detection is a loss to
-the guard's one rule: held up to 30 ms, then latched (docs/decisions.md, decision 3).
+controller, seeing its servo at failsafe, holds and then latches its own. A detection is
+held (the law frozen) and released once the sensors agree or the servo follows again;
+held past 1 s (`failsafe.detection_hold_s`), it latches (docs/decisions.md, decision 3).
 
 **What each kind covers.** The E2E counter is disturbed as CANoe does it: frozen
 (`counter_freeze`), offset (`counter_skip`), set to a value (`counter_value`) and random

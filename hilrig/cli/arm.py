@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from hilrig.nodes.operator import send_operator_command
     from hilrig.protocol.vocabulary import OperatorControlCommand
-    from hilrig.rig.arming import Plan, bus_reach, confirm
+    from hilrig.rig.arming import ArmingRefused, Plan, bus_reach, confirm
     from hilrig.scenario import build_controller, load_scenario
 
     choice = resolve_bus(args)
@@ -33,7 +33,14 @@ def run(args: argparse.Namespace) -> int:
         # Arming by hand is always the operator's step, on any bus: consent, and the probe first.
         sc = load_scenario(args.scenario)
         plan = Plan.of(sc, choice.config, resolve_binding(args), args.binding, build_controller(sc))
-        confirm(plan, consent_of(args), bus_reach(choice.config), probe=not args.no_probe)
+        reach = bus_reach(choice.config)
+        if args.no_probe and reach.real:
+            raise ArmingRefused(
+                f"--no-probe: not on a real bus ({reach.why}): the probe must pass before it is armed."
+                " To re-arm a latched controller there, disarm it first (hilrig arm --disarm), which"
+                " stops its commands, then arm it with the probe"
+            )
+        confirm(plan, consent_of(args), reach, probe=not args.no_probe)
     send_operator_command(choice.config, command, args.mode)
     print(f"hilrig arm: {'disarm' if args.disarm else 'arm'} sent on {choice.config.interface}")
     return 0

@@ -49,17 +49,18 @@ from hilrig.nodes.bounded import keep
 from hilrig.nodes.common import MODES, PEER_DIED_SIGNALS, HeartbeatState, ReportingNode, bus_lost, now, run_node
 from hilrig.nodes.port import Port
 from hilrig.nodes.responses import MAX_QUEUED_S, ResponseWatch, clock_offset, host_time
+from hilrig.nodes.status import StatusReader
 from hilrig.observe.metrics import error_figures
 from hilrig.observe.trace import SHARE_FILES, ReferenceRow, ShareWriter
 from hilrig.protocol import Codec, Frame
 from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps
 from hilrig.protocol.vocabulary import MessageId, RunControlCommand
-from hilrig.safety import CycleWatch, SilenceWatch, StatusWatch
+from hilrig.safety import CycleWatch, SilenceWatch
 from hilrig.scenario import Scenario
 from hilrig.verdict.checks import Verdict, conductor_checks, run_verdict
 from hilrig.verdict.evidence import event_file
-from hilrig.verdict.reports import MISSES, BusTracking, ConductorReport, Outcome, PlatformStatus
+from hilrig.verdict.reports import MISSES, BusTracking, ConductorReport, Outcome
 
 LOCKSTEP_LEAD = 64
 LOCKSTEP_BATCH_S = 0.002
@@ -159,12 +160,13 @@ class ConductorNode(ReportingNode[ConductorReport]):
         ]
         if self.realtime:
             listens.append(frame_key(b.servo_command.message))
-        #: The platform's failsafe status, where the binding names one: a failsafe unasked is no pass.
-        self.status = b.servo_status
-        self.status_watch = StatusWatch()
-        if self.status is not None:
-            listens.append(frame_key(self.status.message))
+        # The platform's silence bound, and its failsafe status (the binding's): a failsafe unasked is no pass.
+        silent_s = scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
+        self.status = StatusReader(b, silent_s)
+        if self.status.key is not None:
+            listens.append(self.status.key)
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
+        self.port.pass_invalid = self.status.pass_invalid
         if not self.realtime:
             # Lockstep paces the run by ServoFeedback: the sensor frames are read for the
             # verdict only, once the run is over, and cost the loop no decoding meanwhile.
@@ -186,9 +188,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         self.responses: ResponseWatch | None = None
         self.clock_offset = clock_offset()
         self.controller = CycleWatch(scenario.timing.peer_timeout_periods)
-        self.platform = SilenceWatch(
-            scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
-        )
+        self.platform = SilenceWatch(silent_s)
 
     @property
     def events(self) -> list[str]:
@@ -199,11 +199,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
             signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
         r.faults = list(self.faults.injected.values())
-        if self.status is not None:
-            w = self.status_watch
-            r.platform_status = PlatformStatus(
-                message=self.status.message.name, frames=w.frames, failsafe_spans=w.spans
-            )
+        r.platform_status = self.status.report((self.steps.current - self.s0) * self.sc.sample_time)
         if self.responses is not None:
             r.ended_at = now()
             r.responses = self.responses.finish(r.ended_at)
@@ -393,7 +389,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
                 )
             self._heard_status(f)
             name = f.name
-            if name == "ServoFeedback":
+            if name == "ServoFeedback" and f.status.valid:
                 # The step's last frame, and one no fault touches: it paces the reference
                 # (a Sensor frame may be dropped on purpose) and ends the run.
                 k = self.steps.advance(int(f["Step"]))
@@ -422,10 +418,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         return EXIT_OK
 
     def _heard_status(self, f: Frame) -> None:
-        """A frame of the platform's status message: its failsafe, at the run time of the last step heard."""
-        if self.status is not None and f.name == self.status.message.name and f.status.valid:
-            j = self.steps.current - self.s0
-            self.status_watch.heard(j * self.sc.sample_time, self.status.says(f.signals))
+        self.status.heard(f, (self.steps.current - self.s0) * self.sc.sample_time)
 
     def _sensor_step(self, f: Frame) -> int:
         """The platform step (unwrapped) of a frame of the sensor stream: its number, or its place in the count."""

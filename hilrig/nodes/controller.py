@@ -47,13 +47,15 @@ from hilrig.nodes.common import (
 from hilrig.nodes.operator import REPEATS as ESTOP_REPEATS
 from hilrig.nodes.port import Port
 from hilrig.nodes.process import Interrupted
+from hilrig.nodes.references import ReferenceBook
 from hilrig.nodes.responses import MAX_QUEUED_S, clock_offset, host_time
 from hilrig.nodes.runqueue import Mark, RunQueue, own_processes, sched_other
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
-from hilrig.protocol.binding import Binding, FreshValues, frame_key, hilrig_binding
+from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
-from hilrig.protocol.steps import RunStart, StepClock, StreamSteps, after, ahead, newer, wrap
+from hilrig.protocol.fresh import FreshValues
+from hilrig.protocol.steps import RunStart, StepClock, StreamSteps, after, ahead, newer
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
     MessageId,
@@ -108,50 +110,6 @@ def _member(kind: type[_E], raw: int) -> _E | None:
 def _finite(x: Any, default: float = 0.0) -> float:
     v = float(x)
     return v if math.isfinite(v) else default
-
-
-class ReferenceBook:
-    """The reference of each step, as the conductor sends it: by step, or else the freshest.
-
-    Keyed (its message carries the run step, as hilrig's Reference does): the conductor
-    sends it ahead, at most 64 steps, so no two pending references share the 8-bit key; a
-    step whose own has not come takes the freshest, and is counted. Unkeyed (a rig's
-    message with no step): every step takes the freshest; one older than *max_age_s* is
-    still held, as a setpoint stays where it was set, and is counted as stale.
-    """
-
-    def __init__(self, keyed: bool = True, max_age_s: float = math.inf) -> None:
-        self.keyed = keyed
-        self.max_age_s = max_age_s
-        self._by_step: dict[int, tuple[float, float]] = {}
-        self.freshest: tuple[float, float] | None = None
-        self._freshest_at = -math.inf
-        self.missing = 0  # keyed: steps answered with the freshest reference, not their own
-        self.stale = 0  # unkeyed: steps that took a reference older than its max age
-
-    def add(self, step: int | None, angle: float, rate: float, t: float) -> None:
-        """A reference heard at *t*: for run step *step* (mod 256), or, unkeyed, the freshest."""
-        self.freshest, self._freshest_at = (angle, rate), t
-        if self.keyed and step is not None:
-            self._by_step[wrap(step)] = self.freshest
-
-    def for_step(self, step: int, t: float) -> tuple[float, float] | None:
-        if not self.keyed:
-            if self.freshest is not None and t - self._freshest_at > self.max_age_s:
-                self.stale += 1
-            return self.freshest
-        ref = self._by_step.pop(wrap(step), None)
-        if ref is None:
-            self.missing += 1
-            return self.freshest
-        return ref
-
-    def has(self, step: int) -> bool:
-        return wrap(step) in self._by_step if self.keyed else self.freshest is not None
-
-    def clear(self) -> None:
-        self._by_step.clear()
-        self.freshest = None
 
 
 class ControllerNode(ReportingNode[ControllerReport]):
@@ -461,7 +419,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
                 # host had not run for a while reads its last sensor frames and STOP together,
                 # long after they came (the VM's guest: a run the platform streamed to its end
                 # was said to end with the platform lost).
-                silent = self.fresh.oldest(host_time(f, self.clock_offset, now())) > self.sc.guard.hold_s
+                silent = self.fresh.oldest(host_time(f, self.clock_offset, now())) > self.guard.cfg.hold_s
                 if self.plant_lost_at is not None and self.guard.state is LossState.LATCHED and silent:
                     self.outcome = Outcome.PLANT_LOST  # the run ended with the platform silent
                     return EXIT_PEER_LOST

@@ -25,7 +25,7 @@ from typing import Any
 
 import cantools
 from cantools.database.can import Database, Message, Signal
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from firmware_model.config import StrictModel, load_yaml, validate
 from hilrig.errors import ConfigError
@@ -125,11 +125,21 @@ class ArmRule(StrictModel):
 
 
 class StatusRule(StrictModel):
-    """The platform's own failsafe status, where it reports one: a signal of one of its messages."""
+    """The platform's own failsafe status, where it reports one: a signal of one of its messages.
+
+    Give `normal` (any other value is a failsafe: fails closed) or `failsafe` (that value only).
+    """
 
     message: str
     signal: str
-    failsafe: float | str = Field(default=1, description="its value while in failsafe: a number or a VAL_ name")
+    normal: float | str | None = Field(default=None, description="its value when all is well; any other: failsafe")
+    failsafe: float | str | None = Field(default=None, description="or: its value while in failsafe")
+
+    @model_validator(mode="after")
+    def _one_of(self) -> StatusRule:
+        if (self.normal is None) == (self.failsafe is None):
+            raise ValueError("give one of normal: (its value when all is well) or failsafe: (its value in failsafe)")
+        return self
 
 
 class BindingFile(StrictModel):
@@ -212,6 +222,16 @@ class BoundArm(BoundFlag):
 
 
 @dataclass(frozen=True, slots=True)
+class BoundStatus(BoundFlag):
+    """The platform's failsafe status: *value* is its normal value (any other is a failsafe), or its failsafe one."""
+
+    value_is_normal: bool
+
+    def in_failsafe(self, signals: Mapping[str, Any]) -> bool:
+        return self.says(signals) != self.value_is_normal
+
+
+@dataclass(frozen=True, slots=True)
 class BoundEstop(BoundFlag):
     """The rig's own emergency-stop message, compiled: a frame of it with *signal* at *value* is a stop."""
 
@@ -245,7 +265,7 @@ class Binding:
     #: The rig's own E-stop message, if the binding names one (else hilrig's, at estop_key).
     estop: BoundEstop | None = None
     #: The platform's failsafe status, if the binding names one.
-    servo_status: BoundFlag | None = None
+    servo_status: BoundStatus | None = None
 
     @property
     def foreign(self) -> bool:
@@ -433,11 +453,7 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         armed = _value(f"{where}: arm.armed", sig, rule.armed)
         age = rule.max_age_s if rule.max_age_s is not None else DEFAULT_AGE_PERIODS * bound.period_s
         arm = BoundArm(bound, rule.signal, armed, age)
-    status = None
-    if data.servo_status is not None:
-        st = data.servo_status
-        bound, sig = switch("servo_status", st.message, st.signal)
-        status = BoundFlag(bound, st.signal, _value(f"{where}: servo_status.failsafe", sig, st.failsafe))
+    status = _status(where, data.servo_status, switch) if data.servo_status is not None else None
     return Binding(
         source,
         dbc_path,
@@ -455,6 +471,16 @@ def compile_binding(data: BindingFile, source: Path) -> Binding:
         rig_estop,
         status,
     )
+
+
+def _status(
+    where: str, rule: StatusRule, switch: Callable[[str, str, str | None], tuple[BoundMessage, Signal]]
+) -> BoundStatus:
+    """The platform's failsafe status, where `servo_status:` names one: by its normal value, or its failsafe one."""
+    bound, sig = switch("servo_status", rule.message, rule.signal)
+    key, given = ("normal", rule.normal) if rule.normal is not None else ("failsafe", rule.failsafe)
+    assert given is not None
+    return BoundStatus(bound, rule.signal, _value(f"{where}: servo_status.{key}", sig, given), key == "normal")
 
 
 def _rig_estop(
@@ -612,65 +638,3 @@ def describe(b: Binding) -> list[str]:
 def values_of(b: Binding, signals: dict[str, Any], message: str) -> dict[str, float]:
     """The roles a decoded frame of *message* carries, in hilrig's units."""
     return {s.role: s.read(signals) for s in b.roles if s.message.name == message}
-
-
-@dataclass(frozen=True, slots=True)
-class Sample:
-    """The sensor values for one control step, or why there are none."""
-
-    angle: float | None
-    rate: float | None
-    #: The roles with no value young enough: never heard, or older than their max_age_s.
-    too_old: tuple[str, ...] = ()
-
-    @property
-    def usable(self) -> tuple[float, float] | None:
-        if self.too_old or self.angle is None or self.rate is None:
-            return None
-        return (self.angle, self.rate)
-
-
-class FreshValues:
-    """The freshest valid value of each sensor role, and when it came.
-
-    The controller feeds it every valid sensor frame; the trigger (a message, or its own
-    timer) decides when a step runs, and the step takes what is here, each value within
-    its age or none at all.
-    """
-
-    def __init__(self, binding: Binding) -> None:
-        self.binding = binding
-        self._by_message: dict[str, tuple[BoundSignal, ...]] = {}
-        for s in binding.sensors:
-            self._by_message[s.message.name] = (*self._by_message.get(s.message.name, ()), s)
-        #: The messages that carry a sensor value: set once, as the control loop asks it of every frame.
-        self.messages = frozenset(self._by_message)
-        self._value: dict[str, float] = {}
-        self._at: dict[str, float] = {}
-        self.too_old = 0  # steps that had a value past its age
-
-    def update(self, message: str, signals: Any, t: float) -> bool:
-        """Take the values a valid frame of *message* carries, heard at *t*; whether it triggers a step."""
-        for s in self._by_message.get(message, ()):
-            self._value[s.role] = s.read(signals)
-            self._at[s.role] = t
-        trigger = self.binding.trigger
-        return trigger is not None and trigger.name == message
-
-    def sample(self, t: float) -> Sample:
-        old = tuple(s.role for s in self.binding.sensors if t - self._at.get(s.role, -math.inf) > s.max_age_s)
-        if old:
-            self.too_old += 1
-        return Sample(self._value.get("yaw_angle"), self._value.get("yaw_rate"), old)
-
-    def oldest(self, t: float) -> float:
-        """How long ago at *t* the stalest value a step needs came; 0 before any came.
-
-        With the angle and the gyro in messages of their own, either one's silence leaves
-        the step without a sample: a latch names the longer one, not the trigger's alone.
-        """
-        return max((t - self._at[s.role] for s in self.binding.sensors if s.role in self._at), default=0.0)
-
-    def clear(self) -> None:
-        self._value.clear()
-        self._at.clear()

@@ -2,7 +2,8 @@
 
 A bus is virtual when nothing on it can move a servo: python-can's ``virtual``, hilrig's
 ``udp_loopback``, ``udp_multicast``, or a SocketCAN link whose rtnetlink kind is ``vcan``
-or ``vxcan`` (``ip -details -json link``: a real adapter's kind is ``can``, or none).
+(``ip -details -json link``: a real adapter's kind is ``can``; vxcan, which hands a
+container a real bus, is real).
 Anything else is real, and so is a bus whose config says ``real_rig: true`` (a UDP bus a
 gateway bridges to a rig). What cannot be told is real: the rule fails closed.
 
@@ -32,8 +33,10 @@ if TYPE_CHECKING:
 
 #: Interfaces that cannot reach a servo, whatever their channel.
 VIRTUAL_INTERFACES = frozenset({"virtual", "udp_loopback", "udp_multicast"})
-#: rtnetlink link kinds of SocketCAN's virtual devices.
-VIRTUAL_LINK_KINDS = frozenset({"vcan", "vxcan"})
+#: rtnetlink link kinds of SocketCAN's virtual devices. Not vxcan: it is how a container is
+#: handed a real bus (a vxcan pair and a cangw route to can0). A vcan that cangw routes to a
+#: real adapter is real too: its bus config says so with real_rig: true.
+VIRTUAL_LINK_KINDS = frozenset({"vcan"})
 #: How long the run's probe listens before it arms (hilrig arm's too).
 PROBE_S = 2.0
 #: What the operator types at the prompt to arm; anything else refuses.
@@ -65,10 +68,9 @@ def link_kind(channel: str) -> str | None:
             [ip, "-details", "-json", "link", "show", "dev", channel], capture_output=True, text=True, timeout=10
         )
         links = json.loads(out.stdout) if out.returncode == 0 else []
-    except (OSError, subprocess.TimeoutExpired, ValueError):
-        return None
-    info = links[0].get("linkinfo", {}) if links else {}
-    kind = info.get("info_kind")
+        kind = links[0]["linkinfo"]["info_kind"]
+    except (OSError, subprocess.TimeoutExpired, ValueError, LookupError, TypeError, AttributeError):
+        return None  # no such link, no kind, or output not as iproute2 writes it: cannot be told
     return kind if isinstance(kind, str) else None
 
 
@@ -150,6 +152,7 @@ def limits_text(controller: Controller | None) -> str:
     """The controller's output limits and rate bound, as the operator is shown them."""
     if controller is None:
         return "an outside controller's own limits (hilrig's do not apply)"
+    name = controller.type_name
     lo, hi = controller.config.output_limits
     bound = getattr(controller.config, "rate_bound", None)
     rate = (
@@ -157,7 +160,7 @@ def limits_text(controller: Controller | None) -> str:
         if bound is not None
         else "no rate bound"
     )
-    return f"servo command [{lo:g}, {hi:g}] deg, {rate}"
+    return f"{name}: servo command [{lo:g}, {hi:g}] deg, {rate}"
 
 
 def prompt_text(plan: Plan, reach: Reach) -> str:
@@ -191,7 +194,11 @@ def authorize(plan: Plan, consent: Consent, reach: Reach | None = None) -> Reach
     if plan.plant == "emulator":
         check_emulator(reach, consent)
     if plan.dry_run:
-        return reach  # it commands nothing: the controller sends DryRunCommand frames only
+        # It commands nothing (the controller sends DryRunCommand frames only); but a bench's
+        # emulator must still find no platform there.
+        if plan.plant == "emulator":
+            _probe(plan)
+        return reach
     confirm(plan, consent, reach)
     return reach
 

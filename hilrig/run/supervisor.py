@@ -43,6 +43,7 @@ from hilrig.protocol.busload import bus_load, run_frames
 from hilrig.rig.arming import Consent, Plan, authorize
 from hilrig.run import rundir
 from hilrig.run.provenance import provenance
+from hilrig.run.summary import print_summary
 from hilrig.safety import WatchdogLatch
 from hilrig.scenario import Scenario, build_controller, load_scenario, resolve_controller_path
 from hilrig.verdict.attribution import (
@@ -56,7 +57,6 @@ from hilrig.verdict.attribution import (
     read_sentinels,
 )
 from hilrig.verdict.checks import (
-    Check,
     LatchWindow,
     RunFacts,
     Verdict,
@@ -71,12 +71,6 @@ from hilrig.verdict.results import BusSummary, FrameTotals, Roles, RunMetrics, R
 from hilrig.verdict.sentinel_report import node_name
 
 EXTERNAL = Outcome.EXTERNAL
-CHECK_MARK = {
-    Verdict.PASS: "PASS",
-    Verdict.FAIL: "FAIL",
-    Verdict.NOT_APPLICABLE: "N/A",
-    Verdict.INCONCLUSIVE: "INCONCLUSIVE",
-}
 
 FRAME_LOG = "frames.log"  # candump -L format: python-can, can-utils and cantools all read it
 LISTENER_BATCH_MS = 20
@@ -206,7 +200,7 @@ class Orchestrator:
             plant=opts.plant,
             dry_run=opts.dry_run,
         )
-        self.out = rundir.prepare(opts.out, fresh=True)
+        self.out = opts.out  # cleared and made by run(), once the bus may be armed
         self.nodes: list[ChildProcess] = []
         self.events: list[str] = []  # what the supervisor saw and did: dead nodes, restarts
         self.t0 = time.monotonic()
@@ -328,27 +322,32 @@ class Orchestrator:
                 n.proc.kill()
                 n.proc.wait()
 
-    def run(self) -> int:
+    def _open(self) -> None:
+        """Before any node joins the bus, and before the run directory is cleared: on a real
+        bus, the probe and the operator's consent (a refused run keeps the last one's results)."""
         o, sc = self.opts, self.sc
-        scen = str(o.scenario)
         load = bus_load_figures(sc, o.bus.config.bitrate, self.binding)
         if not o.quiet:
             print(f"hilrig run: bus {o.bus.config.interface} {o.bus.config.channel or ''} ({o.bus.reason})")
-        # Before any node joins the bus: on a real one, the probe and the operator's consent.
         reach = authorize(self.plan, o.consent)
+        self.out = rundir.prepare(o.out, fresh=True)
         if reach.real and not o.quiet:
             said = "a dry run: nothing is commanded" if o.dry_run else "armed with the operator's consent"
             print(f"hilrig run: a real bus ({reach.why}): {said}")
+        if not o.quiet:
             print(
                 f"hilrig run: {load['frames_per_s']:.0f} frames/s, worst-case bus load "
                 f"{load['worst_case_load']:.1%} at {load['bitrate'] / 1000:g} kbit/s"
             )
-        rundir.write_config(
-            self.out,
-            rundir.resolved_config(
-                sc, self.controller, mode=o.mode, bus=o.bus.config.model_dump(mode="json"), bus_reason=o.bus.reason
-            ),
+        config = rundir.resolved_config(
+            sc, self.controller, mode=o.mode, bus=o.bus.config.model_dump(mode="json"), bus_reason=o.bus.reason
         )
+        rundir.write_config(self.out, config)
+
+    def run(self) -> int:
+        o, sc = self.opts, self.sc
+        scen = str(o.scenario)
+        self._open()
         t0 = self.t0 = time.monotonic()
         codes: dict[str, int | None] = {}
         try:
@@ -649,41 +648,3 @@ def _sentinels(pinned: bool) -> list[SentinelNode]:
 def _share(out: Path, row_type: type) -> dict[str, Any]:
     path = out / SHARE_FILES[row_type]
     return read_share(path) if path.exists() else {}
-
-
-def print_summary(m: RunMetrics, checks: list[Check], out: Path) -> None:
-    tr, tm, fr, lat = m.tracking, m.timing, m.frames, m.timing.latency_us
-
-    def f(v: Any, spec: str = ".1f") -> str:
-        return "-" if v is None else format(v, spec)
-
-    print(f"\nhilrig run: {m.scenario}, {m.controller}, {m.mode}, {tm.cycles} cycles, {m.wall_time_s:.1f} s wall")
-    print(
-        "  tracking   RMS {} deg   RMS after 10 s {} deg   max after 10 s {} deg".format(
-            f(tr.get("rmse_deg"), ".4f"),
-            f(tr.get("rmse_after_10s_deg"), ".4f"),
-            f(tr.get("max_abs_error_after_10s_deg"), ".4f"),
-        )
-    )
-    print(f"  latency    p50 {f(lat.p50)} us   p99 {f(lat.p99)} us   max {f(lat.max)} us   (the platform's)")
-    if m.mode == "realtime" and m.conductor.controller_timer:
-        rsp = tm.response_us
-        print(
-            f"  ticks      {m.controller_node.ticks} on the controller's own timer,"
-            f" deadline misses {tm.deadline_misses}"
-            f"   (sensor frame to command on the bus: p50 {f(rsp.p50)} us, its phase, not a deadline)"
-        )
-    elif m.mode == "realtime":
-        rsp = tm.response_us
-        print(
-            f"  response   p50 {f(rsp.p50)} us   p99 {f(rsp.p99)} us   max {f(rsp.max)} us   (on the bus)"
-            f"   deadline misses {tm.deadline_misses}"
-        )
-    print(
-        f"  frames     {fr.received} received, {fr.logged} logged, {fr.lost} lost, "
-        f"{fr.crc_errors} CRC errors, {fr.repeated} repeated, {fr.stale} stale"
-    )
-    for c in checks:
-        print(f"  [{CHECK_MARK[c.verdict]}] {c.name}: {c.detail}")
-    word = {"pass": "PASSED", "fail": "FAILED", "inconclusive": "INCONCLUSIVE"}[m.verdict]
-    print(f"  {word}; written to {out}/" + "".join(f"\n    because {r}" for r in m.verdict_reasons))

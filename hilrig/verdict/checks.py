@@ -189,20 +189,33 @@ def tracking_check(limit: float | None, rmse_after_10s: float | None, of: str, d
     )
 
 
+def _asked(sc: Scenario, end: float) -> list[tuple[float, float]]:
+    """When a failsafe may begin because a fault asked for it: from the start of each fault that
+    expects the platform's failsafe to its end and the watchdog's time and two periods more."""
+    margin = sc.timing.watchdog_s + 2 * sc.sample_time
+    return [
+        (f.start, (end if f.duration is None else f.start + f.duration) + margin)
+        for f in sc.faults
+        if f.expect.reaction is Reaction.PLATFORM_FAILSAFE
+    ]
+
+
 def unasked_failsafe(sc: Scenario, cond: ConductorReport) -> list[tuple[float, float]]:
     """The spans, in run seconds, the platform said failsafe and nothing asked it to.
 
     Asked: before its first command can have reached it (the run's first `timing.watchdog_s`),
-    and from the start of each fault that expects the platform's failsafe on. Spans still open
-    at the end are taken to the run's last step. (An E-stop ends the run: nothing after it is heard.)
+    and a span that begins while a fault expects the platform's failsafe (the whole of it:
+    a latch lasts). Spans still open at the end are taken to the run's last step. (An E-stop
+    ends the run: nothing after it is heard.)
     """
     end = cond.steps * sc.sample_time
-    asked = [f.start for f in sc.faults if f.expect.reaction is Reaction.PLATFORM_FAILSAFE]
-    cut = min([end, *asked])
+    asked = _asked(sc, end)
     grace = max(sc.timing.watchdog_s, 3 * sc.sample_time)
     out = []
     for a, b in cond.platform_status.failsafe_spans:
-        a, b = max(a, grace), min(end if b is None else b, cut)
+        if any(lo <= a <= hi for lo, hi in asked):
+            continue
+        a, b = max(a, grace), min(end if b is None else b, end)
         if b > a:
             out.append((a, b))
     return out
@@ -211,7 +224,11 @@ def unasked_failsafe(sc: Scenario, cond: ConductorReport) -> list[tuple[float, f
 def platform_failsafe_check(
     sc: Scenario, cond: ConductorReport, dry_run: bool = False, excused_from_s: float | None = None
 ) -> Check:
-    """A platform that went to failsafe unasked is no pass (*excused_from_s*: a latch the host's stalls explain)."""
+    """A platform that went to failsafe unasked is no pass (*excused_from_s*: a latch the host's stalls explain).
+
+    A status bound but never heard, or silent past the platform's silence bound, cannot tell:
+    inconclusive, never a pass.
+    """
     st = cond.platform_status
     name = "platform_failsafe"
     if not st.message:
@@ -219,18 +236,26 @@ def platform_failsafe_check(
     if dry_run:
         return Check(name, Verdict.NOT_APPLICABLE, "not applicable: a dry run commands nothing")
     if st.frames == 0:
-        return Check(name, Verdict.NOT_APPLICABLE, f"not judged: no {st.message} frame was heard")
+        return Check(name, Verdict.INCONCLUSIVE, f"no {st.message} frame was heard: its failsafe cannot be told")
     spans = unasked_failsafe(sc, cond)
-    if not spans:
-        return Check(name, Verdict.PASS, f"no failsafe unasked in {st.frames} {st.message} frames")
-    total = sum(b - a for a, b in spans)
-    detail = (
-        f"the platform went to failsafe unasked at {spans[0][0]:.2f} s ({len(spans)} spans, {total:.2f} s in all):"
-        " no fault expects it and no E-stop came"
-    )
-    if excused_from_s is not None and spans[0][0] >= excused_from_s:
-        return Check(name, Verdict.INCONCLUSIVE, detail + "; from a latch the host's stalls explain")
-    return Check(name, Verdict.FAIL, detail)
+    if spans:
+        total = sum(b - a for a, b in spans)
+        detail = (
+            f"the platform went to failsafe unasked at {spans[0][0]:.2f} s ({len(spans)} spans, {total:.2f} s in all):"
+            " no fault expects it and no E-stop came"
+        )
+        if excused_from_s is not None and spans[0][0] >= excused_from_s:
+            return Check(name, Verdict.INCONCLUSIVE, detail + "; from a latch the host's stalls explain")
+        return Check(name, Verdict.FAIL, detail)
+    if st.silent_spans:
+        a, b = st.silent_spans[0]
+        return Check(
+            name,
+            Verdict.INCONCLUSIVE,
+            f"{st.message} went silent at {a:.2f} s for {b - a:.2f} s ({len(st.silent_spans)} silences):"
+            " its failsafe there cannot be told",
+        )
+    return Check(name, Verdict.PASS, f"no failsafe unasked in {st.frames} {st.message} frames")
 
 
 #: What the conductor's tracking check judges.

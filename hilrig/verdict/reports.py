@@ -322,6 +322,8 @@ class PlatformStatus(BaseModel):
     frames: int = 0
     #: [start, end] of each span it said failsafe; end None: still in failsafe at the run's end.
     failsafe_spans: list[tuple[float, float | None]] = Field(default_factory=list)
+    #: [start, end] of each span it said nothing for longer than the platform's silence bound.
+    silent_spans: list[tuple[float, float]] = Field(default_factory=list)
 
 
 class ConductorReport(NodeReport):

@@ -17,4 +17,4 @@ signals:
   reference: {message: Reference, signal: RefAngle}
   reference_rate: {message: Reference, signal: RefRate}
 # The platform's failsafe status, which a run judges: failsafe unasked is no pass.
-servo_status: {message: ServoFeedback, signal: Status, failsafe: FAILSAFE}
+servo_status: {message: ServoFeedback, signal: Status, normal: NORMAL}

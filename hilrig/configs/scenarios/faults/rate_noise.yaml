@@ -9,4 +9,4 @@ plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, ph
 reference: {initial: 10.0, filter_pole: 0.8, start: 0.5}
 timing: {watchdog_s: 0.03}
 faults:
-  - {kind: noise, target: yaw_rate, start: 3.0, duration: 1.0, std: 5.0, expect: {detected: true, within_periods: 100, reaction: failsafe}}
+  - {kind: noise, target: yaw_rate, start: 3.0, duration: 1.0, std: 5.0, expect: {detected: true, within_periods: 100, reaction: hold}}

@@ -1,5 +1,5 @@
-# The servo reversed about its 9.16 deg trim for 0.2 s: its feedback leaves the range
-# of the commands, and the controller's guard latches.
+# The servo reversed about its 9.16 deg trim for 0.2 s: its feedback leaves its
+# model's path, and the controller's guard holds until it follows again.
 # Generated layout: a 6 s lockstep-friendly run of the paper's plant, the fault at 3 s.
 name: fault_servo_reversed
 description: "The servo reversed about its 9.16 deg trim for 0.2 s."
@@ -10,4 +10,4 @@ plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, ph
 reference: {initial: 10.0, filter_pole: 0.8, start: 0.5}
 timing: {watchdog_s: 0.03}
 faults:
-  - {kind: servo_reversed, start: 3.0, duration: 0.2, about: 9.16, expect: {detected: true, within_periods: 10, reaction: failsafe}}
+  - {kind: servo_reversed, start: 3.0, duration: 0.2, about: 9.16, expect: {detected: true, within_periods: 10, reaction: hold}}
