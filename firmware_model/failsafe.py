@@ -16,7 +16,7 @@ platform's servo watchdog (lost commands, hilrig.safety.CommandWatchdog):
   the last good command, and the law is not stepped, so the adaptive state (PPD
   estimate, observer) is frozen and bad data cannot poison it;
 - past the hold time the command ramps to trim at a bounded rate and stays there,
-  latched, until `rearm`.
+  latched, until `rearm`; a detection (frozen, servo) is held up to `detection_hold_s`.
 
 Release after a held loss is bumpless: the law steps on from the held command, which
 is its own last output, so the first command after release differs from the held one by
@@ -101,7 +101,10 @@ class FailsafeConfig(StrictModel):
     max_abs_angle_deg: float = Field(default=180.0, gt=0.0, description="a yaw angle beyond this is implausible")
     max_abs_rate_deg_s: float = Field(default=300.0, gt=0.0, description="a yaw rate beyond this is implausible")
     detection_hold_s: float = Field(
-        default=1.0, gt=0.0, description="longest a frozen sensor or a servo off its model is held, s; past it, latch"
+        default=0.5, gt=0.0, description="longest a frozen sensor or a servo off its model is held, s; past it, latch"
+    )
+    detection_clear_periods: int = Field(
+        default=20, ge=1, description="clean periods running that end a detection: one that flickers keeps its time"
     )
     frozen: FrozenConfig = Field(default_factory=FrozenConfig, description="the two yaw sensors checked together")
     servo: ServoCheckConfig = Field(default_factory=ServoCheckConfig, description="the servo's feedback checked")
@@ -137,6 +140,7 @@ class InputGuard:
         self.frozen = FrozenSensorCheck(config.frozen, self.dt)
         self.servo = ServoFollowCheck(config.servo, self.dt)
         self._suspect_since: float | None = None  # when a detection began, its hold's start
+        self._clean = 0  # good samples running since the last detection
         #: Its state changes so far, and the last of them: a register the caller reads after
         #: a step, not a list that grows with a long, bad run (the node keeps its own, capped).
         self.changes = 0
@@ -156,6 +160,7 @@ class InputGuard:
         self.frozen.reset()
         self.servo.reset()
         self._suspect_since = None
+        self._clean = 0
         self.state = LossState.OK
 
     def plausible(self, angle: float, rate: float) -> bool:
@@ -170,13 +175,18 @@ class InputGuard:
     def _loss(self, t: float, cause: Cause | None) -> LossState:
         """The loss rule: a good sample feeds it (and ends a detection's hold); a missing or bad one is a loss."""
         if cause is None:
-            self._suspect_since = None
+            self._clean += 1
+            if self._clean >= self.cfg.detection_clear_periods:
+                self._suspect_since = None  # a detection that has cleared for good
         return self.latch.feed(t) if cause is None else self.latch.state(t)
 
     def _detected(self, t: float) -> LossState:
         """A sample that came but disagrees (frozen, or the servo off its model): held, the law
-        frozen, and released once it agrees again; held past `detection_hold_s`, latched."""
+        frozen, and released once it agrees again. Past `detection_hold_s` from its start, latched:
+        a detection ends only after `detection_clear_periods` clean, so one that flickers (the law
+        released, the command moving, the freeze seen again) keeps counting its time."""
         state = self.latch.feed(t)  # it came: no loss of input
+        self._clean = 0
         if state is LossState.LATCHED:
             return state
         if self._suspect_since is None:

@@ -17,8 +17,8 @@ with good E2E but their values stop changing, they do not:
 Up to `max_gap_periods` without a sample are integrated across (a lossy bus); hilrig.scenario
 widens the threshold by what the scenario's sensors declare (resolution, noise, bias, rate).
 Neither can see a bias that was there from the start, or noise within the threshold: those
-stay undetectable with this sensor set (docs/faults.md). Why a detection latches: decision 3
-in docs/decisions.md.
+stay undetectable with this sensor set (docs/faults.md). How a detection is held, released
+and latched: decision 3 in docs/decisions.md.
 """
 
 from __future__ import annotations
@@ -65,6 +65,7 @@ class FrozenSensorCheck:
         self._k = 0
         self._missing = 0
         self._repeats = 0
+        self._frozen_seen = False
         #: The last residual and what it was allowed, deg (0 until W periods are in): terms for telemetry.
         self.residual_deg = 0.0
         self.allowed_deg = 0.0
@@ -85,6 +86,7 @@ class FrozenSensorCheck:
             k0, a0, i0, r0 = w[-1]
             same = angle == a0 and rate == r0
             self._repeats = self._repeats + 1 if same else 0
+            self._frozen_seen = self._frozen_seen and same  # frozen values stay frozen until they change
             total = i0 + 0.5 * (rate + r0) * (self._k - k0) * self.dt
         else:
             total = 0.0
@@ -107,6 +109,9 @@ class FrozenSensorCheck:
 
     def _repeated(self) -> bool:
         c = self.cfg
+        if self._frozen_seen:
+            return True  # seen frozen, and not one value has changed since: the held command proves nothing
         if self._repeats < c.repeat_periods or len(self._command) <= c.repeat_periods:
             return False
-        return abs(self._command[-1] - self._command[0]) >= c.repeat_command_deg
+        self._frozen_seen = abs(self._command[-1] - self._command[0]) >= c.repeat_command_deg
+        return self._frozen_seen

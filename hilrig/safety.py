@@ -211,8 +211,9 @@ class StatusWatch:
             self.silences.append((self.last, t))
 
     def heard(self, t: float, failsafe: bool) -> None:
-        if self.last is not None and t - self.last > self.silent_s:
-            self.silences.append((self.last, t))
+        since = 0.0 if self.last is None else self.last  # silent from the run's start, too
+        if t - since > self.silent_s:
+            self.silences.append((since, t))
         self.last = t
         self.frames += 1
         open_span = bool(self.spans) and self.spans[-1][1] is None

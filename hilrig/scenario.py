@@ -105,7 +105,15 @@ class Scenario(StrictModel):
             + 4 * math.sqrt(w) * dt * gyro.noise_std
         )
         skew = max([f.frozen.skew_periods] + [1 / (s.rate_hz * dt) for s in (enc, gyro) if s.rate_hz])
-        frozen = f.frozen.model_copy(update={"threshold_deg": f.frozen.threshold_deg + allowance, "skew_periods": skew})
+        # Both held between their samples repeat exactly for as long: no freeze.
+        held = math.ceil(1 / (min(enc.rate_hz, gyro.rate_hz) * dt)) if enc.rate_hz and gyro.rate_hz else 0
+        frozen = f.frozen.model_copy(
+            update={
+                "threshold_deg": f.frozen.threshold_deg + allowance,
+                "skew_periods": skew,
+                "repeat_periods": f.frozen.repeat_periods + held,
+            }
+        )
         model = {
             "delay_periods": servo.delay_samples + math.ceil(self.timing.transport_delay_s / dt - 1e-9),
             "time_constant_s": servo.time_constant,

@@ -169,7 +169,7 @@ def write_binding(tmp_path: Path, **changes: object) -> Path:
         (
             {
                 "messages.RigPanel": {"protection": "none"},
-                "servo_status": {"message": "RigPanel", "signal": "ArmSwitch"},
+                "servo_status": {"message": "RigPanel", "signal": "ArmSwitch", "normal": 0, "failsafe": 1},
             },
             "give one of normal: (its value when all is well) or failsafe:",
         ),

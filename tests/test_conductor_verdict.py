@@ -303,3 +303,13 @@ def test_a_status_that_goes_silent_or_is_never_heard_cannot_pass(finished):
     assert check.verdict is Verdict.INCONCLUSIVE and "went silent at 30.00 s for 30.00 s" in check.detail
     never = finished.model_copy(update={"platform_status": PlatformStatus(message="ServoFeedback")})
     assert platform_failsafe_check(sc, never).verdict is Verdict.INCONCLUSIVE
+
+
+def test_a_status_first_heard_late_was_silent_from_the_run_start():
+    from hilrig.safety import StatusWatch
+
+    w = StatusWatch(silent_s=0.5)
+    for k in range(2000, 3000):
+        w.heard(k * 0.01, False)
+    w.end(30.0)
+    assert w.silences[0] == (0.0, 20.0) and w.frames == 1000

@@ -85,7 +85,7 @@ def test_the_guard_holds_a_detection_and_releases_it_or_latches_past_its_hold_an
     sc = load_scenario("paper_fig4")
 
     def states(freeze: int) -> list[LossState]:
-        guard = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03, detection_hold_s=1.0))
+        guard = InputGuard(build_controller(sc), FailsafeConfig(hold_s=0.03))
         guard.rearm()
         angles, rates = motion(400, 20.0)
         angles[100 : 100 + freeze], rates[100 : 100 + freeze] = angles[100], rates[100]
@@ -101,8 +101,8 @@ def test_the_guard_holds_a_detection_and_releases_it_or_latches_past_its_hold_an
     first = short.index(LossState.HOLD)
     assert 100 < first <= 103 and LossState.LATCHED not in short and short[-1] is LossState.OK
     assert short.index(LossState.OK, first) <= 100 + 30 + 10 + 1, "released within a window of the freeze's end"
-    long = states(200)  # frozen 2 s: latched 1 s (detection_hold_s) after the detection
-    assert long.index(LossState.LATCHED) == long.index(LossState.HOLD) + 101
+    long = states(200)  # frozen 2 s: latched 0.5 s (detection_hold_s) after the detection
+    assert long.index(LossState.LATCHED) == long.index(LossState.HOLD) + 51
 
 
 def _servo_check(commands, feedback, **model) -> int | None:
@@ -189,6 +189,7 @@ HEALTHY = [
     ({"sensors": {"gyro": {"rate_hz": 25.0}}}, None),
     ({"sensors": {"gyro": {"bias": 2.5}}}, None),
     ({"sensors": {"encoder": {"noise_std": 0.1}}}, None),
+    ({"sensors": {"encoder": {"rate_hz": 8.0}, "gyro": {"rate_hz": 8.0}}}, None),  # both held: exact repeats
 ]
 
 
@@ -205,3 +206,20 @@ def test_no_detector_flags_a_healthy_platform_that_the_scenario_declares(changes
     counts: dict[Cause, int] = {}
     simulate(case, build_controller(case, controller), on_guard=lambda g: counts.update(g.bad_by_cause))
     assert counts[Cause.FROZEN] == 0 and counts[Cause.SERVO] == 0, (changes, counts)
+
+
+def test_a_freeze_that_never_ends_latches_though_its_detection_flickers():
+    # Held, the command stops moving, so the both-frozen check has nothing to see, and the
+    # law would be released to wind the servo to its limit: the freeze must latch instead.
+    guard = InputGuard(build_controller(load_scenario("paper_fig4")), FailsafeConfig(hold_s=0.03))
+    guard.rearm()
+    for _ in range(300):
+        guard.step((5.0, 0.0), (10.0, 0.0))  # both sensors frozen, the reference away
+    assert guard.state is LossState.LATCHED and guard.u == pytest.approx(guard.trim)
+    sc = load_scenario("paper_fig4", {"faults": [{"kind": "frozen", "start": 20.0}]})  # to the end
+    states: list[LossState] = []
+    trace = simulate(sc, build_controller(sc), on_guard=lambda g: states.append(g.state))
+    assert states == [LossState.LATCHED]
+    # Held 0.5 s under the paper's disturbance it drifts to 31 deg, then trim holds it; the
+    # detection that flickered let it run to 769 deg.
+    assert float(abs(trace["true_angle"]).max()) < 40.0, "the platform ran away on a frozen sensor"

@@ -70,7 +70,7 @@ E2E, so there is nothing to react to. A short loss of commands is held by the pl
 watchdog without a failsafe; a loss past 30 ms latches it (`command_drop_long`), and the
 controller, seeing its servo at failsafe, holds and then latches its own. A detection is
 held (the law frozen) and released once the sensors agree or the servo follows again;
-held past 1 s (`failsafe.detection_hold_s`), it latches (docs/decisions.md, decision 3).
+held past 0.5 s (`failsafe.detection_hold_s`), it latches (docs/decisions.md, decision 3).
 
 **What each kind covers.** The E2E counter is disturbed as CANoe does it: frozen
 (`counter_freeze`), offset (`counter_skip`), set to a value (`counter_value`) and random

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         reach = bus_reach(choice.config)
         if args.no_probe and reach.real:
             raise ArmingRefused(
-                f"--no-probe: not on a real bus ({reach.why}): the probe must pass before it is armed."
+                f"--no-probe is refused on a real bus ({reach.why}): the probe must pass before it is armed."
                 " To re-arm a latched controller there, disarm it first (hilrig arm --disarm), which"
                 " stops its commands, then arm it with the probe"
             )

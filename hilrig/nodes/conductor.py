@@ -160,9 +160,8 @@ class ConductorNode(ReportingNode[ConductorReport]):
         ]
         if self.realtime:
             listens.append(frame_key(b.servo_command.message))
-        # The platform's silence bound, and its failsafe status (the binding's): a failsafe unasked is no pass.
         silent_s = scenario.timing.lockstep_timeout_s if not self.realtime else max(0.5, 50 * scenario.sample_time)
-        self.status = StatusReader(b, silent_s)
+        self.status = StatusReader(b, silent_s, scenario.sample_time)  # a failsafe unasked is no pass
         if self.status.key is not None:
             listens.append(self.status.key)
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True)
@@ -199,7 +198,6 @@ class ConductorNode(ReportingNode[ConductorReport]):
             signal.signal(sig, signal.SIG_IGN)  # the run is ending anyway: nothing may cut the report short
         r = self.report
         r.faults = list(self.faults.injected.values())
-        r.platform_status = self.status.report((self.steps.current - self.s0) * self.sc.sample_time)
         if self.responses is not None:
             r.ended_at = now()
             r.responses = self.responses.finish(r.ended_at)
@@ -216,6 +214,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
         """The conductor's verdict, from what it saw on the bus (hilrig.verdict.checks)."""
         r = self.report
         self._read_deferred()
+        r.platform_status = self.status.report((self.steps.current - self.s0) * self.sc.sample_time)
         heard = np.flatnonzero(np.isfinite(self.bus_angle))
         if heard.size:
             err = self.bus_angle[heard] - self._angle[heard]
@@ -240,6 +239,7 @@ class ConductorNode(ReportingNode[ConductorReport]):
             self._heard_angle(f)
             if f.name == self.sensor:
                 self._record_angle(self._sensor_steps.advance(self.stream.raw(f.signals, f.lost)))
+            self.status.heard(f, max(self._sensor_steps.current, 0) * self.sc.sample_time)  # a status bound in them
 
     def _heard_angle(self, f: Frame) -> None:
         if f.name == self.angle.message.name:

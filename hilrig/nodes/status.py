@@ -17,9 +17,11 @@ class StatusReader:
     stops as it fails must not hide its failsafe.
     """
 
-    def __init__(self, binding: Binding, silent_s: float) -> None:
+    def __init__(self, binding: Binding, silent_s: float, dt: float) -> None:
         self.status = binding.servo_status
-        self.watch = StatusWatch(silent_s)
+        # Silent for longer than the platform's own silence bound, and than 3 of its periods and steps.
+        period = self.status.message.period_s if self.status is not None else 0.0
+        self.watch = StatusWatch(max(silent_s, 3 * period, 3 * dt))
         others = {binding.stream.name, binding.yaw_angle.message.name, binding.servo_command.message.name}
         #: The message to pass to the node even when its E2E fails (not one the loop paces on).
         self.pass_invalid = (

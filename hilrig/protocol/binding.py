@@ -127,7 +127,7 @@ class ArmRule(StrictModel):
 class StatusRule(StrictModel):
     """The platform's own failsafe status, where it reports one: a signal of one of its messages.
 
-    Give `normal` (any other value is a failsafe: fails closed) or `failsafe` (that value only).
+    Give `normal` (any other value is a failsafe: fails closed) or `failsafe` (default 1).
     """
 
     message: str
@@ -137,7 +137,7 @@ class StatusRule(StrictModel):
 
     @model_validator(mode="after")
     def _one_of(self) -> StatusRule:
-        if (self.normal is None) == (self.failsafe is None):
+        if self.normal is not None and self.failsafe is not None:
             raise ValueError("give one of normal: (its value when all is well) or failsafe: (its value in failsafe)")
         return self
 
@@ -479,7 +479,7 @@ def _status(
     """The platform's failsafe status, where `servo_status:` names one: by its normal value, or its failsafe one."""
     bound, sig = switch("servo_status", rule.message, rule.signal)
     key, given = ("normal", rule.normal) if rule.normal is not None else ("failsafe", rule.failsafe)
-    assert given is not None
+    given = 1 if given is None else given
     return BoundStatus(bound, rule.signal, _value(f"{where}: servo_status.{key}", sig, given), key == "normal")
 
 

@@ -43,7 +43,20 @@ def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None
 
 def _horizon(sc: Scenario, last: int | None) -> int | None:
     """The last run step of a fault's window: from its start until it has had time to show its end (None: the run's)."""
-    return None if last is None else last + round(sc.guard.hold_s / sc.sample_time) + 2
+    # A loss latches past hold_s; a detection (frozen, servo) past detection_hold_s, a window in.
+    g = sc.guard
+    reach = max(g.hold_s, g.detection_hold_s + g.frozen.window_periods * sc.sample_time)
+    return None if last is None else last + round(reach / sc.sample_time) + 2
+
+
+def _platform_failsafe_s(sc: Scenario, trace: Trace | None, first: int, last: int | None) -> float | None:
+    """When, after the fault's start, the platform's servo went to failsafe in its window (None: it did not)."""
+    if trace is None or not len(trace["t"]):
+        return None
+    t, dt = trace["t"], sc.sample_time
+    end = np.inf if last is None else last * dt
+    failsafe = (trace["failsafe"] > 0) & (t >= first * dt) & (t < end + sc.timing.watchdog_s + 2 * dt)
+    return float(t[failsafe][0]) - first * dt if failsafe.any() else None
 
 
 def fault_records(
@@ -75,6 +88,9 @@ def fault_records(
             b = before[-1]
             rec.guard_at_start = f"{b.state} ({b.cause}) since run step {b.step}"
         bad = next((g for g in changes if g.state != "ok"), None)
+        platform_s = _platform_failsafe_s(sc, trace, first, last)
+        if bad is not None and platform_s is not None and platform_s <= (bad.step - first) * dt:
+            bad = None  # the platform's watchdog saw it first: the controller's detection followed from it
         if bad is not None:
             # In steps, plus, in real time, how long after it was due its step ran: a missing
             # sample is given up on half a period late, a tick may fire late; 0 in lockstep.
@@ -97,10 +113,9 @@ def fault_records(
             rec.worst_error_during_deg = _worst(err, t, first * dt, end)
             if last is not None:
                 rec.worst_error_after_deg = _worst(err, t, end + SETTLE_S, np.inf)
-            failsafe = (trace["failsafe"] > 0) & (t >= first * dt) & (t < end + sc.timing.watchdog_s + 2 * dt)
-            if failsafe.any() and not rec.detected:
+            if platform_s is not None and not rec.detected:
                 rec.detected, rec.detected_by = True, "platform"
-                rec.detection_s = float(t[failsafe][0]) - first * dt
+                rec.detection_s = platform_s
                 rec.reaction = Reaction.PLATFORM_FAILSAFE
         records.append(rec)
     return records

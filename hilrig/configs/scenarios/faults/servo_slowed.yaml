@@ -10,4 +10,4 @@ plant: {k1: -1.38, k2: -3.33, k3: 63.09, k4: 11.65, k5: -0.14, omega: 1200.0, ph
 reference: {initial: 10.0, steps: [[2.5, 20.0]], filter_pole: 0.8, start: 0.5}
 timing: {watchdog_s: 0.03}
 faults:
-  - {kind: servo_slowed, start: 3.0, duration: 2.0, rate_limit: 5.0, expect: {detected: true, within_periods: 50, reaction: hold}}
+  - {kind: servo_slowed, start: 3.0, duration: 2.0, rate_limit: 5.0, expect: {detected: true, within_periods: 50, reaction: failsafe}}
