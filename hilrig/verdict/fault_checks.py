@@ -41,11 +41,19 @@ def _worst(err: np.ndarray, t: np.ndarray, lo: float, hi: float) -> float | None
     return float(np.max(np.abs(err[sel]))) if sel.any() else None
 
 
-def _horizon(sc: Scenario, last: int | None) -> int | None:
-    """The last run step of a fault's window: from its start until it has had time to show its end (None: the run's)."""
-    # A loss latches past hold_s; a detection (frozen, servo) past detection_hold_s, a window in.
+#: The guard's causes of a detection (firmware_model.failsafe.Cause), whose latch comes past detection_hold_s.
+DETECTIONS = frozenset({"frozen", "servo"})
+
+
+def _horizon(sc: Scenario, last: int | None, spec: FaultSpec) -> int | None:
+    """The last run step of a fault's window: from its start until it has had time to show its end (None: the run's).
+
+    A loss latches past hold_s; a fault a detector sees (frozen, servo), past detection_hold_s, a window in.
+    """
     g = sc.guard
-    reach = max(g.hold_s, g.detection_hold_s + g.frozen.window_periods * sc.sample_time)
+    reach = g.hold_s
+    if spec.guard_causes & DETECTIONS:
+        reach = max(reach, g.detection_hold_s + g.frozen.window_periods * sc.sample_time)
     return None if last is None else last + round(reach / sc.sample_time) + 2
 
 
@@ -78,7 +86,7 @@ def fault_records(
             injected=0 if inj is None else inj.count,
             detected=False,
         )
-        horizon = _horizon(sc, last)
+        horizon = _horizon(sc, last, spec)
         window = [g for g in ctl.guard if g.step >= first and (horizon is None or g.step <= horizon)]
         # Only the changes this kind of fault can cause are its doing; the others are counted apart.
         changes = [g for g in window if g.cause is None or g.cause in spec.guard_causes]
@@ -172,7 +180,7 @@ def fault_checks(sc: Scenario, records: list[FaultRecord], host_latch: GuardChan
             )
         )
         detail += "".join(f"; {p}" for p in problems)
-        until = _horizon(sc, None if rec.end_s is None else round(rec.end_s / dt))
+        until = _horizon(sc, None if rec.end_s is None else round(rec.end_s / dt), spec)
         if problems and host_latch is not None and (until is None or host_latch.step <= until):
             checks.append(Check(name, Verdict.INCONCLUSIVE, f"{detail}; {host_latch_reason(host_latch, dt)}"))
             continue
