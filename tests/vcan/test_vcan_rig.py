@@ -120,12 +120,22 @@ VM_REALTIME = {
     "watchdog_s": 1.0,
     "spin_s": 0.0,
 }
+#: The servo check's slack must cover the rig's command-to-feedback latency: under the VM's
+#: emulation it reached 480 ms (a p99 of 360 ms) at 20 Hz, so 20 periods (1 s), as a slow
+#: rig would declare it. With 3 (150 ms) the check latched a healthy servo there.
+VM_FAILSAFE = {"servo": {"slack_periods": 20}}
 
 
 @pytest.fixture(scope="module")
 def realtime(vcan0, tmp_path_factory, findings):
     return captured_run(
-        tmp_path_factory.mktemp("vcan-realtime"), findings, "realtime", 10.0, timing=VM_REALTIME, sample_time=0.05
+        tmp_path_factory.mktemp("vcan-realtime"),
+        findings,
+        "realtime",
+        10.0,
+        timing=VM_REALTIME,
+        sample_time=0.05,
+        failsafe=VM_FAILSAFE,
     )
 
 
