@@ -31,7 +31,9 @@ class ServoCheckConfig(StrictModel):
     time_constant_s: float = Field(default=0.0, ge=0.0, description="the servo's first-order lag, s")
     rate_limit_deg_s: float | None = Field(default=None, gt=0.0, description="its slew limit, deg/s")
     limits: tuple[float, float] | None = Field(default=None, description="its travel, deg")
-    slack_periods: int = Field(default=3, ge=0, le=1000, description="feedback and model may be this far apart")
+    slack_periods: int = Field(
+        default=3, ge=0, le=1000, description="feedback and model may be this far apart: the rig's command latency"
+    )
     tolerance_deg: float = Field(default=0.5, gt=0.0, description="how far from the model it may be")
     persist_periods: int = Field(default=3, ge=1, le=1000, description="periods running off the model that are a fault")
 
