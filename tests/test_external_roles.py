@@ -9,6 +9,7 @@ than its commands and heartbeat, these runs would fail.
 from __future__ import annotations
 
 import json
+import subprocess
 
 import numpy as np
 from helpers import STANDINS, bus_kwargs, check_responses_against_log, run_rig, short_scenario, start_standin
@@ -26,14 +27,19 @@ def test_the_standins_import_nothing_from_hilrig():
         assert set(imports) <= {"json", "sys", "time", "can", "cantools", "e2e.p01"}, imports
 
 
-def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
+def drive_outside_platform(tmp_path, udp_bus, *platform_args: str) -> subprocess.CompletedProcess[str]:
+    """A 4 s real-time run of hilrig driving the outside-platform stand-in (given *platform_args*)."""
     sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
-    platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60")
+    platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60", *platform_args)
     try:
-        r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
+        return run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
     finally:
         platform.kill()
         platform.wait()
+
+
+def test_controller_and_conductor_drive_an_outside_platform(tmp_path, udp_bus):
+    r = drive_outside_platform(tmp_path, udp_bus)
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["roles"] == {"plant": "external", "controller": "internal"}
@@ -89,13 +95,7 @@ def test_the_emulator_and_conductor_test_an_outside_controller(tmp_path, udp_bus
 def test_an_outside_platform_that_goes_to_failsafe_unasked_fails_the_run(tmp_path, udp_bus):
     # Its status says FAILSAFE from 2.5 s on, with no fault scheduled and no E-stop: the
     # conductor reads it from ServoFeedback (the binding's servo_status) and fails the run.
-    sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
-    platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60", "2.5")
-    try:
-        r = run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
-    finally:
-        platform.kill()
-        platform.wait()
+    r = drive_outside_platform(tmp_path, udp_bus, "2.5")
     assert r.returncode == 1, r.stdout + r.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     (check,) = [c for c in m["checks"] if c["name"] == "platform_failsafe"]
