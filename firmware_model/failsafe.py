@@ -115,6 +115,7 @@ class Cause(enum.Enum):
     IMPLAUSIBLE = "implausible"  # a sample outside the plausible range, or not finite
     FROZEN = "frozen"  # the angle and the integrated rate disagree, or both stopped as the command moved
     SERVO = "servo"  # the servo's feedback does not follow its commands (firmware_model/servo_check.py)
+    RELEASED = "released"  # the platform says its servo is in failsafe: no command moves it, the law waits
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,12 +198,23 @@ class InputGuard:
         return LossState.HOLD
 
     def step(
-        self, sample: tuple[float, float] | None, ref: tuple[float, float], feedback: float | None = None
+        self,
+        sample: tuple[float, float] | None,
+        ref: tuple[float, float],
+        feedback: float | None = None,
+        released: bool = False,
     ) -> float:
         """One period: *sample* is (angle, rate), or None when no usable frame came; *feedback*
-        the servo's position, where there is one (None: not checked this period)."""
+        the servo's position, where there is one (None: not checked this period). *released*:
+        the platform says its servo is in failsafe, so commands do not move it. The law is held
+        (it would learn from a plant that does not answer), a loss still counts, and neither
+        the servo's following nor a frozen sensor's repeats can be judged: both start afresh
+        (decision 4 in docs/decisions.md)."""
         self._k += 1
-        servo_fault = self.servo.update(self.u, feedback)
+        if released:
+            self.servo.reset()
+            self.frozen.release()
+        servo_fault = False if released else self.servo.update(self.u, feedback)
         t = self._k * self.dt
         cause: Cause | None = None
         if sample is None:
@@ -213,9 +225,15 @@ class InputGuard:
             cause = Cause.FROZEN
         elif servo_fault:
             cause = Cause.SERVO
+        elif released:
+            cause = Cause.RELEASED
         if cause in (Cause.MISSING, Cause.IMPLAUSIBLE):
             self.frozen.gap()
-        state = self._detected(t) if cause in (Cause.FROZEN, Cause.SERVO) else self._loss(t, cause)
+        if cause is Cause.RELEASED:
+            state = self.latch.feed(t)  # a sample came: no loss; nor a clean one, that ends a detection
+            state = LossState.HOLD if state is LossState.OK else state
+        else:
+            state = self._detected(t) if cause in (Cause.FROZEN, Cause.SERVO) else self._loss(t, cause)
         held = self.u
         if state is LossState.OK:
             assert sample is not None
@@ -225,7 +243,7 @@ class InputGuard:
         else:
             step = self.cfg.ramp_rate_deg_s * self.dt
             u = min(max(self.trim, held - step), held + step)
-        if cause is not None:
+        if cause is not None and cause is not Cause.RELEASED:
             self.bad_samples += 1
             self.bad_by_cause[cause] += 1
         if state is not self.state:

@@ -70,6 +70,10 @@ class FrozenSensorCheck:
         self.residual_deg = 0.0
         self.allowed_deg = 0.0
 
+    def release(self) -> None:
+        """The commands do not reach the platform (its servo in failsafe): they prove no repeat."""
+        self._command.clear()
+
     def gap(self) -> None:
         self._k += 1
         self._missing += 1

@@ -12,7 +12,15 @@ import json
 import subprocess
 
 import numpy as np
-from helpers import STANDINS, bus_kwargs, check_responses_against_log, run_rig, short_scenario, start_standin
+from helpers import (
+    STANDINS,
+    arming_log,
+    bus_kwargs,
+    check_responses_against_log,
+    run_rig,
+    short_scenario,
+    start_standin,
+)
 
 from hilrig.observe.trace import Trace
 from hilrig.protocol import DBC_PATH
@@ -27,12 +35,16 @@ def test_the_standins_import_nothing_from_hilrig():
         assert set(imports) <= {"json", "sys", "time", "can", "cantools", "e2e.p01"}, imports
 
 
-def drive_outside_platform(tmp_path, udp_bus, *platform_args: str) -> subprocess.CompletedProcess[str]:
-    """A 4 s real-time run of hilrig driving the outside-platform stand-in (given *platform_args*)."""
+def drive_outside_platform(
+    tmp_path, udp_bus, *platform_args: str, seconds: float = 4.0
+) -> subprocess.CompletedProcess[str]:
+    """A real-time run of *seconds* of hilrig driving the outside-platform stand-in (given *platform_args*)."""
     sc = short_scenario(tmp_path, acceptance={"max_rmse_after_10s_deg": None}, timing={"max_deadline_misses": 10**6})
     platform = start_standin("outside_platform", bus_kwargs(udp_bus), str(DBC_PATH), "60", *platform_args)
     try:
-        return run_rig(sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", "4", timeout=120)
+        return run_rig(
+            sc, "realtime", udp_bus, tmp_path / "run", "--plant", "external", "--duration", str(seconds), timeout=120
+        )
     finally:
         platform.kill()
         platform.wait()
@@ -104,3 +116,26 @@ def test_an_outside_platform_that_goes_to_failsafe_unasked_fails_the_run(tmp_pat
     assert 2.3 <= at <= 2.7, check  # the run's clock starts at its first step, near the platform's own
     assert m["conductor"]["platform_status"]["failsafe_spans"][-1][1] is None  # still in failsafe at the end
     assert [c["verdict"] for c in m["checks"] if c["name"] == "run_completed"] == ["pass"]
+
+
+def test_a_platform_armed_after_the_controller_is_not_taken_for_a_servo_fault(tmp_path, udp_bus):
+    # Its status says FAILSAFE, the servo held at trim, for the first second of commands: a
+    # platform armed by its own switch after the controller (hilrig's emulator arms on START,
+    # after ARM). A servo in failsafe follows no command: the controller's guard does not
+    # judge it then, and judges it afresh once it follows. (Judged, it latched at 0.5 s.)
+    r = drive_outside_platform(tmp_path, udp_bus, "inf", "1.0", seconds=5.0)
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    failed = {c["name"]: c["detail"] for c in m["checks"] if c["verdict"] == "fail"}
+    assert list(failed) == ["platform_failsafe"], r.stdout + r.stderr  # the platform's, not the controller's
+    assert r.returncode == 1
+    c = json.loads((tmp_path / "run" / "controller.json").read_text())
+    # The law held while the servo followed nothing (it would learn from a plant that does not
+    # answer), and released once it did.
+    assert [(g["state"], g["cause"]) for g in c["guard"]] == [("hold", "released"), ("ok", None)], c["guard"]
+    assert 0.9 <= (c["guard"][1]["t"] - c["guard"][0]["t"]) <= 1.2, c["guard"]
+    assert "failsafe" not in [state for state, _ in arming_log(c)], arming_log(c)
+    trace = Trace.read_csv(tmp_path / "run" / "trace.csv")
+    # As test_controller_and_conductor_drive_an_outside_platform judges it, 1 s later: 3 s after
+    # the servo first follows. (With the law stepped through that second, RMS 33 deg.)
+    err = (trace["angle"] - trace["ref_angle"])[trace["t"] >= 4.0]
+    assert np.sqrt(np.mean(err**2)) < 0.5, "the servo followed once armed, and the controller pulled the platform in"

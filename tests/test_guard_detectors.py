@@ -223,3 +223,28 @@ def test_a_freeze_that_never_ends_latches_though_its_detection_flickers():
     # Held 0.5 s under the paper's disturbance it drifts to 31 deg, then trim holds it; the
     # detection that flickered let it run to 769 deg.
     assert float(abs(trace["true_angle"]).max()) < 40.0, "the platform ran away on a frozen sensor"
+
+
+def test_a_servo_its_platform_says_is_in_failsafe_is_not_judged_and_the_law_waits():
+    # The platform armed 2 s after the controller: its servo held at trim (its failsafe), its
+    # status saying so, the sensors at rest while the law commands away from trim. Then the
+    # servo follows. (Judged through those 2 s, the servo check latched at 0.5 s.)
+    sc = load_scenario("paper_fig4")
+    for released in (False, True):
+        guard = InputGuard(build_controller(sc), FailsafeConfig())
+        guard.rearm()
+        trim = guard.trim
+        log = []
+        for k in range(300):
+            armed = k >= 200
+            feedback = guard.u if armed else trim  # once armed, the servo follows at once
+            sample = (5.0 - DT * (k - 200), -1.0) if armed else (5.0, 0.0)  # and the platform turns
+            guard.step(sample, (0.0, 0.0), feedback, released=released and not armed)
+            log.append((guard.state, guard.last_event.cause if guard.last_event else None, guard.ctl.command))
+        if not released:
+            assert log[199][0] is LossState.LATCHED, "the check this test needs: judged, it latches"
+            continue
+        assert {(s, c) for s, c, _ in log[:200]} == {(LossState.HOLD, Cause.RELEASED)}
+        assert {c for _, _, c in log[:200]} == {trim}, "the law held: it is not stepped while the servo follows nothing"
+        assert log[-1][0] is LossState.OK and guard.bad_samples == 0
+        assert log[-1][2] != trim, "stepped again once the servo follows"

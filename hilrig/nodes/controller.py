@@ -52,7 +52,7 @@ from hilrig.nodes.responses import MAX_QUEUED_S, clock_offset, host_time
 from hilrig.nodes.runqueue import Mark, RunQueue, own_processes, sched_other
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
-from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
+from hilrig.protocol.binding import DEFAULT_AGE_PERIODS, Binding, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
 from hilrig.protocol.fresh import FreshValues
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps, after, ahead, newer
@@ -179,10 +179,15 @@ class ControllerNode(ReportingNode[ControllerReport]):
             *(frame_key(b.messages[m]) for m in self.fresh.messages),
             *((frame_key(b.arm.message),) if b.arm is not None else ()),
             *((frame_key(b.servo_feedback.message),) if b.servo_feedback is not None else ()),
+            *((frame_key(b.servo_status.message),) if b.servo_status is not None else ()),
         ]
         #: The servo's position as its feedback last said it, and when (the guard checks it follows).
         self.feedback = b.servo_feedback
         self._feedback: tuple[float, float] | None = None
+        #: The platform's status, where the binding names one: when it last said failsafe (the
+        #: servo then follows no command: the guard does not judge it, as before the platform arms).
+        self.platform_status = b.servo_status
+        self._failsafe_said: float | None = None
         #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
         self.switch = ArmSwitch(b.arm.max_age_s) if b.arm is not None else None
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True, probe=self.runq)
@@ -335,6 +340,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
         name = f.name
         if self.feedback is not None and name == self.feedback.message.name and f.status.valid:
             self._feedback = (self.feedback.read(f.signals), now())
+        if (st := self.platform_status) is not None and name == st.message.name and f.status.valid:
+            self._failsafe_said = now() if st.in_failsafe(f.signals) else None
         if name in self.fresh.messages:
             if f.status.valid:
                 t_read = now()
@@ -842,7 +849,12 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """The law behind its input guard, one period: the step's whole compute."""
         if self.slow_s:
             _overrun(self.slow_s, 0.0)  # --slow-ms: every step slow alike
-        return guard.step(sample, ref, self._servo_position())
+        return guard.step(sample, ref, self._servo_position(), released=self._servo_released())
+
+    def _servo_released(self) -> bool:
+        """Whether the platform's status said failsafe within 2.5 of its periods: its servo follows no command."""
+        st, said = self.platform_status, self._failsafe_said
+        return st is not None and said is not None and now() - said <= DEFAULT_AGE_PERIODS * st.message.period_s
 
     def _servo_position(self) -> float | None:
         """The servo's feedback within its age, for the guard's check; None in a dry run, which commands nothing."""

@@ -2,11 +2,12 @@
 
 It streams the DBC's Sensor and ServoFeedback frames (E2E Profile 1: counter and CRC) at
 100 Hz from its start, whoever listens, and applies the last ServoCommand it heard. Its
-status is FAILSAFE (the servo held at trim) until the first command, and from FAILSAFE_AFTER
-seconds after it, when given: a platform that fails on its own. No heartbeat, no reference, no arming, no
-waiting: what a real rig's sensor node and servo do.
+status is FAILSAFE (the servo held at trim) until the first command, or ARMED_AFTER seconds
+after it (a platform armed by its own switch later than the controller), and from
+FAILSAFE_AFTER seconds after it, when given: a platform that fails on its own. No heartbeat,
+no reference, no arming, no waiting: what a real rig's sensor node and servo do.
 
-    python outside_platform.py BUS_JSON DBC_PATH SECONDS [FAILSAFE_AFTER]
+    python outside_platform.py BUS_JSON DBC_PATH SECONDS [FAILSAFE_AFTER [ARMED_AFTER]]
 """
 
 import json
@@ -19,6 +20,7 @@ import e2e.p01
 
 bus_kwargs, dbc, seconds = json.loads(sys.argv[1]), cantools.database.load_file(sys.argv[2]), float(sys.argv[3])
 failsafe_after = float(sys.argv[4]) if len(sys.argv) > 4 else float("inf")
+armed_after = float(sys.argv[5]) if len(sys.argv) > 5 else 0.0
 sensor, command = dbc.get_message_by_name("Sensor"), dbc.get_message_by_name("ServoCommand")
 feedback = dbc.get_message_by_name("ServoFeedback")
 k1, k2, k3, k4, k5, omega = -1.38, -3.33, 63.09, 11.65, -0.14, 1200.0  # the paper's (24)
@@ -28,7 +30,9 @@ first_command = None  # the step of the first command heard
 
 
 def failed(k):
-    return first_command is not None and (k - first_command) * dt >= failsafe_after
+    if first_command is None:
+        return True
+    return not armed_after <= (k - first_command) * dt < failsafe_after
 
 
 def send(bus, message, values):
@@ -41,7 +45,7 @@ with can.Bus(**bus_kwargs) as bus:
     print("READY", flush=True)
     t0 = time.perf_counter()
     for k in range(round(seconds / dt)):
-        failsafe = first_command is None or failed(k)
+        failsafe = failed(k)
         if failsafe:
             th = trim
         send(bus, sensor, {"CRC": 0, "Counter": k % 15, "Status": 0, "Step": k % 256, "YawAngle": phi, "YawRate": r})

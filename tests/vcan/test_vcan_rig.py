@@ -61,6 +61,12 @@ class CapturedRun:
     wire: CaptureReport  # the capture, decoded and checked independently of hilrig
 
 
+def guard_changes(run_dir: Path) -> str:
+    """The controller's guard changes, for a failed run's message: the VM's run cannot be opened after."""
+    report = run_dir / "controller.json"
+    return f"\nguard changes: {json.loads(report.read_text())['guard']}" if report.exists() else ""
+
+
 def captured_run(
     tmp_path: Path,
     findings: list[str],
@@ -79,7 +85,7 @@ def captured_run(
         r = run_rig(
             sc, mode, VCAN_BUS, tmp_path / mode, "--duration", str(duration), "--no-monitor", *extra, timeout=900
         )
-    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.returncode == 0, r.stdout + r.stderr + guard_changes(tmp_path / mode)
     m = json.loads((tmp_path / mode / "metrics.json").read_text())
     rep = check_capture(read_capture(capture), dbcs)
     fr = m["frames"]
