@@ -17,6 +17,7 @@ from hilrig.model.emulator import SensorSample
 from hilrig.nodes.plant_emulator import PlantEmulatorNode
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import load_binding
+from hilrig.protocol.steps import RunStart
 from hilrig.scenario import load_scenario
 
 CHANNEL = "plant-link-test"
@@ -80,3 +81,17 @@ def test_with_no_answer_the_servo_takes_the_late_command_and_the_deadline_is_mis
     reply = node.link.exchange(5, SAMPLE)
     assert reply.command == pytest.approx(8.0, abs=0.006)  # the freshest command there is lands now
     assert node.link.deadline.misses == 1  # but it answered no frame of this step
+
+
+def test_a_platform_running_behind_its_ticks_arms_its_watchdog_when_start_comes(rig):
+    # Under the VM's emulation the loop ran seconds behind its own ticks, and its watchdog,
+    # armed at run step 0's tick, had latched before the first command could come: the
+    # platform in failsafe for the whole run. Armed at START's arrival, it waits its timeout.
+    node, _, _ = rig
+    t = node.now()
+    node._t0 = t - 5.0  # its ticks 5 s behind: this is step 50 at 10 Hz, and it has sent step 0
+    node.link.last_sent = (0, t - 5.0)
+    node._start(RunStart.arg(node.start.counted, 1, 1), arrived=t)  # run step 0: the next frame, step 1
+    assert node.loop.run_origin == 1
+    assert not node.loop.watchdog.expired(t + 0.5 * node.sc.timing.watchdog_s)
+    assert node.loop.watchdog.expired(t + 2.0 * node.sc.timing.watchdog_s), "and no longer"

@@ -381,7 +381,9 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             self.report.first_step = k0
             self.link.judge_from = k0
             self.loop.run_origin = k0
-            self.loop.arm(k0 * self.sc.sample_time + self._t0)
+            # The watchdog counts from run step 0's tick, or from START's arrival if this loop
+            # runs behind its ticks: armed at a tick long past, it latched at once (the VM's CI).
+            self.loop.arm(max(k0 * self.sc.sample_time + self._t0, arrived))
             self.emu.set_time_origin(k0 * self.sc.sample_time)
             self.events.append(f"run started at platform step {k0}")
         else:
