@@ -15,10 +15,10 @@ MAX_FUNCTION_LINES, MAX_FILE_LINES = 60, 500
 
 FUNCTION_DEBT = {
     "hilrig/doctor.py:findings": 64,
-    "hilrig/nodes/conductor.py:__init__": 84,
+    "hilrig/nodes/conductor.py:__init__": 83,
     "hilrig/nodes/conductor.py:_run_realtime": 83,
-    "hilrig/nodes/controller.py:__init__": 94,
-    "hilrig/nodes/controller.py:handle": 115,
+    "hilrig/nodes/controller.py:__init__": 92,
+    "hilrig/nodes/controller.py:handle": 114,
     "hilrig/nodes/controller.py:step": 65,
     "hilrig/nodes/plant_emulator.py:__init__": 67,
     "hilrig/nodes/plant_emulator.py:exchange": 108,
@@ -35,8 +35,8 @@ FUNCTION_DEBT = {
 }
 FILE_DEBT = {
     "hilrig/nodes/conductor.py": 549,
-    "hilrig/nodes/controller.py": 916,
-    "hilrig/nodes/plant_emulator.py": 544,
+    "hilrig/nodes/controller.py": 909,
+    "hilrig/nodes/plant_emulator.py": 543,
     "hilrig/perf.py": 997,
     "hilrig/protocol/binding.py": 640,
     "hilrig/run/supervisor.py": 650,

@@ -52,9 +52,10 @@ from hilrig.nodes.responses import MAX_QUEUED_S, clock_offset, host_time
 from hilrig.nodes.runqueue import Mark, RunQueue, own_processes, sched_other
 from hilrig.observe.trace import SHARE_FILES, ControllerRow, ShareWriter
 from hilrig.protocol import Codec, Frame
-from hilrig.protocol.binding import DEFAULT_AGE_PERIODS, Binding, frame_key, hilrig_binding
+from hilrig.protocol.binding import Binding, frame_key, hilrig_binding
 from hilrig.protocol.e2e import E2EStatus
 from hilrig.protocol.fresh import FreshValues
+from hilrig.protocol.servo_watch import ServoWatch
 from hilrig.protocol.steps import RunStart, StepClock, StreamSteps, after, ahead, newer
 from hilrig.protocol.vocabulary import (
     EmergencyStopSource,
@@ -127,6 +128,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         #: Which frames carry its sensors and its command (hilrig's own DBC unless told).
         self.binding = b = binding or hilrig_binding()
         self.fresh = FreshValues(b)
+        self.servo = ServoWatch(b)  # its feedback and failsafe status, for the guard's servo check
         trigger = b.stream
         self.trigger = trigger.name
         #: `trigger: timer`: steps run on its own clock, with the freshest values; the stream's
@@ -178,16 +180,8 @@ class ControllerNode(ReportingNode[ControllerReport]):
             frame_key(ref.message),
             *(frame_key(b.messages[m]) for m in self.fresh.messages),
             *((frame_key(b.arm.message),) if b.arm is not None else ()),
-            *((frame_key(b.servo_feedback.message),) if b.servo_feedback is not None else ()),
-            *((frame_key(b.servo_status.message),) if b.servo_status is not None else ()),
+            *(frame_key(m) for m in self.servo.messages),
         ]
-        #: The servo's position as its feedback last said it, and when (the guard checks it follows).
-        self.feedback = b.servo_feedback
-        self._feedback: tuple[float, float] | None = None
-        #: The platform's status, where the binding names one: when it last said failsafe (the
-        #: servo then follows no command: the guard does not judge it, as before the platform arms).
-        self.platform_status = b.servo_status
-        self._failsafe_said: float | None = None
         #: The rig's arm switch, where the binding names one: a permit to arm, and an arming by hand.
         self.switch = ArmSwitch(b.arm.max_age_s) if b.arm is not None else None
         self.port = Port(bus_cfg, self.codec, listens, large_buffer=True, probe=self.runq)
@@ -338,10 +332,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def handle(self, f: Frame) -> int | None:
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
-        if self.feedback is not None and name == self.feedback.message.name and f.status.valid:
-            self._feedback = (self.feedback.read(f.signals), now())
-        if (st := self.platform_status) is not None and name == st.message.name and f.status.valid:
-            self._failsafe_said = now() if st.in_failsafe(f.signals) else None
+        self.servo.hear(f, now())
         if name in self.fresh.messages:
             if f.status.valid:
                 t_read = now()
@@ -849,20 +840,10 @@ class ControllerNode(ReportingNode[ControllerReport]):
         """The law behind its input guard, one period: the step's whole compute."""
         if self.slow_s:
             _overrun(self.slow_s, 0.0)  # --slow-ms: every step slow alike
-        return guard.step(sample, ref, self._servo_position(), released=self._servo_released())
-
-    def _servo_released(self) -> bool:
-        """Whether the platform's status said failsafe within 2.5 of its periods: its servo follows no command."""
-        st, said = self.platform_status, self._failsafe_said
-        return st is not None and said is not None and now() - said <= DEFAULT_AGE_PERIODS * st.message.period_s
-
-    def _servo_position(self) -> float | None:
-        """The servo's feedback within its age, for the guard's check; None in a dry run, which commands nothing."""
-        fb, last = self.feedback, self._feedback
-        if fb is None or last is None or self.command_message == "DryRunCommand":
-            return None
-        value, at = last
-        return value if now() - at <= fb.max_age_s else None
+        t = now()
+        # A dry run commands nothing: the servo has nothing to follow.
+        position = None if self.command_message == "DryRunCommand" else self.servo.position(t)
+        return guard.step(sample, ref, position, released=self.servo.released(t))
 
     def _write(self, step: int, j: int, u: float) -> None:
         """The command of *step* (the binding's message), through the faults scheduled on it."""

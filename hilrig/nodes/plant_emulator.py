@@ -378,11 +378,8 @@ class PlantEmulatorNode(ReportingNode[PlantReport]):
             last, sent_at = self.link.last_sent
             k0 = self.start.place(last if arrived < sent_at else last + 1)
             assert k0 is not None
-            self.report.first_step = k0
-            self.link.judge_from = k0
-            self.loop.run_origin = k0
-            # The watchdog counts from run step 0's tick, or from START's arrival if this loop
-            # runs behind its ticks: armed at a tick long past, it latched at once (the VM's CI).
+            self.report.first_step = self.link.judge_from = self.loop.run_origin = k0
+            # From step 0's tick, or START's arrival if this loop runs behind: never a tick long past.
             self.loop.arm(max(k0 * self.sc.sample_time + self._t0, arrived))
             self.emu.set_time_origin(k0 * self.sc.sample_time)
             self.events.append(f"run started at platform step {k0}")
