@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import bisect
 import itertools
 import re
 import statistics
@@ -159,71 +158,6 @@ def match_replies(rep: CaptureReport, request: str, reply: str) -> Replies:
             unanswered += k - at - 1
         at, answered = k, answered + 1
     return Replies(answered, orphans, unanswered, 0 if first is None else len(requests) - first)
-
-
-#: candump -L prints its stamps to the microsecond.
-STAMP_RESOLUTION_S = 1e-6
-
-
-@dataclass(frozen=True)
-class GridFit:
-    """How a node's frames sit on its fixed time grid, given the send window it reported for each (grid_fit)."""
-
-    frames: int
-    late: int  # frames the node reported sending late
-    max_late_s: float
-    #: The room one grid origin has to put every frame in its window: negative, no origin does.
-    slack_s: float
-
-
-def grid_fit(
-    times: list[float], steps: list[int], dt: float, windows: dict[int, tuple[float, float]], on_time_s: float
-) -> GridFit:
-    """Whether a node's frames of steps 0, 1, 2, ... lie on one grid of period *dt*.
-
-    Frame k's capture stamp must be origin + k * dt plus a delay inside its window: for the
-    steps the node reported late, *windows[k]* (when it woke, when its send returned, after
-    the tick), else from 0 to *on_time_s*. A node behind its grid sends late, and its mean
-    interval is its throughput, not its period; a node on a wrong period drifts out of its
-    windows, by dt's error times k.
-    """
-    assert steps and all(s == i & 0xFF for i, s in enumerate(steps)), f"not every step from 0: {steps[:10]}..."
-    default = (0.0, on_time_s)
-    lows = [t - k * dt - windows.get(k, default)[1] for k, t in enumerate(times)]
-    highs = [t - k * dt - windows.get(k, default)[0] for k, t in enumerate(times)]
-    late = [windows[k][1] for k in range(len(times)) if k in windows]
-    return GridFit(len(times), len(late), max(late, default=0.0), min(highs) - max(lows))
-
-
-@dataclass(frozen=True)
-class PolledBeats:
-    """A node's heartbeats against the polls of its loop (polled_beats)."""
-
-    beats: int
-    #: Heartbeats sent more than one poll after they fell due: none, when the loop polls as it says.
-    overdue: int
-    #: More heartbeats than a fixed grid of the period has room for in their span: too fast.
-    excess: int
-
-
-def polled_beats(beats: list[float], steps: list[float], period: float) -> PolledBeats:
-    """Whether heartbeats stamped *beats* keep their *period*, polled once between each two frames stamped *steps*.
-
-    A heartbeat falls due a period after the last at the latest (on a fixed grid, which a
-    loop behind restarts from its late beat), and the loop's poll after the first step
-    frame past that sends it, before the next step frame goes out: a slow loop stretches
-    its heartbeats to its own steps, and no further. And a fixed grid, restarted only
-    later, holds no more than one beat a period. Only the beats between the first and the
-    last step frame are judged.
-    """
-    inside = [b for b in beats if steps[0] <= b <= steps[-1]]
-    overdue = 0
-    for a, b in itertools.pairwise(inside):
-        j = bisect.bisect_left(steps, a + period)  # the first step frame at or past the beat's due time
-        if j + 1 < len(steps) and b > steps[j + 1] + STAMP_RESOLUTION_S:
-            overdue += 1
-    room = int((inside[-1] - inside[0]) / period) + 1 if inside else 0
-    return PolledBeats(len(inside), overdue, max(0, len(inside) - room))
 
 
 PROBE = "7FF#"  # not in the DBC: a frame to see that candump is listening before the run starts

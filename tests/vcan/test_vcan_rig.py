@@ -1,8 +1,9 @@
 """The whole rig on SocketCAN vcan0, with the wire captured by candump and replayed by canplayer.
 
-Under the VM's emulation the machine is several times slower than the host, so these
-tests check the SocketCAN path and what is on the wire, not latency: the real-time
-scenario here runs at 20 Hz with a 40 ms deadline and no deadline-miss limit.
+Only what needs SocketCAN is here: the rig on vcan0 as candump sees it, canplayer's replay,
+a rig's own DBC through extended-ID filters, and the interface taken down mid-run. Under
+the VM's emulation timing means nothing, so the real-time runs here go at 20 Hz with a
+40 ms deadline and no deadline-miss limit; the timing tests run on the host.
 """
 
 from __future__ import annotations
@@ -13,32 +14,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from candump import (
-    STAMP_RESOLUTION_S,
-    Candump,
-    CaptureReport,
-    check_capture,
-    grid_fit,
-    match_replies,
-    polled_beats,
-    read_capture,
-)
-from helpers import arming_log, hilrig_argv, judge_realtime_faults, realtime_fault_mix, run_rig, short_scenario
+from candump import Candump, CaptureReport, check_capture, match_replies, read_capture
+from helpers import arming_log, hilrig_argv, run_rig, short_scenario
 
 from hilrig.bus import BusConfig
-from hilrig.nodes.bounded import MAX_EVENTS
-from hilrig.nodes.sentinel import STALL_S
 from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import DBC_PATH
 from hilrig.protocol.binding import BINDING_DIR
 from hilrig.rig.arming import bus_reach, link_kind
-from hilrig.timing import TimingConfig
 
 # Under emulation a run takes about a minute (tools/bench/vm_python_start.py: each Python start 1-15 s).
 pytestmark = [pytest.mark.vcan, pytest.mark.timeout(1800)]
 
 VCAN_BUS = CONFIG_DIR / "buses" / "vcan0.yaml"
-HEARTBEAT_S = TimingConfig().heartbeat_s  # the scenarios here keep it
 CONTROL_PATH = (
     "Sensor",
     "Reference",
@@ -132,19 +120,6 @@ VM_REALTIME = {
 VM_FAILSAFE = {"servo": {"slack_periods": 20}}
 
 
-@pytest.fixture(scope="module")
-def realtime(vcan0, tmp_path_factory, findings):
-    return captured_run(
-        tmp_path_factory.mktemp("vcan-realtime"),
-        findings,
-        "realtime",
-        10.0,
-        timing=VM_REALTIME,
-        sample_time=0.05,
-        failsafe=VM_FAILSAFE,
-    )
-
-
 def test_lockstep_rig_on_socketcan(lockstep):
     m = lockstep.metrics
     assert m["bus"]["interface"] == "socketcan" and m["bus"]["channel"] == "vcan0"
@@ -161,56 +136,13 @@ def test_candump_capture_of_lockstep_decodes_with_the_dbc(lockstep):
     assert rep.out_of_range == []
     for name in CONTROL_PATH:
         assert rep.counts[name] == m["timing"]["cycles"], name
-
-
-def test_realtime_rig_on_socketcan_at_its_rate(realtime, findings):
-    m, rep = realtime.metrics, realtime.wire
-    assert m["bus"]["interface"] == "socketcan"
-    assert m["timing"]["cycles"] == 200
-    assert rep.crc_failures == 0 and rep.counter_breaks == 0 and rep.out_of_range == []
-    # The platform keeps its 50 ms grid: each Sensor frame's stamp on the wire is on it, plus
-    # a delay inside the window the emulator itself reported for that step (woken late, and
-    # its send returned) or, for a step it did not report, under 1 ms. Its mean interval
-    # alone cannot say this under TCG: the guest does not always let the emulator keep up,
-    # and one behind its grid sends at its throughput (mean intervals over the run of 102,
-    # 128, 164 and 174 ms were seen against the 50 ms period). The emulator's late-wake
-    # records are what the verdict blames the host on; here the wire checks them, as one
-    # frame outside its window breaks the fit, and a wrong period drifts out by its error
-    # times the step (1 % over this capture's thousand-odd steps is half a second).
-    sensor = rep.times["Sensor"]
-    late_wakes = m["plant"]["late_wakes"]
-    assert len(late_wakes) < MAX_EVENTS, "the emulator's late wakes were cut short: no grid to check against"
-    windows = {w["step"]: (w["woke_s"], w["late_s"]) for w in late_wakes}
-    fit = grid_fit(sensor, rep.steps["Sensor"], 0.05, windows, STALL_S)
-    commands = rep.times["ServoCommand"]
-    findings.append(
-        f"realtime: {fit.frames} Sensor frames on the platform's 50 ms grid with {fit.slack_s * 1e3:.3f} ms to spare;"
-        f" {fit.late} sent late as the emulator reported (max {fit.max_late_s:.2f} s), so their mean interval over"
-        f" the run was {rep.mean_interval_within('Sensor', commands[0], commands[-1]) * 1e3:.0f} ms"
-    )
-    assert fit.slack_s >= -STAMP_RESOLUTION_S, fit
-    # One telemetry frame a step, after its Sensor frame (the last step's may be cut by STOP).
-    assert 0 <= rep.counts["Sensor"] - rep.counts["PlantTelemetry"] <= 1, rep.counts
-    # The commands answer the sensor frames one for one, by step, but for those a controller
-    # behind left unanswered with the next one already queued (superseded, as it counted
-    # them). Matched by their Step signals, not by time: a time window around the commands
-    # once counted 196 commands and 9 superseded against 203 sensor frames, as superseded
-    # steps after the last command fell outside it. Their own mean interval is not the
-    # platform's period: a run that starts while the emulator is catching up on its grid gets
-    # its frames faster than 50 ms for a while (a ServoCommand mean of 34 ms was seen).
+    # Each command answers its own sensor frame, matched by the Step signals on the wire.
     replies = match_replies(rep, "Sensor", "ServoCommand")
-    superseded = m["controller_node"]["superseded"]
-    assert replies.orphans == 0 and replies.answered == rep.counts["ServoCommand"], replies
-    assert replies.unanswered <= superseded, (replies, superseded)
-    assert 200 <= replies.answered + superseded <= replies.from_first, (replies, superseded)
-    # Heartbeats at their own 10 Hz, or, where the guest held the emulator's loop up, at its
-    # every step: by their mean, a guest this slow stretched them past any bound on the rate.
-    beats = polled_beats(rep.times["PlantHeartbeat"], sensor, HEARTBEAT_S)
-    assert beats.beats > 10 and beats.overdue == 0 and beats.excess == 0, beats
+    assert (replies.answered, replies.orphans, replies.unanswered) == (m["timing"]["cycles"], 0, 0), replies
 
 
-def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime, tmp_path, findings):
-    capture = realtime.capture
+def test_canplayer_replay_decodes_identically_in_a_listen_only_process(lockstep, tmp_path, findings):
+    capture = lockstep.capture
     out = tmp_path / "replayed.jsonl"
     listener = subprocess.Popen(
         hilrig_argv("decode", "--bus", str(VCAN_BUS), "--out", str(out)),
@@ -244,15 +176,6 @@ def test_canplayer_replay_decodes_identically_in_a_listen_only_process(realtime,
     findings.append(f"canplayer replay: {len(live)} frames decoded live by `hilrig decode`, identical to the capture")
 
 
-def test_a_dry_run_puts_no_servo_command_on_the_wire(vcan0, tmp_path, findings):
-    run = captured_run(tmp_path, findings, "realtime", 5.0, timing=VM_REALTIME, extra=("--dry-run",), sample_time=0.05)
-    counts = run.wire.counts
-    assert counts.get("ServoCommand", 0) == 0, "candump saw a servo command in a dry run"
-    superseded = run.metrics["controller_node"]["superseded"]  # a controller behind sends none for those
-    assert counts["DryRunCommand"] + superseded >= 100, (counts, superseded)  # the 100 steps' would-be commands
-    assert counts["Sensor"] >= 100 and run.metrics["dry_run"] is True
-
-
 def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp_path, findings):
     # Rest-bus emulation of configs/bindings/rig_example: 29-bit IDs through SocketCAN's
     # extended-ID filters, big-endian radians, bare alive counters, no step numbers.
@@ -266,6 +189,7 @@ def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp
         extra=("--binding", "rig_example"),
         dbcs=(DBC_PATH, rig_dbc),
         sample_time=0.05,
+        failsafe=VM_FAILSAFE,
     )
     rep, m = run.wire, run.metrics
     assert m["binding"] == "rig_example" and m["timing"]["cycles"] == 100
@@ -281,42 +205,6 @@ def test_a_rigs_own_dbc_is_rehearsed_on_socketcan_before_the_hardware(vcan0, tmp
     assert rep.counts["ServoFb"] == pytest.approx(rep.counts["YawAngleMsg"] / 2, abs=1), rep.counts
     heard = m["controller_node"]["frames"]["by_name"]
     assert heard["YawAngleMsg"] >= 100, "the controller heard them through its extended-ID filters"
-
-
-def test_input_faults_in_real_time_on_socketcan_are_held_or_latch_as_the_rule_says(vcan0, tmp_path, findings):
-    # The mix tests/test_faults_realtime.py runs on the host's udp bus, here at the VM's
-    # 20 Hz: each fault's detection bound is in periods, and the watchdog is the VM's 1 s.
-    dt = 0.05
-    timing = {**STARTUP, **VM_REALTIME}
-    sc = short_scenario(
-        tmp_path,
-        acceptance={"max_rmse_after_10s_deg": None},
-        timing=timing,
-        sample_time=dt,
-        faults=realtime_fault_mix(dt, timing["watchdog_s"]),
-    )
-    # A fault check the host's stalls made inconclusive (they latched the failsafe in its
-    # window: the guest once went 1.5 s without running the controller) is the rig's honest
-    # verdict, not a result: the run is tried once more, as a user would, and if the host
-    # stalls again the test says so and is skipped. A failed check fails it at once.
-    for attempt in (1, 2):
-        out = tmp_path / f"run-{attempt}"
-        r = run_rig(sc, "realtime", VCAN_BUS, out, "--duration", "9", "--no-monitor", timeout=900)
-        m = json.loads((out / "metrics.json").read_text())
-        seen = [f"{f['kind']} {f['target']}: {f['reaction']} after {f['detection_s'] or 0:.3f} s" for f in m["faults"]]
-        findings.append(f"real-time faults on socketcan, try {attempt}: " + "; ".join(seen))
-        assert m["bus"]["interface"] == "socketcan"
-        assert r.returncode in (0, 1, 5), r.stdout + r.stderr
-        checks = [c for c in m["checks"] if c["name"].startswith("fault_")]
-        # On a failure, the run's events too: a latch the host's stalls explained is named there.
-        said = [c["detail"] for c in checks] + m["events"][-10:] + [f"host stalls: {m['timing'].get('host_stalls')}"]
-        assert not [c for c in checks if c["verdict"] == "fail"], said
-        unjudged = [c["detail"] for c in checks if c["verdict"] == "inconclusive"]
-        if not unjudged:
-            break
-    else:
-        pytest.skip(f"the host's stalls left fault checks unjudged in both tries: {unjudged[0]}")
-    judge_realtime_faults(m)
 
 
 def test_an_interface_taken_down_mid_run_takes_every_node_to_its_safe_state(vcan0, tmp_path, findings):
