@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import can
 import cantools
+import pytest
 import yaml
 from helpers import RIG_DBC, arming_log, start
 
@@ -20,6 +21,8 @@ from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.common import HeartbeatState
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import BINDING_DIR
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 #: Heartbeats (10 Hz) that must all say the same before the test takes it as the state.
 SETTLED = 5

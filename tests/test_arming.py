@@ -27,6 +27,8 @@ from hilrig.protocol import DBC_PATH
 from hilrig.rig.arming import ArmingRefused, Consent, Plan, authorize, bus_reach, link_kind
 from hilrig.scenario import build_controller, load_scenario
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 @pytest.fixture
 def real_bus(udp_bus: Path, tmp_path: Path) -> Path:

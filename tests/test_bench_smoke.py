@@ -11,7 +11,7 @@ import math
 import pytest
 from helpers import run_hilrig
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.serial]  # its figures want the machine to itself
 
 
 def finite(x) -> bool:

@@ -45,6 +45,8 @@ from hilrig.scenario import load_scenario
 from hilrig.verdict.attribution import host_watchdog_latch, read_sentinels, sentinel_spans
 from hilrig.verdict.reports import ControllerReport, PlantReport
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 DURATION = 12.0  # the tracking check judges the error after 10 s
 CYCLES = round(DURATION / 0.01)
 

@@ -19,6 +19,8 @@ from hilrig.protocol.vocabulary import MessageId, OperatorControlCommand, RunCon
 from hilrig.safety import ArmState
 from hilrig.scenario import build_controller, load_scenario
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 @pytest.fixture
 def node(monkeypatch):

@@ -20,10 +20,13 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+import pytest
 from helpers import node_pid, short_scenario, start, wait_for_frame
 
 from hilrig.verdict.attribution import Cause, RunEvidence, attribute, read_sentinels
 from hilrig.verdict.reports import ControllerReport
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 CYCLES = 400  # 4 s at 100 Hz
 PERIOD_S, DEADLINE_S = 0.01, 0.004

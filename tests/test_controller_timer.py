@@ -31,6 +31,8 @@ from hilrig.scenario import ARMED_MARGIN_S, build_controller, load_scenario
 from hilrig.verdict.attribution import Cause, Spans, attribute, read_events, records
 from hilrig.verdict.reports import MISSES, STEPS, DeadlineMiss, Outcome
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 @pytest.fixture
 def node(monkeypatch):

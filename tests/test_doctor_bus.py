@@ -18,6 +18,8 @@ from helpers import hilrig_argv, run_hilrig, wait_for_frame
 
 from hilrig.bus import BusConfig, has_socketcan, open_bus, open_failure_hint
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 def doctor(bus, seconds: str = "1") -> subprocess.CompletedProcess[str]:
     return run_hilrig("doctor", "--bus", str(bus), "--seconds", seconds, timeout=60)

@@ -5,7 +5,7 @@ A dry run listens to the real sensors, computes every command, and sends none.
 Against the emulator, which streams on with its servo in failsafe when no command comes,
 a dry run works end to end: the frame log holds no ServoCommand at all, the commands it
 would have sent are there as DryRunCommand (an ID no servo reads), and the conductor
-times them as it times real ones. The vcan group checks the same on the wire with candump.
+times them as it times real ones.
 """
 
 import json
@@ -13,12 +13,15 @@ import math
 from collections import Counter
 
 import numpy as np
+import pytest
 from helpers import arming_log, run_rig, short_scenario
 
 from hilrig.observe.frame_log import read_frame_log
 from hilrig.observe.trace import Trace
 from hilrig.protocol.vocabulary import MessageId
 from hilrig.scenario import load_scenario
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 CYCLES = 200  # 2 s at 100 Hz
 

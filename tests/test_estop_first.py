@@ -14,6 +14,7 @@ import os
 import signal
 import time
 
+import pytest
 import yaml
 from helpers import node_pid, short_scenario, start
 
@@ -21,6 +22,8 @@ from hilrig.bus import BusConfig, open_bus
 from hilrig.nodes.operator import send_emergency_stop
 from hilrig.observe.frame_log import read_frame_log
 from hilrig.protocol import Codec
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 
 def test_a_controller_resumed_with_an_estop_queued_behind_sensor_frames_commands_nothing_after_it(tmp_path, udp_bus):

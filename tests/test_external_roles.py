@@ -12,6 +12,7 @@ import json
 import subprocess
 
 import numpy as np
+import pytest
 from helpers import (
     STANDINS,
     arming_log,
@@ -24,6 +25,8 @@ from helpers import (
 
 from hilrig.observe.trace import Trace
 from hilrig.protocol import DBC_PATH
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 
 def test_the_standins_import_nothing_from_hilrig():

@@ -22,6 +22,8 @@ from hilrig.protocol.binding import hilrig_binding, load_binding
 from hilrig.protocol.vocabulary import ControllerTelemetryGuard
 from hilrig.scenario import build_controller, load_scenario
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 def test_the_loss_rule_holds_up_to_its_time_then_latches_until_rearmed():
     r = LossLatch(0.03)

@@ -17,6 +17,8 @@ from helpers import RIG_DBC, arming_log, judge_realtime_faults, realtime_fault_m
 
 from hilrig.observe.frame_log import read_frame_log
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 #: A run the host's stalls left inconclusive is run again, up to twice, before it is skipped.
 RERUN = ("--rerun-inconclusive", "2")
 #: These tests judge the faults; the deadline is judged, and must not fail, with 1 % of the

@@ -14,6 +14,7 @@ import can
 import cantools
 import e2e.p01
 import numpy as np
+import pytest
 import yaml
 from helpers import PAPER, start, start_rig, wait_for_frame
 from hypothesis import HealthCheck, given, settings
@@ -26,6 +27,8 @@ from hilrig.protocol import Codec
 from hilrig.protocol.e2e import E2EStatus, crc_ok
 from hilrig.protocol.vocabulary import MessageId
 from hilrig.scenario import load_scenario, resolve_scenario_path
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 CODEC = Codec()
 KNOWN_IDS = [int(m) for m in MessageId]

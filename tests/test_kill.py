@@ -23,6 +23,8 @@ from hilrig.observe.frame_log import audit_frame_log, read_frame_log
 from hilrig.protocol import Codec
 from hilrig.protocol.e2e import CounterCheck, E2EStatus
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 STEPS_BEFORE_KILL = 400
 
 

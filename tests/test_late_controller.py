@@ -13,9 +13,12 @@ from __future__ import annotations
 import json
 import subprocess
 
+import pytest
 from helpers import LateController, hilrig_argv, run_hilrig, short_scenario, udp_bus_config
 
 from hilrig.errors import EXIT_PEER_LOST
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 PERIODS = 5  # timing.peer_timeout_periods: a frame behind, it takes 4 more periods' delay to reach it
 STEPS = 200

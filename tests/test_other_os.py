@@ -21,6 +21,8 @@ from helpers import PAPER, hilrig_argv, run_hilrig
 from hilrig.nodes.common import NOT_LINUX, background_setup, peer_died_signals, realtime_setup
 from hilrig.verdict.reports import ControllerReport, Outcome
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 #: A Python without what Linux alone has, then `hilrig` with the arguments given.
 NOT_LINUX_PYTHON = """
 import os, signal, sys

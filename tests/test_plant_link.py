@@ -20,6 +20,8 @@ from hilrig.protocol.binding import load_binding
 from hilrig.protocol.steps import RunStart
 from hilrig.scenario import load_scenario
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 CHANNEL = "plant-link-test"
 
 

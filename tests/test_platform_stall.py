@@ -14,10 +14,13 @@ import os
 import signal
 import time
 
+import pytest
 from helpers import node_pid, short_scenario, start, timer_binding, wait_for_frame
 
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import load_binding
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 STOPPED_S = 0.08  # past the 30 ms hold (guard.hold_s): the failsafe latches
 HOLD_S = 0.03

@@ -18,6 +18,8 @@ from hilrig.paths import CONFIG_DIR
 from hilrig.protocol import Codec
 from hilrig.protocol.binding import BINDING_DIR, frame_key, load_binding
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 
 def probe(udp_bus, *extra: str) -> subprocess.Popen[str]:
     return subprocess.Popen(

@@ -22,6 +22,8 @@ from hilrig.observe.trace import Trace
 from hilrig.protocol import Codec
 from hilrig.protocol.vocabulary import ServoFeedbackStatus
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 PERIOD_MS = 10.0
 
 

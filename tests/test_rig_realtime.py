@@ -15,10 +15,13 @@ those misses are its own.
 
 import json
 
+import pytest
 from helpers import arming_log, check_responses_against_log, run_rig, short_scenario
 
 from hilrig.verdict.attribution import read_events
 from hilrig.verdict.reports import MISSES
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 CYCLES = 300  # 3 s at 100 Hz
 MISS_LIMIT = CYCLES // 100

@@ -24,6 +24,8 @@ from helpers import LateController, hilrig_argv, node_pid, run_rig, short_scenar
 from hilrig.verdict.attribution import Cause, RunEvidence, attribute, read_sentinels
 from hilrig.verdict.reports import ControllerReport
 
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
+
 DEADLINE_S = 0.002
 TIMING = {"deadline_s": DEADLINE_S, "max_deadline_misses": 0, "peer_timeout_periods": 1000}
 NO_TRACKING = {"max_rmse_after_10s_deg": None}

@@ -14,10 +14,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import socket
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import yaml
+
+from hilrig.bus import LOOPBACK_ADDRESS, loopback_bus
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "faults.md"
@@ -102,45 +109,66 @@ def _cell(v: object, spec: str = ".1f", scale: float = 1.0) -> str:
     return str(v)
 
 
-def run_all(keep: Path) -> tuple[list[str], list[str]]:
-    rows, failures = [], []
-    for path in sorted(SCENARIOS.glob("*.yaml")):
-        out = keep / path.stem
-        r = subprocess.run(
-            [sys.executable, "-m", "hilrig", "run", str(path), "--mode", "lockstep", "--no-monitor", "--out", str(out)],
-            capture_output=True,
-            text=True,
-            timeout=300,
+def run_one(path: Path, out: Path, port: int) -> tuple[list[str], str | None]:
+    """One scenario's lockstep run on a udp_loopback bus of its own: its table rows, and its failure."""
+    out.mkdir(parents=True, exist_ok=True)
+    bus = out / "bus.yaml"
+    bus.write_text(yaml.safe_dump(loopback_bus(port).model_dump(mode="json")))
+    argv = [sys.executable, "-m", "hilrig", "run", str(path), "--mode", "lockstep", "--no-monitor", "--bus", str(bus)]
+    r = subprocess.run(
+        [*argv, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    metrics = out / "metrics.json"
+    if not metrics.exists():
+        return [], f"{path.stem}: no metrics.json (exit {r.returncode}): {r.stderr[-400:]}"
+    m = json.loads(metrics.read_text())
+    failure = f"{path.stem}: exit {r.returncode}: {'; '.join(m.get('verdict_reasons', []))}" if r.returncode else None
+    rows = [
+        "| "
+        + " | ".join(
+            [
+                f"`{path.stem}`",
+                f["kind"],
+                f["target"],
+                f["owner"],
+                _cell(f["detected_by"]) if f["detected"] else "not detected",
+                _cell(f["detection_s"], ".0f", 1000),
+                f["reaction"],
+                _cell(f["recovery_s"], ".0f", 1000),
+                _cell(f["release_step_deg"], ".4f"),
+                _cell(f["worst_error_during_deg"], ".3f"),
+                _cell(f["worst_error_after_deg"], ".3f"),
+                m["verdict"],
+            ]
         )
-        metrics = out / "metrics.json"
-        if not metrics.exists():
-            failures.append(f"{path.stem}: no metrics.json (exit {r.returncode}): {r.stderr[-400:]}")
-            continue
-        m = json.loads(metrics.read_text())
-        if r.returncode != 0:
-            failures.append(f"{path.stem}: exit {r.returncode}: {'; '.join(m.get('verdict_reasons', []))}")
-        for f in m["faults"]:
-            rows.append(
-                "| "
-                + " | ".join(
-                    [
-                        f"`{path.stem}`",
-                        f["kind"],
-                        f["target"],
-                        f["owner"],
-                        _cell(f["detected_by"]) if f["detected"] else "not detected",
-                        _cell(f["detection_s"], ".0f", 1000),
-                        f["reaction"],
-                        _cell(f["recovery_s"], ".0f", 1000),
-                        _cell(f["release_step_deg"], ".4f"),
-                        _cell(f["worst_error_during_deg"], ".3f"),
-                        _cell(f["worst_error_after_deg"], ".3f"),
-                        m["verdict"],
-                    ]
-                )
-                + " |"
-            )
-    return rows, failures
+        + " |"
+        for f in m["faults"]
+    ]
+    return rows, failure
+
+
+def free_ports(n: int) -> list[int]:
+    """*n* distinct UDP ports free now: held open together while the kernel picks them."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    try:
+        for s in socks:
+            s.bind((LOOPBACK_ADDRESS, 0))
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+def run_all(keep: Path) -> tuple[list[str], list[str]]:
+    """Every scenario's run, as many at once as there are CPUs: lockstep's results do not depend on time."""
+    paths = sorted(SCENARIOS.glob("*.yaml"))
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        results = list(pool.map(run_one, paths, [keep / p.stem for p in paths], free_ports(len(paths))))
+    rows = [row for r, _ in results for row in r]
+    return rows, [f for _, f in results if f]
 
 
 def main() -> int:
