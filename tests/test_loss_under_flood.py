@@ -16,12 +16,15 @@ import signal
 import threading
 import time
 
+import pytest
 import yaml
 from helpers import node_pid, short_scenario, start, wait_for_frame
 
 from hilrig.bus import BusConfig, open_bus
 from hilrig.protocol import Codec
 from hilrig.scenario import load_scenario
+
+pytestmark = pytest.mark.serial  # a real-time run: alone on the machine (tools/test)
 
 FLOOD_S = 0.4
 #: 8-byte classic frames at 1 Mbit/s: 135 bits each at worst, about 7400 a second.
@@ -53,10 +56,13 @@ def test_a_silent_sensor_latches_the_failsafe_in_time_under_a_flood_of_bad_crc_f
             msg = good.__class__(arbitration_id=good.arbitration_id, data=bytes(bad), is_extended_id=False)
             t0 = time.perf_counter()
             while not done.is_set():
+                if time.perf_counter() < t0 + sent[0] / MAX_FRAMES_S:
+                    # Paced at the bus's rate, in bursts of a millisecond's frames: a flood comes
+                    # from another node, so this one sleeps rather than spin a CPU the nodes need.
+                    time.sleep(0.001)
+                    continue
                 bus.send(msg if sent[0] % 2 else skip)
                 sent[0] += 1
-                while time.perf_counter() < t0 + sent[0] / MAX_FRAMES_S:
-                    pass  # paced at the bus's rate
 
     plant = node_pid("plant", out)
     flooder = threading.Thread(target=flood)
@@ -76,4 +82,4 @@ def test_a_silent_sensor_latches_the_failsafe_in_time_under_a_flood_of_bad_crc_f
     scenario = load_scenario(sc)
     # The hold, the half period after which a sample is given up on, and two periods more.
     bound_ms = (scenario.guard.hold_s + 2.5 * scenario.sample_time) * 1000
-    assert latched[0]["silence_ms"] <= bound_ms, (latched[0], bound_ms)
+    assert latched[0]["silence_ms"] <= bound_ms, f"{latched[0]} past {bound_ms} ms; guard {ctl['guard'][:4]}"
