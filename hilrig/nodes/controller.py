@@ -285,8 +285,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
             inputs = self.fresh.messages
             since = t - self._losses_checked
             input_waits = f.name in inputs or self.port.waiting(inputs) if f is not None else False
-            # Put off while a sensor frame waits unread: after a stall of this process the frames
-            # queued meanwhile are taken first, not given up on (a stream of stale ones defers it).
             if f is None or (since >= self._loss_check_s and not input_waits):
                 # When nothing usable came, and while frames keep coming (a flood of bad CRCs on
                 # the sensor's ID, a stream on another): not while a sensor frame waits unread,
@@ -371,10 +369,9 @@ class ControllerNode(ReportingNode[ControllerReport]):
                     elif raw == self._timed_out:
                         self._late(arrived)
                     return None
-                if self.mode == RunControlMode.REALTIME and last is not None:
-                    self._gap(last, raw, t_read)
-                self.sensors += 1
-                # The freshest valid values, each within its age (bound by the binding), or none.
+                if self.mode == RunControlMode.REALTIME and last is not None and not self._gap(last, raw, t_read, came):
+                    return None
+                self.sensors += 1  # then the freshest valid values, each within its age, or none
                 values = self.fresh.sample(arrived).usable
                 send = not self._superseded(arrived, t_read)
                 self.sample(raw, values, send=send, arrived=came, mark=mark, unstamped=came == t_read)
@@ -693,19 +690,21 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.step(self._timed_out, None, received=t, late=t - due)
         self._note_latch(latched_before, t)
 
-    def _gap(self, last: int, raw: int, t: float) -> None:
-        """Real time: the periods between the last one taken and frame *raw*'s, which nothing ran.
+    def _gap(self, last: int, raw: int, t: float, came: float) -> bool:
+        """Real time: the periods between the last one taken and frame *raw*'s, lost, each run now with no sample.
 
-        Their frames never came (lost, broken, or sent after a later one by a reorder), and
-        this process read the next frame before its timer gave up on them: it woke late by
-        half a period or more. The input guard steps once per period, sample or not, so each
-        is stepped through it now with no sample: the loss is seen (hold, and past the hold
-        the latch) as if it had woken on time. A period that is over has no command to send.
+        This process read the next frame before its timer gave up on them (it woke late), so
+        the guard sees the loss as if it had woken on time; a period over sends no command.
+        False, nothing run, for a frame that came at *came* skipping two or more periods not
+        yet due: its step is not trusted (E2E let a corruption or a forgery through).
         """
         gap = ahead(raw, last) - 1
         ref = self.refs.freshest
         if gap <= 0 or ref is None or self._expected is None:
-            return
+            return True
+        if gap >= 2 and came < self._expected + (gap - 1.5) * self.sc.sample_time:
+            self.port.health.stale += 1
+            return False
         latched_before = self.guard.state is LossState.LATCHED
         for i in range(gap):
             step = after(last, 1 + i)
@@ -714,6 +713,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
             self._update(j, None, ref, t, late=max(t - (self._expected + i * self.sc.sample_time), 0.0))
             self.report.gap_periods += 1
         self._note_latch(latched_before, t)
+        return True
 
     def _missed(self, step: int) -> None:
         """Lockstep: the cycle of *step* had no usable sample; run it once, however often that is said."""
