@@ -196,6 +196,28 @@ def random_frame(rng: np.random.Generator, message: cantools.database.Message) -
     return can.Message(arbitration_id=message.frame_id, data=data, is_extended_id=False)
 
 
+def _known_to_be_read(bus: can.BusABC) -> None:
+    """Control frames of unknown commands, then a wait until the controller has surely read them.
+
+    The E-stop that ends the fuzz goes before anything still queued, so a controller behind
+    never counts the frames it had not read (a CI run here: 1 of 117 OperatorControl frames).
+    These come first, and the wait is for a command answering a sensor frame sent after them:
+    the controller takes its frames in order. RunControl's 16 counters in a row: its E2E check
+    takes them from the first that falls in its window.
+    """
+    for _ in range(16):
+        bus.send(CODEC.encode("RunControl", {"Command": UNKNOWN_RUN_COMMANDS[0], "Mode": 0, "Arg": 0}))
+        bus.send(CODEC.encode("OperatorControl", {"Command": 7, "Mode": 0, "Session": 0}))
+    sensor, command = CODEC.frame_id("Sensor"), CODEC.frame_id("ServoCommand")
+    step = None
+    while (msg := bus.recv(5.0)) is not None:
+        if msg.arbitration_id == sensor and step is None:
+            step = CODEC.decode(msg).signals["Step"]
+        elif msg.arbitration_id == command and step is not None and CODEC.decode(msg).signals["Step"] == step:
+            return
+    raise AssertionError(f"no command answered the sensor frame of step {step} within 5 s of the last")
+
+
 def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_random_estop(tmp_path, udp_bus, nodes):
     # Every message of the DBC, to every node at once: the rig's three, the logger and the
     # monitor. None may crash, whatever it reads; each counts what it dropped. Then an
@@ -217,6 +239,7 @@ def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_ra
     fuzzed = [m for m in CODEC.db.messages if m.name != "EmergencyStop"]
     sensor = CODEC.frame_id("Sensor")
     with open_bus(BusConfig.model_validate(yaml.safe_load(Path(udp_bus).read_text()))) as bus:
+        _known_to_be_read(bus)
         for _ in range(150):
             for m in fuzzed:
                 bus.send(random_frame(rng, m))
@@ -237,7 +260,8 @@ def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_ra
     ctl = json.loads((tmp_path / "controller" / "controller.json").read_text())
     assert ctl["frames"]["crc_errors"] > 0 and ctl["frames"]["undecodable"] > 0, ctl["frames"]
     ignored = ctl["ignored_control"]  # valid frames of unknown modes and commands: ignored and counted
-    assert ignored.get("OperatorControl", 0) > 0 and ignored.get("RunControl", 0) > 0, ignored
+    # At least the 16 unprotected ones sent first (_known_to_be_read), and what of the fuzz was read.
+    assert ignored.get("OperatorControl", 0) >= 16 and ignored.get("RunControl", 0) > 0, ignored
     assert ctl["arming"][-1]["state"] == "estopped", ctl["arming"]
     plant = json.loads((tmp_path / "plant" / "plant.json").read_text())
     assert plant["frames"]["crc_errors"] > 0 and plant["outcome"] == "emergency_stop", plant["frames"]
