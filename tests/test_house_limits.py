@@ -35,7 +35,7 @@ FUNCTION_DEBT = {
 }
 FILE_DEBT = {
     "hilrig/nodes/conductor.py": 549,
-    "hilrig/nodes/controller.py": 909,
+    "hilrig/nodes/controller.py": 908,
     "hilrig/nodes/plant_emulator.py": 543,
     "hilrig/perf.py": 997,
     "hilrig/protocol/binding.py": 640,

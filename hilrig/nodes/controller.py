@@ -170,10 +170,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self.compute, self.interval = Stats(), Stats()
         self.clock_offset = clock_offset()  # frames' receive timestamps onto the host's monotonic clock
         self.trace = ShareWriter(out / SHARE_FILES[ControllerRow], ControllerRow) if out is not None else None
-        # A large receive buffer: on udp_multicast every frame reaches every socket, and a
-        # babbling node (2000 frames/s) overflowed the default one while this process was
-        # descheduled; a sensor frame was lost and a lockstep run stalled (2 runs in 4). (On
-        # SocketCAN and udp_loopback the kernel's filter queues only what it listens to.)
+        # A large receive buffer: a babbling node on udp_multicast overflowed the default one.
         listens: list[int | FrameKey] = [
             *LISTENS,
             b.estop_key,
@@ -202,6 +199,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
         self._expected: float | None = None
         #: Real time: the step the timer last ran with no frame, until that frame comes (if it does).
         self._timed_out: int | None = None
+        self._doubted: int | None = None  # the step of a frame that came too early for it (_gap)
         #: Real time: the silence, ms, at which a loss of sensor frames latched the failsafe.
         self.plant_lost_at: float | None = None
         #: When its last command went out (host clock): a late sample is superseded only within a period of it.
@@ -696,14 +694,16 @@ class ControllerNode(ReportingNode[ControllerReport]):
         This process read the next frame before its timer gave up on them (it woke late), so
         the guard sees the loss as if it had woken on time; a period over sends no command.
         False, nothing run, for a frame that came at *came* skipping two or more periods not
-        yet due: its step is not trusted (E2E let a corruption or a forgery through).
+        yet due: its step is doubted (E2E let a corruption or a forgery through), until the
+        next frame follows it, which a forgery's does not, and a real jump's does.
         """
-        gap = ahead(raw, last) - 1
-        ref = self.refs.freshest
+        gap, ref = ahead(raw, last) - 1, self.refs.freshest
+        doubted, self._doubted = self._doubted, None
         if gap <= 0 or ref is None or self._expected is None:
             return True
-        if gap >= 2 and came < self._expected + (gap - 1.5) * self.sc.sample_time:
-            self.port.health.stale += 1
+        early = came < self._expected + (gap - 1.5) * self.sc.sample_time
+        if gap >= 2 and early and (doubted is None or raw != after(doubted)):
+            self._doubted, self.port.health.stale = raw, self.port.health.stale + 1
             return False
         latched_before = self.guard.state is LossState.LATCHED
         for i in range(gap):
@@ -841,7 +841,6 @@ class ControllerNode(ReportingNode[ControllerReport]):
         if self.slow_s:
             _overrun(self.slow_s, 0.0)  # --slow-ms: every step slow alike
         t = now()
-        # A dry run commands nothing: the servo has nothing to follow.
         position = None if self.command_message == "DryRunCommand" else self.servo.position(t)
         return guard.step(sample, ref, position, released=self.servo.released(t))
 
