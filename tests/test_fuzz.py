@@ -173,6 +173,7 @@ def test_a_real_node_fed_random_frames_keeps_streaming_and_counts_every_one_it_d
 
 #: RunControl's Command values outside its table: a valid frame of one must be ignored, not obeyed.
 UNKNOWN_RUN_COMMANDS = [3, *range(6, 16)]
+UNKNOWN_OPERATOR_COMMANDS = list(range(3, 16))
 
 
 def random_frame(rng: np.random.Generator, message: cantools.database.Message) -> can.Message:
@@ -181,11 +182,14 @@ def random_frame(rng: np.random.Generator, message: cantools.database.Message) -
     Random bytes at the right length decode, for an unprotected message, to any value its
     signals can hold: values outside its VAL_ table, modes and sources no node knows. A
     protected message's CRC is made wrong, or, one time in three, right over random values
-    (for RunControl, with a Command outside its table, so that no random STOP ends a node).
+    (for RunControl, with a Command outside its table, so that no random STOP ends a node;
+    OperatorControl's Command is outside its table too, so that no random DISARM does).
     """
     length = message.length
     size = int(rng.choice([s for s in range(9) if s != length])) if rng.random() < 0.25 else length
     data = bytearray(rng.integers(0, 256, size, dtype=np.uint8).tobytes())
+    if size == length and message.name == "OperatorControl":  # unprotected: no random DISARM ends the run
+        data[0] = (data[0] & 0xF0) | int(rng.choice(UNKNOWN_OPERATOR_COMMANDS))
     if size == length and "CRC" in {s.name for s in message.signals}:
         if rng.random() < 1 / 3:
             if message.name == "RunControl":
