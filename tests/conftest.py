@@ -13,14 +13,13 @@ def udp_bus(tmp_path: Path) -> Path:
 
 
 @pytest.fixture
-def nodes(tmp_path, udp_bus):
-    """Starts `hilrig ROLE PAPER --bus ...` processes once each says READY; kills what is left at the end."""
+def processes():
+    """Starts `hilrig ARGS...` processes (helpers.start); kills what is left at the end, pass or fail."""
     procs: list[subprocess.Popen[str]] = []
 
-    def launch(role: str, *extra: str) -> subprocess.Popen[str]:
-        p = start([role, str(PAPER), "--bus", str(udp_bus), "--out", str(tmp_path / role), *extra])
+    def launch(args: list[str]) -> subprocess.Popen[str]:
+        p = start(args)
         procs.append(p)
-        assert p.stdout is not None and p.stdout.readline().strip() == f"READY {role}"
         return p
 
     yield launch
@@ -28,6 +27,18 @@ def nodes(tmp_path, udp_bus):
         if p.poll() is None:
             p.kill()
         p.wait()
+
+
+@pytest.fixture
+def nodes(tmp_path, udp_bus, processes):
+    """Starts `hilrig ROLE PAPER --bus ...` processes once each says READY; kills what is left at the end."""
+
+    def launch(role: str, *extra: str) -> subprocess.Popen[str]:
+        p = processes([role, str(PAPER), "--bus", str(udp_bus), "--out", str(tmp_path / role), *extra])
+        assert p.stdout is not None and p.stdout.readline().strip() == f"READY {role}"
+        return p
+
+    return launch
 
 
 @pytest.fixture(scope="module")

@@ -222,15 +222,17 @@ def _known_to_be_read(bus: can.BusABC) -> None:
     raise AssertionError(f"no command answered the sensor frame of step {step} within 5 s of the last")
 
 
-def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_random_estop(tmp_path, udp_bus, nodes):
+def test_every_node_fed_random_frames_of_every_message_runs_on_and_stops_on_a_random_estop(
+    tmp_path, udp_bus, nodes, processes
+):
     # Every message of the DBC, to every node at once: the rig's three, the logger and the
     # monitor. None may crash, whatever it reads; each counts what it dropped. Then an
     # EmergencyStop whose Source no table names stops every node that obeys one.
     rng = np.random.default_rng(11)
     rig = start_rig(nodes)
     listeners = {
-        "logger": start(["log", str(tmp_path / "fuzz.log"), "--bus", str(udp_bus), "--forever"]),
-        "monitor": start(
+        "logger": processes(["log", str(tmp_path / "fuzz.log"), "--bus", str(udp_bus), "--forever"]),
+        "monitor": processes(
             [
                 *("monitor", "--out", str(tmp_path / "mon"), "--scenario", str(PAPER)),
                 *("--bus", str(udp_bus), "--viewer", "none", "--forever"),
