@@ -190,6 +190,7 @@ def _pinned(cpu: int) -> None:
     os.sched_setaffinity(0, {cpu})
 
 
+@pytest.mark.serial  # it times the kernel's run queue on one CPU: another test beside it waits there too
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 1, reason="Linux only")
 def test_the_run_queue_probe_counts_a_wait_for_the_cpu_and_not_a_sleep_nor_its_own_threads():
     """Real kernels, real processes: a hog beside this thread on its CPU makes it wait; a sleep does not."""
