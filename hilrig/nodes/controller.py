@@ -328,7 +328,7 @@ class ControllerNode(ReportingNode[ControllerReport]):
     def handle(self, f: Frame) -> int | None:
         """Act on one valid frame; an exit code when it ends the node."""
         name = f.name
-        self.servo.hear(f, now())
+        self.servo.hear(f, now)
         if name in self.fresh.messages:
             if f.status.valid:
                 t_read = now()

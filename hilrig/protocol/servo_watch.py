@@ -7,6 +7,8 @@ on the feedback's position, and does not judge it while the platform says it is 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from hilrig.protocol.binding import DEFAULT_AGE_PERIODS, Binding, BoundMessage, BoundSignal, BoundStatus
 from hilrig.protocol.codec import Frame
 
@@ -25,14 +27,14 @@ class ServoWatch:
         """The messages it reads."""
         return tuple(r.message for r in (self.feedback, self.status) if r is not None)
 
-    def hear(self, f: Frame, t: float) -> None:
-        """A decoded frame heard at *t*: a feedback or status frame whose E2E holds is kept."""
+    def hear(self, f: Frame, now: Callable[[], float]) -> None:
+        """A decoded frame, heard now: a feedback or status frame whose E2E holds is kept (the clock read only then)."""
         if not f.status.valid:
             return
         if (fb := self.feedback) is not None and f.name == fb.message.name:
-            self._position = (fb.read(f.signals), t)
+            self._position = (fb.read(f.signals), now())
         if (st := self.status) is not None and f.name == st.message.name:
-            self._failsafe_said = t if st.in_failsafe(f.signals) else None
+            self._failsafe_said = now() if st.in_failsafe(f.signals) else None
 
     def position(self, t: float) -> float | None:
         """The servo's position at *t*, if its feedback is within its age."""
